@@ -1,0 +1,3 @@
+"""HTTP layer of loopbend."""
+
+__version__ = "0.1.0"

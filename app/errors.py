@@ -1,0 +1,118 @@
+"""One JSON error shape for every failure: {"error", "message", "details"}."""
+
+from __future__ import annotations
+
+import logging
+import re
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from pydantic import BaseModel, Field
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+log = logging.getLogger("loopbend")
+_NAMED_FIELD = re.compile(r"^([a-z_]+(?:\.[a-z_]+)+) \(")
+
+
+class ErrorDetail(BaseModel):
+    """One violated rule."""
+
+    field: str = Field(description="Dotted path of the offending field, e.g. case.wire.height_in.")
+    rule: str = Field(description="Machine-readable rule name, e.g. greater_than, extra_forbidden.")
+    message: str = Field(description="What is wrong, in words.")
+
+
+class ErrorResponse(BaseModel):
+    """Every 4xx and 5xx answer has this shape."""
+
+    error: str = Field(description="Error code, e.g. validation_error, not_found, timeout.")
+    message: str = Field(description="Human-readable summary.")
+    details: list[ErrorDetail] = Field(default_factory=list, description="Violated rules.")
+
+
+class ServiceError(Exception):
+    """An error with an HTTP status, an error code and a message."""
+
+    def __init__(self, status: int, code: str, message: str, details: list[dict] | None = None,
+                 headers: dict[str, str] | None = None) -> None:
+        super().__init__(message)
+        self.status = status
+        self.code = code
+        self.message = message
+        self.details = details or []
+        self.headers = headers
+
+
+def error_json(status: int, code: str, message: str, details: list[dict] | None = None,
+               headers: dict[str, str] | None = None) -> JSONResponse:
+    body = {"error": code, "message": message, "details": details or []}
+    return JSONResponse(status_code=status, content=body, headers=headers)
+
+
+def _field_path(loc: tuple[Any, ...] | list[Any]) -> str:
+    parts = [str(p) for p in loc if p != "body"]
+    return ".".join(parts) if parts else "body"
+
+
+def validation_details(errors: list[dict[str, Any]]) -> list[dict[str, str]]:
+    """Pydantic errors as ErrorDetail dicts naming the field path and the rule."""
+    details = []
+    for err in errors:
+        msg = str(err.get("msg", "invalid value"))
+        if msg.startswith("Value error, "):
+            msg = msg[len("Value error, "):]
+        field = _field_path(err.get("loc", ()))
+        named = _NAMED_FIELD.match(msg)
+        if named:  # a cross-field rule names its first field: point at it
+            field = named.group(1) if field == "body" else f"{field}.{named.group(1)}"
+        details.append({"field": field, "rule": str(err.get("type")), "message": msg})
+    return details
+
+
+def _summary(details: list[dict[str, str]]) -> str:
+    return "; ".join(f"{d['field']}: {d['message']}" for d in details) or "invalid request"
+
+
+async def _on_validation(_: Request, exc: RequestValidationError) -> JSONResponse:
+    raw = list(exc.errors())
+    bad_json = [e for e in raw if e.get("type") == "json_invalid"]
+    if bad_json:
+        where = bad_json[0].get("loc", ("body", "?"))[-1]
+        reason = bad_json[0].get("ctx", {}).get("error", "JSON decode error")
+        message = f"malformed JSON body at character {where}: {reason}"
+        detail = {"field": "body", "rule": "json_invalid", "message": message}
+        return error_json(400, "malformed_json", message, [detail])
+    details = validation_details(raw)
+    return error_json(422, "validation_error", _summary(details), details)
+
+
+async def _on_http(_: Request, exc: StarletteHTTPException) -> JSONResponse:
+    codes = {401: "unauthorized", 404: "not_found", 405: "method_not_allowed",
+             413: "payload_too_large", 415: "unsupported_media_type"}
+    code = codes.get(exc.status_code, "http_error")
+    return error_json(exc.status_code, code, str(exc.detail), headers=getattr(exc, "headers", None))
+
+
+async def _on_service(_: Request, exc: ServiceError) -> JSONResponse:
+    return error_json(exc.status, exc.code, exc.message, exc.details, exc.headers)
+
+
+async def _on_unexpected(request: Request, exc: Exception) -> JSONResponse:
+    log.exception("unhandled error on %s", request.url.path)
+    return error_json(500, "internal_error", "internal error; the request was logged")
+
+
+def install(app: FastAPI) -> None:
+    """Register the handlers on ``app``."""
+    app.add_exception_handler(RequestValidationError, _on_validation)
+    app.add_exception_handler(StarletteHTTPException, _on_http)
+    app.add_exception_handler(ServiceError, _on_service)
+    app.add_exception_handler(Exception, _on_unexpected)
+
+
+ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
+    400: {"model": ErrorResponse, "description": "The body is not valid JSON."},
+    422: {"model": ErrorResponse, "description": "A field broke a rule; details name it."},
+}

@@ -1,0 +1,44 @@
+"""Service settings, read from LOOPBEND_* environment variables."""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class Settings(BaseSettings):
+    """Every knob of the running service; each is LOOPBEND_<NAME> in the environment."""
+
+    model_config = SettingsConfigDict(env_prefix="LOOPBEND_", extra="ignore")
+
+    host: str = Field("127.0.0.1", description="Address the server binds to.")
+    port: int = Field(8000, ge=1, le=65535, description="TCP port.")
+    workers: int = Field(1, ge=1, le=64, description="HTTP worker processes (uvicorn).")
+    solver_processes: int = Field(
+        2, ge=1, le=64, description="Solver worker processes per HTTP worker."
+    )
+    request_timeout_s: float = Field(
+        10.0, gt=0, le=600, description="Wall-clock limit of one request's solver work, s."
+    )
+    max_steps: int = Field(20_000, ge=1, description="Largest accepted case.steps.")
+    max_history_rows: int = Field(10_000, ge=1, description="Most history rows in one response.")
+    max_body_bytes: int = Field(65_536, ge=1024, description="Largest accepted request body.")
+    max_inflight: int = Field(
+        8, ge=1, description="Solver requests in flight per HTTP worker before 503."
+    )
+    ipopt_max_wall_s: float = Field(5.0, gt=0, description="IPOPT wall-time limit per solve, s.")
+    api_key: str | None = Field(
+        None, description="When set, every /v1 route requires 'Authorization: Bearer <key>'."
+    )
+    cors_origins: list[str] = Field(
+        default_factory=list, description="CORS allow-list (JSON list); empty = CORS off."
+    )
+    log_level: str = Field("info", description="Log level.")
+
+
+@lru_cache(maxsize=1)
+def get_settings() -> Settings:
+    """The process-wide settings (read once)."""
+    return Settings()

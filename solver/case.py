@@ -1,0 +1,222 @@
+"""The case: every input of every computation, with the paper's case as defaults.
+
+Frame and signs as MODEL.md section 1: x mesial, y buccal, z occlusal, origin at the
+molar bracket slot centre before movement. Lengths in mm unless the name says
+otherwise (the wire and slot sizes are in inches, as orthodontists quote them).
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic_core import PydanticCustomError
+
+from solver.section import MM_PER_IN, Section
+
+
+class _Strict(BaseModel):
+    """Base: unknown fields rejected, NaN and infinity rejected."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True, strict=True)
+
+
+class Wire(_Strict):
+    """Rectangular stainless-steel archwire."""
+
+    height_in: float = Field(
+        0.018, gt=0.005, le=0.03, description="Wire height along z (occlusogingival), inches.",
+        examples=[0.018],
+    )
+    width_in: float = Field(
+        0.025, gt=0.005, le=0.03, description="Wire width along y (buccolingual), inches.",
+        examples=[0.025],
+    )
+    youngs_modulus_GPa: float = Field(
+        200.0, gt=1.0, le=500.0, description="Young's modulus of the wire, GPa.", examples=[200.0]
+    )
+    poisson_ratio: float = Field(
+        0.3, ge=0.0, lt=0.5, description="Poisson's ratio of the wire.", examples=[0.3]
+    )
+    torsion_constant: Literal["paper", "saint_venant"] = Field(
+        "paper",
+        description="Torsion constant J: 'paper' = 0.181 w b^3 (equation 5), "
+        "'saint_venant' = beta b w^3 (about 1.8 times softer in twist).",
+        examples=["paper"],
+    )
+
+
+class Loop(_Strict):
+    """The running loop: one helical turn in the vertical (xz) plane, hanging gingivally."""
+
+    diameter_mm: float = Field(
+        3.0, ge=0.0, le=10.0,
+        description="Loop diameter D, mm; 0 means a plain wire without a loop.", examples=[3.0],
+    )
+    distance_from_molar_bracket_mm: float = Field(
+        10.5, gt=0.0, le=40.0,
+        description="Distance a from the molar bracket centre to the loop centre, mm.",
+        examples=[10.5],
+    )
+
+
+class Brackets(_Strict):
+    """Premolar clamp and molar bracket."""
+
+    interbracket_distance_mm: float = Field(
+        16.1, gt=1.0, le=50.0,
+        description="Distance from the molar bracket centre to the premolar bracket (the wire's "
+        "clamp), mm; the beam-theory estimate uses it as C.",
+        examples=[16.1],
+    )
+    molar_bracket_width_mm: float = Field(
+        4.0, gt=0.5, le=10.0, description="Mesiodistal width W of the molar bracket, mm.",
+        examples=[4.0],
+    )
+    slot_height_in: float = Field(
+        0.022, gt=0.005, le=0.04, description="Slot height (along z), inches.", examples=[0.022]
+    )
+    slot_depth_in: float = Field(
+        0.028, gt=0.005, le=0.04, description="Slot depth (along y), inches.", examples=[0.028]
+    )
+
+
+class Mechanics(_Strict):
+    """Loads and the bend model."""
+
+    protraction_force_N: float = Field(
+        2.0, gt=0.0, le=10.0,
+        description="Protraction force P on the molar bracket towards the premolar, N.",
+        examples=[2.0],
+    )
+    friction_coefficient: float = Field(
+        0.15, ge=0.0, le=1.0, description="Wire-slot friction coefficient mu.", examples=[0.15]
+    )
+    bend_element_length_mm: float = Field(
+        1.0, gt=0.01, le=10.0,
+        description="Element length h that converts a bend moment pair m into an angle "
+        "m h / (E I), mm.",
+        examples=[1.0],
+    )
+
+
+class Pdl(_Strict):
+    """Periodontal ligament film."""
+
+    youngs_modulus_MPa: float = Field(
+        0.13, gt=0.0, le=100.0, description="PDL Young's modulus, MPa.", examples=[0.13]
+    )
+    poisson_ratio: float = Field(
+        0.45, ge=0.0, lt=0.5, description="PDL Poisson's ratio (below 0.5).", examples=[0.45]
+    )
+    thickness_mm: float = Field(
+        0.2, gt=0.01, le=2.0, description="PDL film thickness, mm.", examples=[0.2]
+    )
+
+
+class Molar(_Strict):
+    """The molar: centre of resistance, PDL and (optionally) a caller's own stiffness."""
+
+    cr_apical_mm: float = Field(
+        7.3, gt=0.5, le=20.0,
+        description="Centre of resistance, apical of the bracket slot centre, mm (tipping arm).",
+        examples=[7.3],
+    )
+    cr_lingual_mm: float = Field(
+        5.3, gt=0.0, le=15.0,
+        description="Centre of resistance, lingual of the bracket slot centre, mm (rotation arm).",
+        examples=[5.3],
+    )
+    pdl: Pdl = Field(default_factory=Pdl, description="PDL film properties.")
+    substructure_stiffness: list[list[float]] | None = Field(
+        None,
+        description="Optional 6x6 tooth stiffness about the bracket slot centre (the paper's "
+        "substructure element), (ux,uy,uz,rx,ry,rz) to (Fx,Fy,Fz,Mx,My,Mz) in N/mm, N/rad, "
+        "N mm/mm and N mm/rad; symmetric positive definite. Replaces the PDL film model.",
+        examples=[None],
+    )
+
+    @field_validator("substructure_stiffness")
+    @classmethod
+    def _six_by_six(cls, value: list[list[float]] | None) -> list[list[float]] | None:
+        if value is None:
+            return value
+        if len(value) != 6 or any(len(row) != 6 for row in value):
+            raise ValueError("must be a 6x6 matrix (6 rows of 6 numbers)")
+        return value
+
+
+class Case(_Strict):
+    """One protraction case. ``{}`` is the paper's case."""
+
+    wire: Wire = Field(default_factory=Wire, description="The archwire.")
+    loop: Loop = Field(default_factory=Loop, description="The running loop.")
+    brackets: Brackets = Field(default_factory=Brackets, description="Brackets and slot.")
+    mechanics: Mechanics = Field(default_factory=Mechanics, description="Loads and bend model.")
+    molar: Molar = Field(default_factory=Molar, description="The molar and its PDL.")
+    steps: int = Field(
+        1500, ge=1, le=1_000_000,
+        description="Number of remodelling steps N (the paper's 1500 closes its space).",
+        examples=[1500],
+    )
+
+    @model_validator(mode="after")
+    def _cross_field_rules(self) -> Case:
+        w, b = self.wire, self.brackets
+        if not w.height_in < b.slot_height_in:
+            raise PydanticCustomError(
+                "wire_fits_slot",
+                f"wire.height_in ({w.height_in}) must be smaller than brackets.slot_height_in "
+                f"({b.slot_height_in}): the wire must fit the slot"
+            )
+        if not w.width_in < b.slot_depth_in:
+            raise PydanticCustomError(
+                "wire_fits_slot",
+                f"wire.width_in ({w.width_in}) must be smaller than brackets.slot_depth_in "
+                f"({b.slot_depth_in}): the wire must fit the slot"
+            )
+        a = self.loop.distance_from_molar_bracket_mm
+        r = self.loop.diameter_mm / 2.0
+        half_w = b.molar_bracket_width_mm / 2.0
+        if not a - r > half_w:
+            raise PydanticCustomError(
+                "loop_clear_of_molar_bracket",
+                f"loop.distance_from_molar_bracket_mm ({a}) minus half of loop.diameter_mm "
+                f"({self.loop.diameter_mm}) must exceed half of brackets.molar_bracket_width_mm "
+                f"({b.molar_bracket_width_mm}): the loop must lie mesial of the molar bracket"
+            )
+        if not a < b.interbracket_distance_mm:
+            raise PydanticCustomError(
+                "loop_inside_span",
+                f"loop.distance_from_molar_bracket_mm ({a}) must be smaller than "
+                f"brackets.interbracket_distance_mm ({b.interbracket_distance_mm}): the loop must "
+                "lie between the molar bracket and the premolar clamp"
+            )
+        return self
+
+    # Derived quantities (mm, rad) used by the solvers.
+    def section(self) -> Section:
+        """The wire section in mm and MPa."""
+        w = self.wire
+        return Section.from_inches(
+            w.height_in, w.width_in, w.youngs_modulus_GPa, w.poisson_ratio, w.torsion_constant
+        )
+
+    def play_tip_rad(self) -> float:
+        """Free rotation of the wire in the slot about y: (slot_height - w) / W, rad."""
+        b = self.brackets
+        return (b.slot_height_in - self.wire.height_in) * MM_PER_IN / b.molar_bracket_width_mm
+
+    def play_rotation_rad(self) -> float:
+        """Free rotation of the wire in the slot about z: (slot_depth - b) / W, rad."""
+        b = self.brackets
+        return (b.slot_depth_in - self.wire.width_in) * MM_PER_IN / b.molar_bracket_width_mm
+
+    def cr_position_mm(self) -> tuple[float, float, float]:
+        """Centre of resistance before movement: (0, -cr_lingual, -cr_apical), mm."""
+        return (0.0, -self.molar.cr_lingual_mm, -self.molar.cr_apical_mm)
+
+
+DEFAULT_CASE = Case()
+
+__all__ = ["Brackets", "Case", "DEFAULT_CASE", "Loop", "Mechanics", "Molar", "Pdl", "Wire"]
