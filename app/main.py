@@ -6,7 +6,7 @@ from fastapi import FastAPI
 from fastapi_offline import FastAPIOffline
 
 from app import __version__, errors
-from app.routers import beam, cases, health
+from app.routers import ALL_ROUTERS
 
 DESCRIPTION = """
 Predicts how a running-loop archwire moves a protracted mandibular first molar, and
@@ -29,9 +29,8 @@ def create_app() -> FastAPI:
         static_url="/static-docs",
     )
     errors.install(app)
-    app.include_router(health.router)
-    app.include_router(cases.router)
-    app.include_router(beam.router)
+    for router in ALL_ROUTERS:
+        app.include_router(router)
     return app
 
 
