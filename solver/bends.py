@@ -1,0 +1,92 @@
+"""Tip-back and toe-in bends as kinks at the loop apex (MODEL.md 3.2).
+
+The wire distal to the apex ``r_k = (a, 0, -D)`` is turned rigidly (small rotation) by
+
+    beta = (0, -tip_back, +toe_in)   (rad, about x, y, z)
+
+so tip-back rotates the distal leg about ``-y`` (distal crown tip direction, opposing
+the mesial tip that is positive about ``y``) and toe-in about ``+z`` (opposing the
+mesial-in rotation, reported as minus the rotation about ``z``).  At the bracket the
+unloaded wire is then rotated by ``beta`` and displaced by ``beta x (r_b - r_k)``.
+
+The paper makes the bends with equal and opposite moment pairs across one element of
+length ``h``: ``m1 = beta_tb EIy / h`` (tip-back, in-plane) and ``m2 = beta_ti EIz / h``
+(toe-in).  The paper's own angle/moment pairs do not share one ``h``: with the default
+0.018 x 0.025 in steel section (EIy = 1011 N mm^2, EIz = 1951 N mm^2) they imply
+h = 1.01 mm (200 N mm -> 11.5 deg), 5.6 mm (60 N mm -> 9.9 deg), 0.78 mm
+(320 N mm -> 14.2 deg) and 12.7 mm (50 N mm -> 18.7 deg).  ``h`` is therefore a case
+parameter (default 1.0 mm) and is not fitted to those pairs.
+"""
+
+from __future__ import annotations
+
+from math import pi
+from numbers import Real
+from typing import Any
+
+import numpy as np
+
+DEFAULT_BEND_ELEMENT_LENGTH_MM = 1.0
+_RAD_PER_DEG = pi / 180.0
+
+
+def _numeric(*values: Any) -> bool:
+    return all(isinstance(v, Real) for v in values)
+
+
+def _pack(x: Any, y: Any, z: Any) -> Any:
+    """NumPy (3,) array for numbers, a 3x1 CasADi expression otherwise."""
+    if _numeric(x, y, z):
+        return np.array([x, y, z], dtype=float)
+    import casadi as ca
+
+    return ca.vertcat(x, y, z)
+
+
+def bend_rotation_rad(tip_back_rad: Any, toe_in_rad: Any) -> Any:
+    """Small rotation vector ``beta = (0, -tip_back, +toe_in)`` (rad) of the distal part."""
+    return _pack(0.0, -tip_back_rad, toe_in_rad)
+
+
+def unloaded_offset_mm(xb_mm: Any, loop_x_mm: Any, loop_diameter_mm: Any, beta: Any) -> Any:
+    """Displacement ``beta x (r_b - r_k)`` (mm) of the unloaded wire at the bracket.
+
+    ``r_b = (xb, 0, 0)``, ``r_k = (a, 0, -D)``; ``beta`` is any length-3 indexable
+    (NumPy array, list, CasADi vector).  For ``xb < a`` a tip-back moves the wire at
+    the bracket gingivally (``-z``) and a toe-in moves it lingually (``-y``).
+    """
+    dx = xb_mm - loop_x_mm
+    dz = loop_diameter_mm  # dy = 0
+    bx, by, bz = beta[0], beta[1], beta[2]
+    return _pack(by * dz, bz * dx - bx * dz, -by * dx)
+
+
+def moments_from_angles(
+    tip_back_deg: float,
+    toe_in_deg: float,
+    eiy_Nmm2: float,
+    eiz_Nmm2: float,
+    h_mm: float = DEFAULT_BEND_ELEMENT_LENGTH_MM,
+) -> tuple[float, float]:
+    """Paper-style moment pair (N mm): ``m1 = beta_tb EIy / h``, ``m2 = beta_ti EIz / h``.
+
+    Angles in degrees, rigidities in N mm^2, ``h`` in mm; floats or CasADi symbols.
+    """
+    return (
+        tip_back_deg * _RAD_PER_DEG * eiy_Nmm2 / h_mm,
+        toe_in_deg * _RAD_PER_DEG * eiz_Nmm2 / h_mm,
+    )
+
+
+def angles_from_moments(
+    m1_Nmm: float,
+    m2_Nmm: float,
+    eiy_Nmm2: float,
+    eiz_Nmm2: float,
+    h_mm: float = DEFAULT_BEND_ELEMENT_LENGTH_MM,
+) -> tuple[float, float]:
+    """Inverse of :func:`moments_from_angles`: (tip-back, toe-in) in degrees."""
+    return (
+        m1_Nmm * h_mm / eiy_Nmm2 / _RAD_PER_DEG,
+        m2_Nmm * h_mm / eiz_Nmm2 / _RAD_PER_DEG,
+    )
