@@ -51,11 +51,6 @@ def error_json(status: int, code: str, message: str, details: list[dict] | None 
     return JSONResponse(status_code=status, content=body, headers=headers)
 
 
-def _field_path(loc: tuple[Any, ...] | list[Any]) -> str:
-    parts = [str(p) for p in loc if p != "body"]
-    return ".".join(parts) if parts else "body"
-
-
 def validation_details(errors: list[dict[str, Any]]) -> list[dict[str, str]]:
     """Pydantic errors as ErrorDetail dicts naming the field path and the rule."""
     details = []
@@ -63,10 +58,12 @@ def validation_details(errors: list[dict[str, Any]]) -> list[dict[str, str]]:
         msg = str(err.get("msg", "invalid value"))
         if msg.startswith("Value error, "):
             msg = msg[len("Value error, "):]
-        field = _field_path(err.get("loc", ()))
+        loc = [str(p) for p in err.get("loc", ()) if p != "body"]
+        field = ".".join(loc) or "body"
         named = _NAMED_FIELD.match(msg)
-        if named:  # a cross-field rule names its first field: point at it
-            field = named.group(1) if field == "body" else f"{field}.{named.group(1)}"
+        if named:  # a cross-field rule names its first field (relative to the case)
+            base = loc[: loc.index("case") + 1] if "case" in loc else []
+            field = ".".join([*base, named.group(1)])
         details.append({"field": field, "rule": str(err.get("type")), "message": msg})
     return details
 

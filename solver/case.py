@@ -114,6 +114,48 @@ class Pdl(_Strict):
     )
 
 
+class Root(_Strict):
+    """Idealised two-rooted mandibular first molar root (trunk and two elliptic paraboloids)."""
+
+    mesiodistal_width_mm: float = Field(
+        9.0, gt=2.0, le=16.0, description="Mesiodistal width of the root at the cervical line, mm.",
+        examples=[9.0],
+    )
+    buccolingual_width_mm: float = Field(
+        8.5, gt=2.0, le=16.0, description="Buccolingual width of the trunk and each root, mm.",
+        examples=[8.5],
+    )
+    trunk_length_mm: float = Field(
+        3.0, gt=0.2, le=10.0, description="Cervical line to furcation (root trunk height), mm.",
+        examples=[3.0],
+    )
+    root_length_mm: float = Field(
+        13.5, gt=3.0, le=30.0, description="Cervical line to apex, trunk included, mm.",
+        examples=[13.5],
+    )
+    root_separation_mm: float = Field(
+        5.0, gt=1.0, le=16.0, description="Distance between the mesial and distal root axes, mm.",
+        examples=[5.0],
+    )
+
+    @model_validator(mode="after")
+    def _consistent(self) -> Root:
+        if not self.trunk_length_mm < self.root_length_mm:
+            raise PydanticCustomError(
+                "trunk_shorter_than_root",
+                f"molar.root.trunk_length_mm ({self.trunk_length_mm}) must be shorter than "
+                f"molar.root.root_length_mm ({self.root_length_mm})",
+            )
+        sep, width = self.root_separation_mm, self.mesiodistal_width_mm
+        if not (width / 2.0 <= sep < width):
+            raise PydanticCustomError(
+                "roots_fit_trunk",
+                f"molar.root.root_separation_mm ({sep}) must lie between half of and the whole "
+                f"molar.root.mesiodistal_width_mm ({width}): two separate roots inside the trunk",
+            )
+        return self
+
+
 class Molar(_Strict):
     """The molar: centre of resistance, PDL and (optionally) a caller's own stiffness."""
 
@@ -128,6 +170,7 @@ class Molar(_Strict):
         examples=[5.3],
     )
     pdl: Pdl = Field(default_factory=Pdl, description="PDL film properties.")
+    root: Root = Field(default_factory=Root, description="Root geometry of the default PDL model.")
     substructure_stiffness: list[list[float]] | None = Field(
         None,
         description="Optional 6x6 tooth stiffness about the bracket slot centre (the paper's "
@@ -141,8 +184,12 @@ class Molar(_Strict):
     def _six_by_six(cls, value: list[list[float]] | None) -> list[list[float]] | None:
         if value is None:
             return value
-        if len(value) != 6 or any(len(row) != 6 for row in value):
-            raise ValueError("must be a 6x6 matrix (6 rows of 6 numbers)")
+        from solver.pdl import check_user_stiffness
+
+        try:
+            check_user_stiffness(value)
+        except ValueError as exc:
+            raise PydanticCustomError("symmetric_positive_definite_6x6", str(exc)) from None
         return value
 
 
@@ -219,4 +266,4 @@ class Case(_Strict):
 
 DEFAULT_CASE = Case()
 
-__all__ = ["Brackets", "Case", "DEFAULT_CASE", "Loop", "Mechanics", "Molar", "Pdl", "Wire"]
+__all__ = ["Brackets", "Case", "DEFAULT_CASE", "Loop", "Mechanics", "Molar", "Pdl", "Root", "Wire"]
