@@ -1,0 +1,313 @@
+"""Public entry points of the forward model for the HTTP layer and the CLI.
+
+Signs as MODEL.md 1: tip > 0 mesial crown tip, rotation > 0 mesial-in, mesial > 0 towards
+the premolar, buccal > 0 buccal, extrusion > 0 occlusal. Bends positive when they oppose
+tip (tip-back) and rotation (toe-in); degrees at this interface, radians inside.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterable
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+
+from solver import parameters as prm
+from solver import rollout as ro
+from solver.bends import angles_from_moments, moments_from_angles
+from solver.case import DEFAULT_CASE, Case
+from solver.wire import (
+    DOF_NAMES,
+    HELD_DOFS,
+    WireGeometry,
+    flexibility_matrix,
+    load_deflection_rate_N_per_mm,
+    moment_to_force_ratio_mm,
+    stiffness_transverse_rotational,
+)
+
+
+@dataclass(frozen=True, slots=True)
+class StepRecord:
+    """The molar after one remodelling step (step 0 = before any movement)."""
+
+    step: int
+    tip_deg: float
+    rotation_deg: float
+    mesial_mm: float
+    extrusion_mm: float
+    buccal_mm: float
+    net_force_N: float
+    friction_N: float
+
+    def as_dict(self) -> dict[str, float]:
+        """Plain dict (JSON-able; the row format of ``solver.plot``)."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """A forward run: final state, sampled history, space closure and timing."""
+
+    tip_back_deg: float
+    toe_in_deg: float
+    tip_back_moment_Nmm: float
+    toe_in_moment_Nmm: float
+    steps_requested: int
+    steps_completed: int
+    final: StepRecord
+    history: list[StepRecord]
+    closed_space: bool
+    closed_at_step: int | None
+    """First step that would have put the bracket against the loop (not taken)."""
+    compiled: bool
+    """True when the rollout ran as compiled C code, False on CasADi's virtual machine."""
+    rollout_ms: float
+    timing_ms: float
+
+    def history_dicts(self) -> list[dict[str, float]]:
+        """The history as plain dicts."""
+        return [r.as_dict() for r in self.history]
+
+    def as_dict(self) -> dict[str, object]:
+        """Plain nested dict (JSON-able)."""
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        out["final"] = self.final.as_dict()
+        out["history"] = self.history_dicts()
+        return out
+
+
+@dataclass(frozen=True)
+class LoopForceSystem:
+    """The wire's force system at one bracket position (MODEL.md 3.1)."""
+
+    bracket_position_mm: float
+    dof_names: list[str]
+    flexibility: list[list[float]]
+    """6x6 ``Cw``: (Fx,Fy,Fz,Mx,My,Mz) -> (ux,uy,uz,rx,ry,rz); mm/N, 1/N, rad/(N mm)."""
+    held_dof_names: list[str]
+    stiffness_transverse_rotational: list[list[float]]
+    """Inverse of the held (uy,uz,rx,ry,rz) block, the wire free to slide."""
+    load_deflection_rate_N_per_mm: float
+    moment_to_force_ratio_mm: float
+
+    def as_dict(self) -> dict[str, object]:
+        """Plain dict (JSON-able)."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class PaperComparison:
+    """One FE case of the paper (MODEL.md 3.7) beside this model, final values at N steps."""
+
+    label: str
+    tip_back_deg: float
+    toe_in_deg: float
+    paper_tip_deg: float | None
+    paper_rotation_deg: float | None
+    paper_mesial_mm: float | None
+    paper_net_force_N: float | None
+    paper_note: str
+    model_tip_deg: float
+    model_rotation_deg: float
+    model_mesial_mm: float
+    model_net_force_N: float
+    model_closed_space: bool
+
+    def as_dict(self) -> dict[str, object]:
+        """Plain dict (JSON-able)."""
+        return asdict(self)
+
+
+def resolve_bends(
+    case: Case,
+    tip_back_deg: float = 0.0,
+    toe_in_deg: float = 0.0,
+    tip_back_moment_Nmm: float | None = None,
+    toe_in_moment_Nmm: float | None = None,
+) -> tuple[float, float]:
+    """Bend angles (deg) from angles or the paper's moment pairs ``m = beta E I / h``."""
+    section = case.section()
+    h = case.mechanics.bend_element_length_mm
+    tb_m, ti_m = angles_from_moments(
+        tip_back_moment_Nmm or 0.0, toe_in_moment_Nmm or 0.0, section.eiy_Nmm2,
+        section.eiz_Nmm2, h,
+    )
+    if tip_back_moment_Nmm is not None:
+        if tip_back_deg != 0.0:
+            raise ValueError("give the tip-back as an angle or as a moment, not both")
+        tip_back_deg = tb_m
+    if toe_in_moment_Nmm is not None:
+        if toe_in_deg != 0.0:
+            raise ValueError("give the toe-in as an angle or as a moment, not both")
+        toe_in_deg = ti_m
+    return float(tip_back_deg), float(toe_in_deg)
+
+
+# Output columns in the field order of StepRecord (after ``step``).
+_RECORD_COLUMNS = [ro.TIP, ro.ROTATION, ro.MESIAL, ro.EXTRUSION, ro.BUCCAL, ro.NET_FORCE,
+                   ro.FRICTION]
+
+
+def _records(steps: list[int], outputs: np.ndarray) -> list[StepRecord]:
+    """StepRecords of the 1-based ``steps`` (output row ``k - 1`` after step ``k``)."""
+    rows = outputs[np.asarray(steps, dtype=int) - 1][:, _RECORD_COLUMNS].tolist()
+    return [StepRecord(k, *row) for k, row in zip(steps, rows, strict=True)]
+
+
+def _sample(outputs: np.ndarray, every: int) -> tuple[list[StepRecord], StepRecord, int | None]:
+    """History every ``every`` steps plus the last valid one, the final record, closure step."""
+    flags = np.flatnonzero(outputs[:, ro.CLOSED] > 0.5)
+    closed_at = int(flags[0]) + 1 if flags.size else None
+    done = outputs.shape[0] if closed_at is None else closed_at - 1
+    if done == 0:  # closed before the first step: report the start with the first forces
+        start = outputs[:1].copy()
+        start[0, [ro.TIP, ro.ROTATION, ro.MESIAL, ro.BUCCAL, ro.EXTRUSION]] = 0.0
+        record = StepRecord(0, *start[0, _RECORD_COLUMNS].tolist())
+        return [record], record, closed_at
+    steps = list(range(every, done + 1, every))
+    if not steps or steps[-1] != done:
+        steps.append(done)
+    history = _records(steps, outputs)
+    return history, history[-1], closed_at
+
+
+MAX_ANGLE_DEG = 60.0
+"""Largest tip or rotation a run may reach (small-rotation model); beyond it is rejected."""
+
+_DIVERGED = (
+    "the remodelling steps diverge for this case: the tooth is too compliant for the wire, so "
+    "each step overshoots; stiffen the PDL (or the substructure matrix) or soften the wire"
+)
+
+
+def simulate(
+    case: Case = DEFAULT_CASE,
+    tip_back_deg: float = 0.0,
+    toe_in_deg: float = 0.0,
+    history_every: int = 1,
+    *,
+    tip_back_moment_Nmm: float | None = None,
+    toe_in_moment_Nmm: float | None = None,
+) -> SimulationResult:
+    """Forward run of ``case.steps`` remodelling steps with the given bends.
+
+    Bends in degrees, or as moment pairs (N mm) converted with ``h =
+    case.mechanics.bend_element_length_mm``. ``history_every`` >= 1 samples the history
+    (the last completed step is always included). If the bracket would reach the loop the
+    run stops there: ``closed_space`` is set and the history ends at the last step taken.
+    Raises ValueError for a singular tooth stiffness or a diverging step rule.
+    """
+    if history_every < 1:
+        raise ValueError(f"history_every must be >= 1, got {history_every}")
+    start = time.perf_counter()
+    tb_deg, ti_deg = resolve_bends(case, tip_back_deg, toe_in_deg, tip_back_moment_Nmm,
+                                   toe_in_moment_Nmm)
+    params = prm.parameter_vector(case)
+    bends = prm.bend_vector(tb_deg, ti_deg)
+    function = ro.rollout_function(case.steps)
+    t0 = time.perf_counter()
+    final_state, outputs = function(params, bends)
+    rollout_ms = 1e3 * (time.perf_counter() - t0)
+    outputs = outputs.full().T
+    final_state = final_state.full().ravel()
+    if not (np.all(np.isfinite(outputs)) and np.all(np.isfinite(final_state))):
+        raise ValueError(_DIVERGED + " (non-finite state)")
+    turned = np.abs(outputs[:, [ro.TIP, ro.ROTATION]]).max()
+    if turned > MAX_ANGLE_DEG:
+        raise ValueError(_DIVERGED + f" (the molar would turn by {turned:.3g} deg, beyond the "
+                         f"small-rotation model's {MAX_ANGLE_DEG:g} deg)")
+    overshoot = ro.overshoot_factor(params, bends, final_state)
+    if overshoot > 1.0:
+        raise ValueError(_DIVERGED + f" (step overshoot factor {overshoot:.3g} > 1)")
+    history, final, closed_at = _sample(outputs, history_every)
+    section = case.section()
+    m1, m2 = moments_from_angles(tb_deg, ti_deg, section.eiy_Nmm2, section.eiz_Nmm2,
+                                 case.mechanics.bend_element_length_mm)
+    return SimulationResult(
+        tip_back_deg=tb_deg,
+        toe_in_deg=ti_deg,
+        tip_back_moment_Nmm=m1,
+        toe_in_moment_Nmm=m2,
+        steps_requested=case.steps,
+        steps_completed=final.step,
+        final=final,
+        history=history,
+        closed_space=closed_at is not None,
+        closed_at_step=closed_at,
+        compiled=ro.is_compiled(function),
+        rollout_ms=rollout_ms,
+        timing_ms=1e3 * (time.perf_counter() - start),
+    )
+
+
+def loop_force_system(
+    case: Case = DEFAULT_CASE, bracket_position_mm: float = 0.0
+) -> LoopForceSystem:
+    """Flexibility, held-dof stiffness, load-deflection rate and M/F at a bracket position.
+
+    ``bracket_position_mm`` is the bracket centre's x (mm, 0 = start, + mesial); it must
+    leave the bracket clear of the loop (``x + W/2 < a - D/2``).
+    """
+    a, d = case.loop.distance_from_molar_bracket_mm, case.loop.diameter_mm
+    limit = a - 0.5 * d - 0.5 * case.brackets.molar_bracket_width_mm
+    if not math.isfinite(bracket_position_mm):
+        raise ValueError(f"bracket_position_mm must be finite, got {bracket_position_mm}")
+    if not bracket_position_mm < limit:
+        raise ValueError(
+            f"bracket_position_mm ({bracket_position_mm}) must be below {limit:.6g} mm: "
+            "the bracket would touch the loop"
+        )
+    geom = WireGeometry.from_section(
+        case.section(), case.brackets.interbracket_distance_mm,
+        case.loop.distance_from_molar_bracket_mm, case.loop.diameter_mm,
+    )
+    cw = flexibility_matrix(float(bracket_position_mm), geom)
+    return LoopForceSystem(
+        bracket_position_mm=float(bracket_position_mm),
+        dof_names=list(DOF_NAMES),
+        flexibility=cw.tolist(),
+        held_dof_names=[DOF_NAMES[i] for i in HELD_DOFS],
+        stiffness_transverse_rotational=stiffness_transverse_rotational(cw).tolist(),
+        load_deflection_rate_N_per_mm=load_deflection_rate_N_per_mm(cw),
+        moment_to_force_ratio_mm=moment_to_force_ratio_mm(cw),
+    )
+
+
+# MODEL.md 3.7: the paper's FE results at N = 1500 (bend ANGLES as the paper prints them).
+PAPER_CASES = (
+    ("no bends", 0.0, 0.0, 9.6, 5.4, 4.6, 0.8, "tip +9.6 deg, rotation +5.4 deg, 4.6 mm"),
+    ("tip-back 11.5 / toe-in 9.9 deg", 11.5, 9.9, None, None, 2.0, 0.8,
+     "bodily: tip and rotation under 1 deg, about 2.0 mm"),
+    ("tip-back 14.2 / toe-in 18.7 deg", 14.2, 18.7, -4.9, -1.5, None, 0.8,
+     "tip -4.9 deg (distal), rotation -1.5 deg"),
+)
+"""(label, tip-back, toe-in, tip, rotation, mesial mm, net force N, note); None = not given.
+The net force is the paper's 'about 0.8 N in the translation phase whatever the bends'."""
+
+
+def validate_against_paper(case: Case = DEFAULT_CASE) -> list[PaperComparison]:
+    """The three FE cases of the paper beside this model's final values (default case)."""
+    rows = []
+    for label, tb, ti, tip, rot, dist, force, note in PAPER_CASES:
+        result = simulate(case, tb, ti, history_every=max(case.steps, 1))
+        f = result.final
+        rows.append(
+            PaperComparison(
+                label=label, tip_back_deg=tb, toe_in_deg=ti, paper_tip_deg=tip,
+                paper_rotation_deg=rot, paper_mesial_mm=dist, paper_net_force_N=force,
+                paper_note=note, model_tip_deg=f.tip_deg, model_rotation_deg=f.rotation_deg,
+                model_mesial_mm=f.mesial_mm, model_net_force_N=f.net_force_N,
+                model_closed_space=result.closed_space,
+            )
+        )
+    return rows
+
+
+def warm_up(step_counts: Iterable[int] = (DEFAULT_CASE.steps,)) -> None:
+    """Build (and compile) the rollout for these step counts, e.g. at worker start."""
+    for n in step_counts:
+        ro.mark_hot(int(n))
+        ro.rollout_function(int(n))
