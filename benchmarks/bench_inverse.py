@@ -1,0 +1,93 @@
+"""Inverse-solve benchmark: IPOPT through the CasADi rollout against Nelder-Mead on the
+NumPy reference model, in the same run, to the same residual tolerance.
+
+    .venv/bin/python benchmarks/bench_inverse.py [--runs 30] [--nm-runs 3]
+
+Prints the median IPOPT solve (in-process, warm, verification included and excluded),
+the median Nelder-Mead time, and their ratio. Both stop once the final tip and
+rotation are within TOL_DEG of zero (IPOPT goes far below it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import platform
+import statistics
+import time
+
+import numpy as np
+from scipy.optimize import minimize
+
+from solver import inverse
+from solver import parameters as prm
+from solver.case import Case
+from solver.reference import simulate_reference
+
+TOL_DEG = 1e-3
+
+
+class _Reached(Exception):
+    pass
+
+
+def nelder_mead_reference(case: Case, start_deg: np.ndarray) -> tuple[np.ndarray, int]:
+    """Nelder-Mead on the NumPy reference until |tip|, |rotation| <= TOL_DEG."""
+    params = prm.parameter_vector(case)
+    evaluations = 0
+    best: list[np.ndarray] = []
+
+    def cost(bends_deg: np.ndarray) -> float:
+        nonlocal evaluations
+        evaluations += 1
+        final, _ = simulate_reference(params, np.radians(bends_deg), case.steps)
+        tip, rot = math.degrees(final[4]), -math.degrees(final[5])
+        if max(abs(tip), abs(rot)) <= TOL_DEG:
+            best.append(np.array(bends_deg))
+            raise _Reached
+        return tip * tip + rot * rot
+
+    try:
+        minimize(cost, start_deg, method="Nelder-Mead",
+                 options={"xatol": 1e-9, "fatol": 1e-14, "maxiter": 5000})
+    except _Reached:
+        return best[-1], evaluations
+    raise RuntimeError("Nelder-Mead did not reach the tolerance")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--runs", type=int, default=30)
+    ap.add_argument("--nm-runs", type=int, default=3)
+    args = ap.parse_args()
+
+    case = Case()
+    inverse.warm_up()
+    inverse.optimise(case)
+    totals, solver_ms = [], []
+    for _ in range(args.runs):
+        t = time.perf_counter()
+        r = inverse.optimise(case)
+        totals.append(1e3 * (time.perf_counter() - t))
+        solver_ms.append(r.wall_ms)
+    assert r.success and max(abs(r.verified_tip_deg), abs(r.verified_rotation_deg)) <= TOL_DEG
+    start = np.array([r.beam_tip_back_deg, r.beam_toe_in_deg])
+    nm_ms, nm_evals = [], 0
+    for _ in range(args.nm_runs):
+        t = time.perf_counter()
+        x, nm_evals = nelder_mead_reference(case, start)
+        nm_ms.append(1e3 * (time.perf_counter() - t))
+
+    ipopt = statistics.median(totals)
+    nm = statistics.median(nm_ms)
+    print(f"machine: {platform.processor() or platform.machine()}, {platform.python_version()}")
+    print(f"IPOPT solve, default case, median of {args.runs}: {ipopt:.1f} ms total "
+          f"(IPOPT alone {statistics.median(solver_ms):.1f} ms, {r.iterations} iterations), "
+          f"bends {r.tip_back_deg:.3f} / {r.toe_in_deg:.3f} deg")
+    print(f"Nelder-Mead on the NumPy reference, median of {args.nm_runs}: {nm:.0f} ms "
+          f"({nm_evals} evaluations), bends {x[0]:.3f} / {x[1]:.3f} deg")
+    print(f"ratio Nelder-Mead / IPOPT: {nm / ipopt:.0f}x")
+
+
+if __name__ == "__main__":
+    main()

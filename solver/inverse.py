@@ -1,0 +1,370 @@
+"""Inverse solve: the bend moment pairs m1, m2 that make the molar move bodily (MODEL.md 4).
+
+IPOPT (CasADi ``nlpsol``) over the decision ``z = (m1, m2) / M_SCALE_NMM`` with exact
+first derivatives through the N-step rollout (forward-mode AD) and the Gauss-Newton
+Hessian ``2 J^T J`` of the least-squares objective. Objectives, residuals in degrees:
+
+- ``final``: ``w_tip tip_N^2 + w_rot rot_N^2`` (final tip and rotation to zero);
+- ``trajectory``: the mean over all steps of ``w_tip tip_k^2 + w_rot rot_k^2``
+  (upright throughout, not only at the end).
+
+Built once per process per (step count, objective) with the case as NLP parameters.
+Bends: m1 = beta_tb E Iy / h, m2 = beta_ti E Iz / h (positive oppose tip / rotation).
+Every answer is verified by an independent forward run of the returned bends.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import TYPE_CHECKING, Literal
+
+import casadi as ca
+import numpy as np
+
+from solver import beam, sensitivity
+from solver import parameters as prm
+from solver import rollout as ro
+from solver.bends import angles_from_moments, moments_from_angles
+from solver.case import Case
+
+if TYPE_CHECKING:
+    from solver.simulate import StepRecord
+
+M_SCALE_NMM = 100.0
+"""Scale of the decision variables: z = m / 100 N mm is of order one."""
+
+Objective = Literal["final", "trajectory"]
+Status = Literal["converged", "bound_limited", "max_iterations", "time_limit", "failed"]
+
+# NLP parameter vector: the rollout parameters, then h (mm), w_tip, w_rot.
+_H = prm.N_PARAMS
+_W_TIP = prm.N_PARAMS + 1
+_W_ROT = prm.N_PARAMS + 2
+_N_NLP_PARAMS = prm.N_PARAMS + 3
+
+_CONVERGED = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
+
+
+@dataclass(frozen=True)
+class _Solver:
+    """An IPOPT solver and the callbacks it calls (which must live as long as it does)."""
+
+    nlpsol: ca.Function
+    callbacks: tuple
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """Bend bounds in degrees (tip-back, toe-in)."""
+
+    tip_back_min_deg: float = 0.0
+    tip_back_max_deg: float = 30.0
+    toe_in_min_deg: float = 0.0
+    toe_in_max_deg: float = 30.0
+
+    def __post_init__(self) -> None:
+        for name in ("tip_back", "toe_in"):
+            lo, hi = getattr(self, f"{name}_min_deg"), getattr(self, f"{name}_max_deg")
+            if not lo <= hi:
+                raise ValueError(f"{name}_min_deg ({lo}) must not exceed {name}_max_deg ({hi})")
+
+
+@dataclass(frozen=True)
+class Options:
+    """What to minimise and how hard to try."""
+
+    objective: Objective = "final"
+    weight_tip: float = 1.0
+    weight_rotation: float = 1.0
+    bounds: Bounds = field(default_factory=Bounds)
+    initial_guess_deg: tuple[float, float] | None = None
+    """(tip_back_deg, toe_in_deg); None = the beam-theory suggestion, clipped to the bounds."""
+    max_wall_s: float = 5.0
+    max_iterations: int = 100
+
+
+@dataclass(frozen=True)
+class Result:
+    """Bends, solver outcome and the verified final state."""
+
+    tip_back_deg: float
+    toe_in_deg: float
+    m1_Nmm: float
+    m2_Nmm: float
+    status: Status
+    success: bool
+    iterations: int
+    wall_ms: float
+    message: str
+    ipopt_status: str
+    objective_value: float
+    active_bounds: list[str]
+    verified_tip_deg: float
+    verified_rotation_deg: float
+    verified: StepRecord
+    """The last step of the independent forward run of the returned bends."""
+    beam_tip_back_deg: float
+    beam_toe_in_deg: float
+
+
+def _symbols() -> tuple[ca.MX, ca.MX, ca.MX, ca.MX, ca.MX]:
+    """(z, P, params, bends, d bends / d z) for the NLP."""
+    z = ca.MX.sym("z", 2)
+    p_nlp = ca.MX.sym("p", _N_NLP_PARAMS)
+    params = p_nlp[: prm.N_PARAMS]
+    h = p_nlp[_H]
+    dbends_dz = ca.vertcat(M_SCALE_NMM * h / params[prm.EIY], M_SCALE_NMM * h / params[prm.EIZ])
+    return z, p_nlp, params, dbends_dz * z, dbends_dz
+
+
+def _weights(p_nlp: ca.MX) -> ca.MX:
+    return ca.vertcat(ca.sqrt(p_nlp[_W_TIP]), ca.sqrt(p_nlp[_W_ROT]))
+
+
+def _residual_expression(objective: Objective, n_steps: int,
+                         compiled: bool) -> tuple[ca.MX, ca.MX, ca.MX]:
+    """(z, P, residuals in degrees weighted by sqrt(w)) from the plain rollout."""
+    z, p_nlp, params, bends, _ = _symbols()
+    final, outputs = ro.rollout_function(n_steps, compiled)(params, bends)
+    sw = _weights(p_nlp)
+    if objective == "final":
+        angles = ca.vertcat(final[ro.THETA][1], -final[ro.THETA][2]) * (180.0 / math.pi)
+        return z, p_nlp, sw * angles
+    tip, rot = outputs[ro.TIP, :].T, outputs[ro.ROTATION, :].T
+    return z, p_nlp, ca.vertcat(sw[0] * tip, sw[1] * rot) / math.sqrt(n_steps)
+
+
+@lru_cache(maxsize=8)
+def _gauss_newton_terms(objective: Objective, n_steps: int, compiled: bool) -> ca.Function:
+    """``(z, P) -> (f, grad f, Gauss-Newton Hessian 2 J^T J)`` from forward sensitivities."""
+    z, p_nlp, params, bends, dbends_dz = _symbols()
+    angles, jac = sensitivity.angles_and_jacobian_function(n_steps, compiled)(params, bends)
+    sw = _weights(p_nlp)
+    if objective == "final":
+        r = sw * angles[:, -1]
+        j = ca.diag(sw) @ ca.reshape(jac[:, -1], 2, 2) @ ca.diag(dbends_dz)
+    else:
+        scale = 1.0 / math.sqrt(n_steps)
+        r = scale * ca.vertcat(sw[0] * angles[0, :].T, sw[1] * angles[1, :].T)
+        j_tip = ca.horzcat(jac[0, :].T, jac[2, :].T)
+        j_rot = ca.horzcat(jac[1, :].T, jac[3, :].T)
+        j = scale * ca.vertcat(sw[0] * j_tip, sw[1] * j_rot) @ ca.diag(dbends_dz)
+    return ca.Function("gauss_newton_terms", [z, p_nlp],
+                       [ca.sumsqr(r), 2.0 * ca.mtimes(j.T, r), 2.0 * ca.mtimes(j.T, j)])
+
+
+class _SharedTerms:
+    """Evaluates the Gauss-Newton terms once per point: IPOPT asks for the gradient and
+    the Hessian at the same iterate, and each costs one sensitivity rollout."""
+
+    def __init__(self, terms: ca.Function) -> None:
+        self._terms = terms
+        self._key: bytes | None = None
+        self._value: tuple[float, np.ndarray, np.ndarray] = (0.0, np.zeros(2), np.zeros((2, 2)))
+
+    def __call__(self, z: ca.DM, p_nlp: ca.DM) -> tuple[float, np.ndarray, np.ndarray]:
+        z_np, p_np = np.asarray(z).ravel(), np.asarray(p_nlp).ravel()
+        key = z_np.tobytes() + p_np.tobytes()
+        if key != self._key:
+            f, g, h = self._terms(z_np, p_np)
+            self._value = (float(f), np.asarray(g).ravel(), np.asarray(h))
+            self._key = key
+        return self._value
+
+
+class _GradF(ca.Callback):
+    """nlpsol ``grad_f``: (x, p) -> (f, grad_f_x)."""
+
+    def __init__(self, shared: _SharedTerms) -> None:
+        ca.Callback.__init__(self)
+        self._shared = shared
+        self.construct("nlp_grad_f", {})
+
+    def get_n_in(self) -> int:
+        return 2
+
+    def get_n_out(self) -> int:
+        return 2
+
+    def get_name_in(self, i: int) -> str:
+        return ("x", "p")[i]
+
+    def get_name_out(self, i: int) -> str:
+        return ("f", "grad_f_x")[i]
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(2, 1) if i == 0 else ca.Sparsity.dense(_N_NLP_PARAMS, 1)
+
+    def get_sparsity_out(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(1, 1) if i == 0 else ca.Sparsity.dense(2, 1)
+
+    def eval(self, args: list) -> list:
+        f, g, _ = self._shared(args[0], args[1])
+        return [ca.DM(f), ca.DM(g)]
+
+
+class _HessL(ca.Callback):
+    """nlpsol ``hess_lag``: (x, p, lam_f, lam_g) -> upper triangle of lam_f * 2 J^T J."""
+
+    def __init__(self, shared: _SharedTerms) -> None:
+        ca.Callback.__init__(self)
+        self._shared = shared
+        self.construct("nlp_hess_l", {})
+
+    def get_n_in(self) -> int:
+        return 4
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return ("x", "p", "lam_f", "lam_g")[i]
+
+    def get_name_out(self, i: int) -> str:
+        return "triu_hess_gamma_x_x"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        sizes = (2, _N_NLP_PARAMS, 1, 0)
+        return ca.Sparsity.dense(sizes[i], 1)
+
+    def get_sparsity_out(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.upper(2)
+
+    def eval(self, args: list) -> list:
+        _, _, h = self._shared(args[0], args[1])
+        lam_f = float(args[2])
+        return [ca.DM(ca.triu(ca.DM(lam_f * h)))]
+
+
+@lru_cache(maxsize=16)
+def _solver(objective: Objective, n_steps: int, max_wall_s: float,
+            max_iterations: int, compiled: bool) -> _Solver:
+    """The IPOPT solver for one objective, step count and limit pair (built once, cached)."""
+    shared = _SharedTerms(_gauss_newton_terms(objective, n_steps, compiled))
+    grad_f, hess = _GradF(shared), _HessL(shared)
+    z, p_nlp, res = _residual_expression(objective, n_steps, compiled)
+    nlp = {"x": z, "p": p_nlp, "f": ca.sumsqr(res)}
+    options = {
+        "grad_f": grad_f,
+        "hess_lag": hess,
+        "print_time": False,
+        "error_on_fail": False,
+        "ipopt": {
+            "print_level": 0,
+            "sb": "yes",
+            "tol": 1e-10,
+            "acceptable_tol": 1e-8,
+            "max_iter": max_iterations,
+            "max_wall_time": max_wall_s,
+        },
+    }
+    solver = ca.nlpsol(f"bends_{objective}_{n_steps}", "ipopt", nlp, options)
+    return _Solver(solver, (grad_f, hess))
+
+
+def warm_up(n_steps: int = 1500, max_wall_s: float = 5.0) -> None:
+    """Build (and compile, where possible) the default solvers."""
+    ro.mark_hot(n_steps)
+    for objective in ("final", "trajectory"):
+        _solver(objective, n_steps, max_wall_s, Options.max_iterations,
+                ro.should_compile(n_steps))
+
+
+def _moment_bounds(case: Case, bounds: Bounds) -> tuple[np.ndarray, np.ndarray]:
+    s, h = case.section(), case.mechanics.bend_element_length_mm
+    lo = moments_from_angles(bounds.tip_back_min_deg, bounds.toe_in_min_deg, s.eiy_Nmm2,
+                             s.eiz_Nmm2, h)
+    hi = moments_from_angles(bounds.tip_back_max_deg, bounds.toe_in_max_deg, s.eiy_Nmm2,
+                             s.eiz_Nmm2, h)
+    return np.array(lo) / M_SCALE_NMM, np.array(hi) / M_SCALE_NMM
+
+
+def _status(ipopt_status: str, active: list[str]) -> Status:
+    if ipopt_status in _CONVERGED:
+        return "bound_limited" if active else "converged"
+    if ipopt_status == "Maximum_Iterations_Exceeded":
+        return "max_iterations"
+    if ipopt_status == "Maximum_WallTime_Exceeded":
+        return "time_limit"
+    return "failed"
+
+
+_MESSAGES = {
+    "converged": "IPOPT converged; the bends below were verified by a forward run.",
+    "bound_limited": "The best bends sit on a bound: {bounds}. Widen it to reach bodily "
+    "movement.",
+    "max_iterations": "IPOPT stopped at its iteration limit; the best point found is returned.",
+    "time_limit": "IPOPT stopped at its wall-time limit; the best point found is returned.",
+    "failed": "IPOPT did not converge ({ipopt}); the best point found is returned.",
+}
+
+
+def _active_bounds(z: np.ndarray, lam_x: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                   bounds: Bounds) -> list[str]:
+    """Bounds the answer sits on with a non-zero multiplier (the bound holds it back)."""
+    names = (("tip_back_min_deg", "tip_back_max_deg"), ("toe_in_min_deg", "toe_in_max_deg"))
+    active = []
+    for i in range(2):
+        span = max(hi[i] - lo[i], 1e-12)
+        if abs(lam_x[i]) <= 1e-7:
+            continue
+        if z[i] - lo[i] <= 1e-6 * span or lo[i] == hi[i]:
+            active.append(f"{names[i][0]} = {getattr(bounds, names[i][0]):g}")
+        elif hi[i] - z[i] <= 1e-6 * span:
+            active.append(f"{names[i][1]} = {getattr(bounds, names[i][1]):g}")
+    return active
+
+
+def optimise(case: Case, options: Options | None = None) -> Result:
+    """Bends that drive the objective to its minimum, verified by a forward run."""
+    from solver.simulate import simulate  # the independent verification run
+
+    options = options or Options()
+    s, h = case.section(), case.mechanics.bend_element_length_mm
+    est = beam.estimate(case)
+    lo, hi = _moment_bounds(case, options.bounds)
+    guess_deg = options.initial_guess_deg or (est.suggested_tip_back_deg,
+                                              est.suggested_toe_in_deg)
+    z0 = np.array(moments_from_angles(*guess_deg, s.eiy_Nmm2, s.eiz_Nmm2, h)) / M_SCALE_NMM
+    z0 = np.clip(z0, lo, hi)
+    p_nlp = np.concatenate(
+        [prm.parameter_vector(case), [h, options.weight_tip, options.weight_rotation]]
+    )
+    solver = _solver(options.objective, case.steps, options.max_wall_s,
+                     options.max_iterations, ro.should_compile(case.steps)).nlpsol
+    start = time.perf_counter()
+    sol = solver(x0=z0, p=p_nlp, lbx=lo, ubx=hi)
+    wall_ms = 1e3 * (time.perf_counter() - start)
+    stats = solver.stats()
+    z = np.asarray(sol["x"]).ravel()
+    lam_x = np.asarray(sol["lam_x"]).ravel()
+    active = _active_bounds(z, lam_x, lo, hi, options.bounds)
+    ipopt_status = str(stats.get("return_status", "unknown"))
+    status = _status(ipopt_status, active)
+    m1, m2 = (M_SCALE_NMM * z).tolist()
+    tb_deg, ti_deg = angles_from_moments(m1, m2, s.eiy_Nmm2, s.eiz_Nmm2, h)
+    check = simulate(case, tip_back_deg=tb_deg, toe_in_deg=ti_deg, history_every=case.steps)
+    message = _MESSAGES[status].format(bounds=", ".join(active), ipopt=ipopt_status)
+    return Result(
+        tip_back_deg=tb_deg,
+        toe_in_deg=ti_deg,
+        m1_Nmm=m1,
+        m2_Nmm=m2,
+        status=status,
+        success=status == "converged",
+        iterations=int(stats.get("iter_count", 0)),
+        wall_ms=wall_ms,
+        message=message,
+        ipopt_status=ipopt_status,
+        objective_value=float(sol["f"]),
+        active_bounds=active,
+        verified_tip_deg=check.final.tip_deg,
+        verified_rotation_deg=check.final.rotation_deg,
+        verified=check.final,
+        beam_tip_back_deg=est.suggested_tip_back_deg,
+        beam_toe_in_deg=est.suggested_toe_in_deg,
+    )
+

@@ -1,0 +1,133 @@
+"""Inverse solve: IPOPT bends against independent checks (MODEL.md section 4)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+
+from solver import inverse
+from solver import parameters as prm
+from solver import rollout as ro
+from solver.bends import moments_from_angles
+from solver.case import Case
+from solver.inverse import Bounds, Options, optimise
+from solver.simulate import simulate
+
+
+@pytest.fixture(scope="module", autouse=True)
+def built_once():
+    """As in a worker: the default step count is hot (compiled where a compiler exists)."""
+    inverse.warm_up()
+
+
+@pytest.fixture(scope="module")
+def default_answer(built_once):
+    return optimise(Case())
+
+
+def test_default_case_converges_to_bodily_movement(default_answer):
+    r = default_answer
+    assert r.status == "converged" and r.success
+    assert abs(r.verified_tip_deg) < 0.05
+    assert abs(r.verified_rotation_deg) < 0.05
+    assert 0 < r.iterations < 50
+
+
+def test_verification_is_an_independent_forward_run(default_answer):
+    r = default_answer
+    run = simulate(Case(), tip_back_deg=r.tip_back_deg, toe_in_deg=r.toe_in_deg)
+    assert run.final.tip_deg == pytest.approx(r.verified_tip_deg, abs=1e-9)
+    assert run.final.rotation_deg == pytest.approx(r.verified_rotation_deg, abs=1e-9)
+    unbent = simulate(Case())
+    assert unbent.final.tip_deg > 1.0  # without the bends the molar does tip
+
+
+def test_moments_and_angles_are_consistent(default_answer):
+    r = default_answer
+    s = Case().section()
+    m1, m2 = moments_from_angles(r.tip_back_deg, r.toe_in_deg, s.eiy_Nmm2, s.eiz_Nmm2, 1.0)
+    assert m1 == pytest.approx(r.m1_Nmm, rel=1e-12)
+    assert m2 == pytest.approx(r.m2_Nmm, rel=1e-12)
+
+
+def test_nelder_mead_on_the_forward_model_finds_the_same_bends(default_answer):
+    """A derivative-free search on the forward model alone reaches the same bends."""
+    case = Case()
+    params = prm.parameter_vector(case)
+    rollout = ro.rollout_function(case.steps)
+
+    def cost(bends_deg: np.ndarray) -> float:
+        final, _ = rollout(params, np.radians(bends_deg))
+        final = np.asarray(final).ravel()
+        return math.degrees(final[4]) ** 2 + math.degrees(final[5]) ** 2
+
+    start = np.array([default_answer.beam_tip_back_deg, default_answer.beam_toe_in_deg])
+    nm = minimize(cost, start, method="Nelder-Mead",
+                  options={"xatol": 1e-4, "fatol": 1e-10, "maxiter": 2000})
+    assert nm.fun < 1e-6
+    assert nm.x[0] == pytest.approx(default_answer.tip_back_deg, abs=0.1)
+    assert nm.x[1] == pytest.approx(default_answer.toe_in_deg, abs=0.1)
+
+
+def _mean_square_tip(case: Case, tip_back_deg: float, toe_in_deg: float) -> float:
+    run = simulate(case, tip_back_deg=tip_back_deg, toe_in_deg=toe_in_deg, history_every=1)
+    tips = np.array([row.tip_deg for row in run.history if row.step > 0])
+    return float(np.mean(tips**2))
+
+
+def test_trajectory_objective_keeps_the_tooth_more_upright(default_answer):
+    case = Case()
+    traj = optimise(case, Options(objective="trajectory"))
+    assert traj.status == "converged" and traj.success
+    assert _mean_square_tip(case, traj.tip_back_deg, traj.toe_in_deg) < _mean_square_tip(
+        case, default_answer.tip_back_deg, default_answer.toe_in_deg
+    )
+
+
+def test_bounds_that_exclude_the_answer_are_reported(default_answer):
+    assert default_answer.tip_back_deg > 6.0
+    r = optimise(Case(), Options(bounds=Bounds(tip_back_max_deg=5.0)))
+    assert r.status == "bound_limited" and not r.success
+    assert any("tip_back_max_deg" in b for b in r.active_bounds)
+    assert "tip_back_max_deg" in r.message
+    assert r.tip_back_deg == pytest.approx(5.0, abs=1e-4)
+    assert r.verified_tip_deg > 0.05  # the tooth still tips: the bound holds it back
+
+
+def test_impossible_time_limit_is_time_limit():
+    r = optimise(Case(), Options(max_wall_s=1e-6))
+    assert r.status == "time_limit" and not r.success
+    assert math.isfinite(r.tip_back_deg) and math.isfinite(r.verified_tip_deg)
+
+
+def test_iteration_limit_is_reported():
+    r = optimise(Case(), Options(max_iterations=1))
+    assert r.status == "max_iterations" and not r.success
+
+
+def _random_case(rng: np.random.Generator) -> Case:
+    return Case.model_validate({
+        "mechanics": {"friction_coefficient": float(rng.uniform(0.05, 0.3)),
+                      "protraction_force_N": float(rng.uniform(1.0, 3.0))},
+        "brackets": {"molar_bracket_width_mm": float(rng.uniform(3.0, 5.0))},
+        "loop": {"diameter_mm": float(rng.uniform(2.0, 4.0))},
+    })
+
+
+def test_random_cases_converge_or_say_why():
+    rng = np.random.default_rng(20261213)
+    outcomes = []
+    for _ in range(20):
+        case = _random_case(rng)
+        r = optimise(case)
+        outcomes.append(r.status)
+        if r.success:
+            assert abs(r.verified_tip_deg) < 0.05, case
+            assert abs(r.verified_rotation_deg) < 0.05, case
+        else:
+            assert r.status in {"bound_limited", "max_iterations", "time_limit", "failed"}
+            assert r.message
+    assert outcomes.count("converged") >= 15, outcomes
