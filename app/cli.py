@@ -70,6 +70,85 @@ def cmd_beam(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bend_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--bends", nargs=2, type=float, metavar=("TB", "TI"),
+                        help="tip-back and toe-in bends, deg")
+    parser.add_argument("--moments", nargs=2, type=float, metavar=("M1", "M2"),
+                        help="bends as the paper's moment pairs m1 m2, N mm")
+
+
+def _bends_payload(args: argparse.Namespace) -> dict:
+    if args.moments is not None:
+        return {"m1_Nmm": args.moments[0], "m2_Nmm": args.moments[1]}
+    if args.bends is not None:
+        return {"tip_back_deg": args.bends[0], "toe_in_deg": args.bends[1]}
+    return {}
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from app.jobs import simulate_job
+    from app.schemas import SimulateRequest
+
+    request = SimulateRequest.model_validate(
+        {"case": case_from_args(args).model_dump(mode="json"), "bends": _bends_payload(args),
+         "history_every": args.history_every}
+    )
+    result = simulate_job(request.model_dump(mode="json"))
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    _print({"bends": result["bends"], "final": result["final"],
+            "steps_completed": result["steps_completed"],
+            "closed_space": result["closed_space"], "timing_ms": result["timing_ms"]},
+           False, "Forward simulation: the molar after the last step (deg, mm, N)")
+    return 0
+
+
+def cmd_optimise(args: argparse.Namespace) -> int:
+    from app.jobs import optimise_job
+    from app.schemas import OptimiseRequest
+
+    body: dict = {"case": case_from_args(args).model_dump(mode="json"),
+                  "objective": args.objective}
+    bounds = {}
+    if args.max_tip_back_deg is not None:
+        bounds["tip_back_max_deg"] = args.max_tip_back_deg
+    if args.max_toe_in_deg is not None:
+        bounds["toe_in_max_deg"] = args.max_toe_in_deg
+    if bounds:
+        body["bounds"] = bounds
+    result = optimise_job(OptimiseRequest.model_validate(body).model_dump(mode="json"))
+    _print(result, args.json, "Optimal bends, verified by a forward run (deg, N mm, mm)")
+    return 0 if result["solver"]["success"] else 1
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    from solver.simulate import validate_against_paper
+
+    rows = [row.as_dict() for row in validate_against_paper()]
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return 0
+    print(_paper_table(rows))
+    return 0
+
+
+def _paper_table(rows: list[dict]) -> str:
+    def cell(value: object, fmt: str = "{:+.2f}") -> str:
+        return "-" if value is None else fmt.format(value)
+
+    lines = ["| bends TB / TI (deg) | quantity | paper (FE) | model |", "|---|---|---|---|"]
+    for row in rows:
+        label = row["label"]
+        for key, unit in (("tip", "deg"), ("rotation", "deg"), ("mesial", "mm"),
+                          ("net_force", "N")):
+            paper, model = row.get(f"paper_{key}_{unit}"), row.get(f"model_{key}_{unit}")
+            if paper is None and model is None:
+                continue
+            lines.append(f"| {label} | {key} ({unit}) | {cell(paper)} | {cell(model)} |")
+    return "\n".join(lines)
+
+
 def cmd_serve(args: argparse.Namespace) -> int:
     import uvicorn
 
@@ -100,6 +179,34 @@ def cmd_openapi(args: argparse.Namespace) -> int:
 
 
 
+def cmd_plot(args: argparse.Namespace) -> int:
+    from pydantic import ValidationError
+
+    from app.routers.plot import render_plot
+
+    fmt = args.format or ("svg" if args.out.lower().endswith(".svg") else "png")
+    tip_back, toe_in = args.bends if args.bends else (0.0, 0.0)
+    case = case_from_args(args)
+    payload = {
+        "case": case.model_dump(mode="json"),
+        "bends": {"tip_back_deg": tip_back, "toe_in_deg": toe_in},
+        "history_every": max(1, case.steps // 300),
+        "format": fmt,
+        "compare_without_bends": args.compare_without_bends,
+    }
+    try:
+        data, _ = render_plot(payload)
+    except ValidationError:
+        raise
+    except ValueError as exc:  # a run the model cannot make
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    with open(args.out, "wb") as fh:
+        fh.write(data)
+    print(f"wrote {args.out} ({fmt}, {len(data)} bytes)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="loopbend", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -109,11 +216,39 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--net-force-N", type=float, help="fix the net force F instead of P and mu")
     p.set_defaults(func=cmd_beam)
 
+    p = sub.add_parser("simulate", help="forward simulation over the remodelling steps")
+    _case_arguments(p)
+    _bend_arguments(p)
+    p.add_argument("--history-every", type=int, default=100, help="history sampling, steps")
+    p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("optimise", help="optimal tip-back and toe-in bends (IPOPT)")
+    _case_arguments(p)
+    p.add_argument("--objective", choices=["final", "trajectory"], default="final")
+    p.add_argument("--max-tip-back-deg", type=float, help="upper bound on tip-back, deg")
+    p.add_argument("--max-toe-in-deg", type=float, help="upper bound on toe-in, deg")
+    p.set_defaults(func=cmd_optimise)
+
+    p = sub.add_parser("validate", help="the paper's three FE cases, paper against model")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.set_defaults(func=cmd_validate)
+
     p = sub.add_parser("serve", help="run the HTTP service")
     p.add_argument("--host", help="bind address (default 127.0.0.1)")
     p.add_argument("--port", type=int, help="port (default 8000)")
     p.add_argument("--workers", type=int, help="HTTP worker processes")
     p.set_defaults(func=cmd_serve)
+
+    p = sub.add_parser("plot", help="plot tip, rotation and movement against step to a file")
+    _case_arguments(p)
+    p.add_argument("--out", required=True, help="output file (.png or .svg)")
+    p.add_argument("--format", choices=["png", "svg"],
+                   help="image format (default: from the file name, else png)")
+    p.add_argument("--bends", nargs=2, type=float, metavar=("TIP_BACK_DEG", "TOE_IN_DEG"),
+                   help="tip-back and toe-in bends, deg (default 0 0)")
+    p.add_argument("--compare-without-bends", action="store_true",
+                   help="overlay the run without bends")
+    p.set_defaults(func=cmd_plot)
 
     p = sub.add_parser("openapi", help="write the OpenAPI document (default: openapi.json)")
     p.add_argument("-o", "--output", default="openapi.json", help="file, or - for stdout")

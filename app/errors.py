@@ -58,13 +58,16 @@ def validation_details(errors: list[dict[str, Any]]) -> list[dict[str, str]]:
         msg = str(err.get("msg", "invalid value"))
         if msg.startswith("Value error, "):
             msg = msg[len("Value error, "):]
-        loc = [str(p) for p in err.get("loc", ()) if p != "body"]
+        # drop "body" and union-member tags (class names such as BendAngles)
+        loc = [str(p) for p in err.get("loc", ()) if p != "body" and not str(p)[:1].isupper()]
         field = ".".join(loc) or "body"
         named = _NAMED_FIELD.match(msg)
         if named:  # a cross-field rule names its first field (relative to the case)
             base = loc[: loc.index("case") + 1] if "case" in loc else []
             field = ".".join([*base, named.group(1)])
-        details.append({"field": field, "rule": str(err.get("type")), "message": msg})
+        detail = {"field": field, "rule": str(err.get("type")), "message": msg}
+        if detail not in details:  # union members repeat the same complaint
+            details.append(detail)
     return details
 
 
@@ -72,7 +75,7 @@ def _summary(details: list[dict[str, str]]) -> str:
     return "; ".join(f"{d['field']}: {d['message']}" for d in details) or "invalid request"
 
 
-async def _on_validation(_: Request, exc: RequestValidationError) -> JSONResponse:
+async def _on_validation(request: Request, exc: RequestValidationError) -> JSONResponse:
     raw = list(exc.errors())
     bad_json = [e for e in raw if e.get("type") == "json_invalid"]
     if bad_json:
@@ -81,15 +84,38 @@ async def _on_validation(_: Request, exc: RequestValidationError) -> JSONRespons
         message = f"malformed JSON body at character {where}: {reason}"
         detail = {"field": "body", "rule": "json_invalid", "message": message}
         return error_json(400, "malformed_json", message, [detail])
+    unparsed = [e for e in raw if tuple(e.get("loc", ())) == ("body",)
+                and isinstance(e.get("input"), bytes | bytearray)]
+    if unparsed:  # a body sent without a JSON content type is never parsed
+        sent = request.headers.get("content-type") or "none"
+        message = f"the body must be JSON sent with Content-Type: application/json (got {sent})"
+        detail = {"field": "header.content-type", "rule": "json_content_type", "message": message}
+        return error_json(415, "unsupported_media_type", message, [detail])
     details = validation_details(raw)
     return error_json(422, "validation_error", _summary(details), details)
 
 
-async def _on_http(_: Request, exc: StarletteHTTPException) -> JSONResponse:
-    codes = {401: "unauthorized", 404: "not_found", 405: "method_not_allowed",
-             413: "payload_too_large", 415: "unsupported_media_type"}
-    code = codes.get(exc.status_code, "http_error")
-    return error_json(exc.status_code, code, str(exc.detail), headers=getattr(exc, "headers", None))
+_HTTP_CODES = {400: "bad_request", 401: "unauthorized", 403: "forbidden", 404: "not_found",
+               405: "method_not_allowed", 413: "payload_too_large",
+               415: "unsupported_media_type", 503: "unavailable", 504: "timeout"}
+
+
+async def _on_http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
+    code = _HTTP_CODES.get(exc.status_code, "http_error")
+    message = str(exc.detail)
+    details: list[dict] = []
+    if exc.status_code == 404 and message == "Not Found":
+        message = f"no route {request.url.path}"
+    elif exc.status_code == 405 and message == "Method Not Allowed":
+        message = f"method {request.method} is not allowed on {request.url.path}"
+    elif exc.status_code == 413:
+        details = [{"field": "body", "rule": "max_body_bytes", "message": message}]
+    elif exc.status_code == 400 and message == "There was an error parsing the body":
+        code = "malformed_json"
+        message = "malformed JSON body: it could not be decoded (send UTF-8 JSON)"
+        details = [{"field": "body", "rule": "json_invalid", "message": message}]
+    return error_json(exc.status_code, code, message, details,
+                      headers=getattr(exc, "headers", None))
 
 
 async def _on_service(_: Request, exc: ServiceError) -> JSONResponse:
@@ -112,4 +138,18 @@ def install(app: FastAPI) -> None:
 ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
     400: {"model": ErrorResponse, "description": "The body is not valid JSON."},
     422: {"model": ErrorResponse, "description": "A field broke a rule; details name it."},
+}
+
+# For routes that hand work to the solver pool (app.executor.SolverPool.run).
+SOLVER_RESPONSES: dict[int | str, dict[str, Any]] = {
+    **ERROR_RESPONSES,
+    422: {"model": ErrorResponse, "description": (
+        "A field broke a rule (validation_error), a size limit was passed (limit_exceeded: "
+        "case.steps, history_every) or the solver found the case physically impossible "
+        "(solver_rejected); details name the field and rule.")},
+    503: {"model": ErrorResponse, "description": (
+        "busy: too many solves in flight, or unavailable: workers starting or a worker "
+        "stopped; retry after the Retry-After header's seconds.")},
+    504: {"model": ErrorResponse, "description": (
+        "timeout: the computation ran past the wall-clock limit (LOOPBEND_REQUEST_TIMEOUT_S).")},
 }

@@ -1,12 +1,19 @@
-"""The FastAPI application: routers, error handlers, offline docs."""
+"""The FastAPI application: routers, error handlers, middleware, the solver pool, docs."""
 
 from __future__ import annotations
+
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from typing import Any
 
 from fastapi import FastAPI
 from fastapi_offline import FastAPIOffline
 
-from app import __version__, errors
+from app import __version__, errors, security
+from app.executor import SolverPool
+from app.middleware import BodyLimitMiddleware, RequestContextMiddleware, configure_logging
 from app.routers import ALL_ROUTERS
+from app.settings import Settings, get_settings
 
 DESCRIPTION = """
 Predicts how a running-loop archwire moves a protracted mandibular first molar, and
@@ -17,21 +24,106 @@ x mesial, y buccal, z occlusal. Tip > 0 is mesial crown tip, rotation > 0 is
 mesial-in; tip-back and toe-in bends are positive when they oppose those.
 Every error answers `{"error", "message", "details"}`; `details` name the field
 path and the rule it broke. Every request body accepts `{}` as the paper's case.
+
+When the service runs with `LOOPBEND_API_KEY` set, every `/v1` route needs
+`Authorization: Bearer <key>` (else 401); `/healthz`, `/readyz`, `/metrics` and the
+docs stay open. Bodies over 64 KiB answer 413; solver work past its wall-clock limit
+answers 504, and 503 with `Retry-After` when too many solves are in flight.
 """
 
 
-def create_app() -> FastAPI:
-    """Build the application (docs and their assets served locally, no CDN)."""
+def create_app(settings: Settings | None = None, *, extra_jobs: str | None = None) -> FastAPI:
+    """Build the application (docs and their assets served locally, no CDN).
+
+    ``settings`` default to the LOOPBEND_* environment; ``extra_jobs`` names a module whose
+    ``JOBS`` are added to the solver workers' (tests use it for deliberately slow jobs).
+    """
+    settings = settings or get_settings()
+    configure_logging(settings.log_level)
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        configure_logging(settings.log_level)
+        pool = SolverPool(
+            settings.solver_processes,
+            settings.request_timeout_s,
+            settings.max_inflight,
+            start_method=settings.solver_start_method,
+            startup_timeout_s=settings.worker_startup_timeout_s,
+            retry_after_s=settings.retry_after_s,
+            extra_jobs=extra_jobs,
+        )
+        app.state.pool = pool
+        await pool.start()
+        try:
+            yield
+        finally:
+            await pool.close()
+
     app = FastAPIOffline(
         title="loopbend",
         version=__version__,
         description=DESCRIPTION,
         static_url="/static-docs",
+        lifespan=lifespan,
     )
+    app.state.settings = settings
+    app.state.pool = None
     errors.install(app)
     for router in ALL_ROUTERS:
         app.include_router(router)
+    # add_middleware puts each new layer outside the previous ones: the request context
+    # (id, log line, metrics, last-resort 500) is outermost, then CORS, then the API key,
+    # then the body limit.
+    app.add_middleware(BodyLimitMiddleware, max_bytes=settings.max_body_bytes)
+    security.install(app, settings)
+    app.add_middleware(RequestContextMiddleware, settings=settings)
+    _document_common_errors(app)
     return app
+
+
+def _document_common_errors(app: FastAPI) -> None:
+    """Add the answers every route can give (401, 413, 500) to the OpenAPI document."""
+    build = app.openapi
+
+    def openapi() -> dict[str, Any]:
+        if app.openapi_schema:
+            return app.openapi_schema
+        schema = build()
+        components = schema.setdefault("components", {})
+        components.setdefault("securitySchemes", {})[security.BEARER_SCHEME] = {
+            "type": "http",
+            "scheme": "bearer",
+            "description": "Required on /v1 routes only when the service runs with "
+                           "LOOPBEND_API_KEY set; the token is that key.",
+        }
+        ref = {"$ref": "#/components/schemas/ErrorResponse"}
+        content = {"application/json": {"schema": ref}}
+        for path, operations in schema.get("paths", {}).items():
+            for operation in operations.values():
+                responses = operation.setdefault("responses", {})
+                if security.is_protected(path):
+                    responses.setdefault("401", {
+                        "description": "Missing or wrong API key (only when one is set).",
+                        "content": content,
+                    })
+                    operation["security"] = [{}, {security.BEARER_SCHEME: []}]
+                if "requestBody" in operation:
+                    responses.setdefault("413", {
+                        "description": "The body is larger than the limit (64 KiB).",
+                        "content": content,
+                    })
+                    responses.setdefault("415", {
+                        "description": "The body was not sent as application/json.",
+                        "content": content,
+                    })
+                responses.setdefault("500", {
+                    "description": "Unexpected failure; logged, no details returned.",
+                    "content": content,
+                })
+        return schema
+
+    app.openapi = openapi  # type: ignore[method-assign]
 
 
 app = create_app()

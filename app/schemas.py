@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic_core import PydanticCustomError
 
 from solver.case import Case
 
@@ -65,3 +68,205 @@ class Health(BaseModel):
 
     status: str = Field(description="'ok' when the process is alive.")
     version: str = Field(description="Service version.")
+
+
+class BendAngles(_Body):
+    """Bends as angles, what a clinician bends (degrees; positive opposes tip / rotation)."""
+
+    tip_back_deg: float = Field(0.0, ge=-45, le=45, description="Tip-back bend, deg.",
+                                examples=[11.5])
+    toe_in_deg: float = Field(0.0, ge=-45, le=45, description="Toe-in bend, deg.",
+                              examples=[9.9])
+
+
+class BendMoments(_Body):
+    """Bends as the paper's moment pairs m1 (tip-back) and m2 (toe-in), N mm."""
+
+    m1_Nmm: float = Field(0.0, ge=-2000, le=2000,
+                          description="Tip-back moment pair m1 = beta_tb E Iy / h, N mm.",
+                          examples=[200.0])
+    m2_Nmm: float = Field(0.0, ge=-2000, le=2000,
+                          description="Toe-in moment pair m2 = beta_ti E Iz / h, N mm.",
+                          examples=[60.0])
+
+
+class Bends(BaseModel):
+    """Bends in both forms (h = case.mechanics.bend_element_length_mm)."""
+
+    tip_back_deg: float = Field(description="Tip-back bend, deg (positive opposes mesial tip).")
+    toe_in_deg: float = Field(description="Toe-in bend, deg (positive opposes mesial-in).")
+    m1_Nmm: float = Field(description="Tip-back moment pair m1 = beta_tb E Iy / h, N mm.")
+    m2_Nmm: float = Field(description="Toe-in moment pair m2 = beta_ti E Iz / h, N mm.")
+
+
+class ToothState(BaseModel):
+    """The molar after a step; displacements are of the bracket centre (MODEL.md s.1)."""
+
+    tip_deg: float = Field(description="Tip, deg; positive = mesial crown tip.")
+    rotation_deg: float = Field(description="Rotation, deg; positive = mesial-in.")
+    mesial_mm: float = Field(description="Bracket displacement along x, mm; positive = mesial.")
+    extrusion_mm: float = Field(description="Bracket displacement along z, mm; + = occlusal.")
+    buccal_mm: float = Field(description="Bracket displacement along y, mm; + = buccal.")
+    net_force_N: float = Field(description="Mesial net force on the molar, P minus friction, N.")
+    friction_N: float = Field(description="Friction between wire and slot, N.")
+
+
+class HistoryRow(ToothState):
+    """The molar after step ``step``."""
+
+    step: int = Field(description="Remodelling step.")
+
+
+class SimulateRequest(CaseBody):
+    """Forward simulation request."""
+
+    bends: BendAngles | BendMoments = Field(
+        default_factory=BendAngles,
+        description="Bends as angles {tip_back_deg, toe_in_deg} or as moment pairs "
+        "{m1_Nmm, m2_Nmm}; default none.",
+    )
+    history_every: int = Field(
+        10, ge=1, le=1_000_000,
+        description="Record every k-th step (the last completed step is always recorded); "
+        "1 gives every step.",
+        examples=[50],
+    )
+
+
+class SimulateResponse(BaseModel):
+    """A forward run over case.steps remodelling steps."""
+
+    final: ToothState = Field(description="The molar after the last completed step.")
+    history: list[HistoryRow] = Field(description="The molar every history_every steps.")
+    bends: Bends = Field(description="The bends used, in both forms.")
+    steps_completed: int = Field(description="Steps run (fewer than asked if space closed).")
+    closed_space: bool = Field(description="True when the bracket reached the loop.")
+    closed_at_step: int | None = Field(description="Step at which the bracket met the loop.")
+    timing_ms: float = Field(description="Solver wall time, ms.")
+
+
+SIMULATE_EXAMPLES = {
+    "no_bends": {"summary": "The paper's case without bends", "value": {"history_every": 100}},
+    "paper_bodily": {
+        "summary": "The paper's bodily case, bends as angles (11.5 / 9.9 deg)",
+        "value": {"bends": {"tip_back_deg": 11.5, "toe_in_deg": 9.9}, "history_every": 100},
+    },
+    "paper_moments": {
+        "summary": "Bends as the paper's moment pairs (m1 = 200, m2 = 60 N mm)",
+        "value": {"bends": {"m1_Nmm": 200.0, "m2_Nmm": 60.0}, "history_every": 100},
+    },
+}
+
+
+class LoopRequest(CaseBody):
+    """Loop force-system request."""
+
+    bracket_position_mm: float = Field(
+        0.0, ge=-5.0, le=40.0,
+        description="Mesial travel of the molar bracket from its start, mm (x of MODEL.md s.1).",
+        examples=[0.0],
+    )
+
+
+class LoopResponse(BaseModel):
+    """The wire's force system at the bracket."""
+
+    bracket_position_mm: float = Field(description="Bracket position along x, mm.")
+    flexibility_matrix: list[list[float]] = Field(
+        description="6x6 Cw: loads (Fx,Fy,Fz,Mx,My,Mz) to (ux,uy,uz,rx,ry,rz); mm, rad, N, N mm."
+    )
+    stiffness_dofs: list[str] = Field(description="Dofs of stiffness_matrix, in order.")
+    stiffness_matrix: list[list[float]] = Field(
+        description="Inverse of the transverse and rotational block of Cw (the wire slides "
+        "freely along x)."
+    )
+    load_deflection_rate_N_per_mm: float = Field(
+        description="Occlusal force per mm of occlusal bracket activation, rotation held, N/mm."
+    )
+    moment_to_force_ratio_mm: float = Field(
+        description="My / Fz of that activation, mm (signed in the frame of MODEL.md s.1)."
+    )
+
+
+class Weights(_Body):
+    """Objective weights (dimensionless)."""
+
+    tip: float = Field(1.0, ge=0, le=1000, description="Weight of the tip residual.")
+    rotation: float = Field(1.0, ge=0, le=1000, description="Weight of the rotation residual.")
+
+    @model_validator(mode="after")
+    def _not_both_zero(self) -> Weights:
+        if self.tip == 0 and self.rotation == 0:
+            raise PydanticCustomError(
+                "some_weight_positive",
+                f"weights.tip ({self.tip}) and weights.rotation ({self.rotation}) must not both "
+                "be zero: nothing would be minimised",
+            )
+        return self
+
+
+class BendBounds(_Body):
+    """Bounds on the bends, degrees."""
+
+    tip_back_min_deg: float = Field(0.0, ge=-45, le=45, description="Least tip-back, deg.")
+    tip_back_max_deg: float = Field(30.0, ge=-45, le=45, description="Most tip-back, deg.")
+    toe_in_min_deg: float = Field(0.0, ge=-45, le=45, description="Least toe-in, deg.")
+    toe_in_max_deg: float = Field(30.0, ge=-45, le=45, description="Most toe-in, deg.")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> BendBounds:
+        for name in ("tip_back", "toe_in"):
+            lo, hi = getattr(self, f"{name}_min_deg"), getattr(self, f"{name}_max_deg")
+            if not lo <= hi:
+                raise PydanticCustomError(
+                    "min_not_above_max",
+                    f"bounds.{name}_min_deg ({lo}) must not exceed bounds.{name}_max_deg ({hi})",
+                )
+        return self
+
+
+class OptimiseRequest(CaseBody):
+    """Inverse-solve request."""
+
+    objective: Literal["final", "trajectory"] = Field(
+        "final",
+        description="'final': final tip and rotation to zero; 'trajectory': mean square tip "
+        "and rotation over all steps (upright throughout).",
+    )
+    weights: Weights = Field(default_factory=Weights, description="Objective weights.")
+    bounds: BendBounds = Field(default_factory=BendBounds, description="Bend bounds, deg.")
+    initial_guess: BendAngles | None = Field(
+        None, description="Start point; default the beam-theory suggestion (clipped)."
+    )
+
+
+class SolverReport(BaseModel):
+    """What IPOPT did."""
+
+    status: Literal["converged", "bound_limited", "max_iterations", "time_limit", "failed"]
+    success: bool = Field(description="True only for 'converged'.")
+    iterations: int = Field(description="IPOPT iterations.")
+    wall_ms: float = Field(description="IPOPT wall time, ms.")
+    message: str = Field(description="What the status means for these bends.")
+    active_bounds: list[str] = Field(description="Bounds that hold the answer back.")
+    ipopt_status: str = Field(description="IPOPT's own return status.")
+    objective_value: float = Field(description="Final objective, deg^2.")
+
+
+class OptimiseResponse(BaseModel):
+    """Optimal bends, verified by an independent forward run."""
+
+    bends: Bends = Field(description="The bends found.")
+    final: ToothState = Field(description="The molar at the last step of a forward run of them.")
+    solver: SolverReport
+    beam_theory: SuggestedBends = Field(description="The closed-form suggestion, to compare.")
+
+
+OPTIMISE_EXAMPLES = {
+    "paper_default": {"summary": "Optimal bends for the paper's case", "value": {}},
+    "trajectory": {"summary": "Upright throughout the run", "value": {"objective": "trajectory"}},
+    "narrow_bounds": {
+        "summary": "Tip-back limited to 8 deg",
+        "value": {"bounds": {"tip_back_max_deg": 8.0}},
+    },
+}

@@ -1,10 +1,11 @@
-"""Service settings, read from LOOPBEND_* environment variables."""
+"""Service settings, read from LOOPBEND_* environment variables (README: Configuration)."""
 
 from __future__ import annotations
 
 from functools import lru_cache
+from typing import Literal
 
-from pydantic import Field
+from pydantic import Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 
@@ -19,23 +20,42 @@ class Settings(BaseSettings):
     solver_processes: int = Field(
         2, ge=1, le=64, description="Solver worker processes per HTTP worker."
     )
+    solver_start_method: Literal["spawn", "forkserver"] = Field(
+        "spawn", description="How solver workers are started (never 'fork')."
+    )
+    worker_startup_timeout_s: float = Field(
+        120.0, gt=0, le=3600, description="Longest a solver worker may take to warm up, s."
+    )
     request_timeout_s: float = Field(
         10.0, gt=0, le=600, description="Wall-clock limit of one request's solver work, s."
     )
     max_steps: int = Field(20_000, ge=1, description="Largest accepted case.steps.")
-    max_history_rows: int = Field(10_000, ge=1, description="Most history rows in one response.")
+    max_history_rows: int = Field(10_000, ge=2, description="Most history rows in one response.")
     max_body_bytes: int = Field(65_536, ge=1024, description="Largest accepted request body.")
     max_inflight: int = Field(
-        8, ge=1, description="Solver requests in flight per HTTP worker before 503."
+        32, ge=1, description="Solver requests in flight per HTTP worker before 503."
     )
+    retry_after_s: int = Field(1, ge=1, le=3600, description="Retry-After sent with a 503, s.")
     ipopt_max_wall_s: float = Field(5.0, gt=0, description="IPOPT wall-time limit per solve, s.")
-    api_key: str | None = Field(
+    api_key: SecretStr | None = Field(
         None, description="When set, every /v1 route requires 'Authorization: Bearer <key>'."
     )
     cors_origins: list[str] = Field(
         default_factory=list, description="CORS allow-list (JSON list); empty = CORS off."
     )
     log_level: str = Field("info", description="Log level.")
+
+    @field_validator("api_key", mode="before")
+    @classmethod
+    def _blank_key_is_none(cls, value: object) -> object:
+        if isinstance(value, str) and not value.strip():
+            return None
+        return value
+
+    @field_validator("cors_origins")
+    @classmethod
+    def _strip_origins(cls, value: list[str]) -> list[str]:
+        return [origin.strip().rstrip("/") for origin in value if origin.strip()]
 
 
 @lru_cache(maxsize=1)

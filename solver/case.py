@@ -104,7 +104,7 @@ class Pdl(_Strict):
     """Periodontal ligament film."""
 
     youngs_modulus_MPa: float = Field(
-        0.13, gt=0.0, le=100.0, description="PDL Young's modulus, MPa.", examples=[0.13]
+        0.13, ge=0.01, le=100.0, description="PDL Young's modulus, MPa.", examples=[0.13]
     )
     poisson_ratio: float = Field(
         0.45, ge=0.0, lt=0.5, description="PDL Poisson's ratio (below 0.5).", examples=[0.45]

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
-from app.routers import beam, cases, health
+from app.routers import beam, cases, health, ops, optimise, page, plot, simulate
 
-ALL_ROUTERS = [health.router, cases.router, beam.router]
+ALL_ROUTERS = [health.router, ops.router, cases.router, beam.router, simulate.router,
+               optimise.router]
+ALL_ROUTERS.append(plot.router)  # POST /v1/simulate/plot
+ALL_ROUTERS.append(page.router)  # GET /, the planning page

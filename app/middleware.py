@@ -1,0 +1,252 @@
+"""ASGI middleware: request id, one structured log line and metrics per request, body limit.
+
+``RequestContextMiddleware`` is the outermost layer: it gives every request an id (the
+client's ``X-Request-ID`` when it is sane, else a new one), echoes it in the response,
+publishes the app's settings to ``app.limits``, turns any exception that escapes the app
+into the JSON 500 (the traceback goes to the log, never to the client), and logs one JSON
+line per request: id, method, route, path, status, duration_ms.
+
+``BodyLimitMiddleware`` answers 413 for a body over the limit: at once when
+``Content-Length`` says so, otherwise by counting the bytes as they arrive (chunked
+bodies too).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import re
+import sys
+import time
+import uuid
+from contextvars import ContextVar
+from datetime import UTC, datetime
+from typing import Any
+
+from starlette.exceptions import HTTPException
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
+
+from app import metrics
+from app.errors import error_json
+from app.limits import current_settings
+from app.settings import Settings
+
+request_id_var: ContextVar[str | None] = ContextVar("loopbend_request_id", default=None)
+access_log = logging.getLogger("loopbend.access")
+log = logging.getLogger("loopbend")
+
+_SANE_ID = re.compile(r"^[A-Za-z0-9._:-]{1,128}$")
+_HANDLER_MARK = "_loopbend_json_handler"
+
+
+# --------------------------------------------------------------------------- logging
+
+
+class JsonFormatter(logging.Formatter):
+    """One JSON object per line: ts, level, logger, message, request_id and extras."""
+
+    _FIELDS = ("request_id", "method", "route", "path", "status", "duration_ms", "client")
+
+    def format(self, record: logging.LogRecord) -> str:
+        entry: dict[str, Any] = {
+            "ts": datetime.fromtimestamp(record.created, UTC).isoformat(timespec="milliseconds"),
+            "level": record.levelname.lower(),
+            "logger": record.name,
+            "message": record.getMessage(),
+        }
+        for name in self._FIELDS:
+            value = getattr(record, name, None)
+            if value is not None:
+                entry[name] = value
+        if "request_id" not in entry and (rid := request_id_var.get()) is not None:
+            entry["request_id"] = rid
+        if record.exc_info:
+            entry["exception"] = self.formatException(record.exc_info)
+        return json.dumps(entry, default=str)
+
+
+class RequestIdFilter(logging.Filter):
+    """Stamp each record with the current request's id while it is being logged."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if getattr(record, "request_id", None) is None:
+            rid = request_id_var.get()
+            if rid is not None:
+                record.request_id = rid
+        return True
+
+
+def configure_logging(level: str = "info") -> None:
+    """Send the 'loopbend' loggers to stderr as JSON lines (idempotent).
+
+    Uvicorn's own access line is switched off: the request middleware logs each request.
+    """
+    logger = logging.getLogger("loopbend")
+    logger.setLevel(level.upper())
+    if not any(getattr(h, _HANDLER_MARK, False) for h in logger.handlers):
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(JsonFormatter())
+        handler.addFilter(RequestIdFilter())
+        setattr(handler, _HANDLER_MARK, True)
+        logger.addHandler(handler)
+    logging.getLogger("uvicorn.access").disabled = True
+
+
+# --------------------------------------------------------------------------- request context
+
+
+def route_template(scope: Scope) -> str:
+    """The matched route's path template (a bounded label), e.g. /v1/beam.
+
+    A request answered before routing (401, 413) is labelled with the documented path it
+    addressed; anything else that matched no route is ``<unmatched>``.
+    """
+    route = scope.get("route")
+    if route is not None and getattr(route, "path", None):
+        return route.path
+    path = scope.get("path", "")
+    for template, pattern in _documented_paths(scope.get("app")):
+        if pattern.fullmatch(path):
+            return template
+    return "<unmatched>"
+
+
+_PATHS_ATTR = "_loopbend_documented_paths"
+
+
+def _documented_paths(app: Any) -> list[tuple[str, re.Pattern[str]]]:
+    if app is None or not hasattr(app, "openapi"):
+        return []
+    cached = getattr(app.state, _PATHS_ATTR, None)
+    if cached is None:
+        try:
+            templates = list(app.openapi().get("paths", {}))
+        except Exception:  # noqa: BLE001 - a label lookup must never fail a request
+            templates = []
+        cached = [(t, re.compile(re.sub(r"\\{[^/]+?\\}", "[^/]+", re.escape(t))))
+                  for t in templates]
+        setattr(app.state, _PATHS_ATTR, cached)
+    return cached
+
+
+class RequestContextMiddleware:
+    """Request id, access log line, metrics and the last-resort JSON 500."""
+
+    def __init__(self, app: ASGIApp, settings: Settings) -> None:
+        self.app = app
+        self.settings = settings
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        started = time.perf_counter()
+        supplied = _header(scope, b"x-request-id")
+        rid = supplied if supplied and _SANE_ID.match(supplied) else uuid.uuid4().hex
+        rid_token = request_id_var.set(rid)
+        settings_token = current_settings.set(self.settings)
+        status = 500
+        response_started = False
+
+        async def send_with_id(message: Message) -> None:
+            nonlocal status, response_started
+            if message["type"] == "http.response.start":
+                response_started = True
+                status = message["status"]
+                headers = list(message.get("headers", []))
+                headers.append((b"x-request-id", rid.encode()))
+                message = {**message, "headers": headers}
+            await send(message)
+
+        try:
+            await self.app(scope, receive, send_with_id)
+        except Exception:
+            log.exception("unhandled error on %s %s", scope.get("method"), scope.get("path"))
+            if not response_started:
+                response = error_json(500, "internal_error",
+                                      "internal error; the request was logged")
+                await response(scope, receive, send_with_id)
+        finally:
+            duration = time.perf_counter() - started
+            method = scope.get("method", "")
+            route = route_template(scope)
+            metrics.observe_request(method, route, status, duration)
+            client = scope.get("client")
+            access_log.info(
+                "request",
+                extra={
+                    "request_id": rid,
+                    "method": method,
+                    "route": route,
+                    "path": scope.get("path", ""),
+                    "status": status,
+                    "duration_ms": round(duration * 1000.0, 3),
+                    "client": client[0] if client else None,
+                },
+            )
+            current_settings.reset(settings_token)
+            request_id_var.reset(rid_token)
+
+
+def _header(scope: Scope, name: bytes) -> str | None:
+    for key, value in scope.get("headers", ()):
+        if key == name:
+            return value.decode("latin-1")
+    return None
+
+
+# --------------------------------------------------------------------------- body limit
+
+
+class BodyTooLarge(HTTPException):
+    """Raised from ``receive`` when the body passes the limit (FastAPI re-raises it)."""
+
+    def __init__(self, limit: int) -> None:
+        super().__init__(413, f"request body is larger than the limit of {limit} bytes")
+
+
+class BodyLimitMiddleware:
+    """413 for bodies over ``max_bytes``, by Content-Length or by counting chunks."""
+
+    def __init__(self, app: ASGIApp, max_bytes: int) -> None:
+        self.app = app
+        self.max_bytes = max_bytes
+
+    def _too_large(self) -> Any:
+        message = f"request body is larger than the limit of {self.max_bytes} bytes"
+        detail = {"field": "body", "rule": "max_body_bytes", "message": message}
+        return error_json(413, "payload_too_large", message, [detail],
+                          headers={"Connection": "close"})
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        length = _header(scope, b"content-length")
+        if length is not None and length.strip().isdigit() and int(length) > self.max_bytes:
+            await self._too_large()(scope, receive, send)
+            return
+        received = 0
+        response_started = False
+
+        async def counting_receive() -> Message:
+            nonlocal received
+            message = await receive()
+            if message["type"] == "http.request":
+                received += len(message.get("body", b""))
+                if received > self.max_bytes:
+                    raise BodyTooLarge(self.max_bytes)
+            return message
+
+        async def watching_send(message: Message) -> None:
+            nonlocal response_started
+            if message["type"] == "http.response.start":
+                response_started = True
+            await send(message)
+
+        try:
+            await self.app(scope, counting_receive, watching_send)
+        except BodyTooLarge:
+            if response_started:
+                raise
+            await self._too_large()(scope, receive, send)

@@ -1,0 +1,68 @@
+"""GET /readyz (solver workers built and accepting) and GET /metrics (Prometheus)."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Request
+from fastapi.responses import JSONResponse, Response
+from pydantic import BaseModel, Field
+
+from app import metrics
+from app.errors import ErrorResponse, error_json
+
+router = APIRouter(tags=["operations"])
+
+
+class Readiness(BaseModel):
+    """Readiness answer with the solver pool's counts."""
+
+    status: str = Field(description="'ready' when solver workers are built and accepting.")
+    processes: int = Field(description="Configured solver worker processes.")
+    idle: int = Field(description="Warmed-up workers waiting for a job.")
+    busy: int = Field(description="Workers running a job.")
+    starting: int = Field(description="Workers being started or warmed up.")
+    in_flight: int = Field(description="Solver requests admitted and not yet answered.")
+    max_in_flight: int = Field(description="Bound on in-flight solver requests (then 503).")
+    restarts: int = Field(description="Workers killed and replaced since start.")
+
+
+@router.get(
+    "/readyz",
+    response_model=Readiness,
+    responses={503: {"model": ErrorResponse, "description": "Solver workers not ready."}},
+    summary="Readiness",
+    description=(
+        "200 once at least one solver worker process has built its functions and the pool "
+        "accepts work; 503 (error `not_ready`) while the workers start or after shutdown "
+        "began. Needs no API key."
+    ),
+)
+def readyz(request: Request) -> Readiness | JSONResponse:
+    pool = getattr(request.app.state, "pool", None)
+    if pool is None:
+        return error_json(503, "not_ready", "the solver pool has not started",
+                          headers={"Retry-After": "1"})
+    stats = pool.stats()
+    counts = {k: v for k, v in stats.items() if k != "ready"}
+    if not stats["ready"]:
+        message = (f"solver workers not ready: {stats['starting']} starting, "
+                   f"{stats['idle'] + stats['busy']} of {stats['processes']} up")
+        return error_json(503, "not_ready", message, headers={"Retry-After": "1"})
+    return Readiness(status="ready", **counts)
+
+
+@router.get(
+    "/metrics",
+    response_class=Response,
+    responses={200: {"content": {"text/plain": {"schema": {"type": "string"}}},
+                     "description": "Prometheus text exposition format."}},
+    summary="Prometheus metrics",
+    description=(
+        "Requests and latency per route and status (`loopbend_http_*`), solver job outcomes "
+        "and time (`loopbend_jobs_total`, `loopbend_job_duration_seconds`), IPOPT outcomes "
+        "and iterations (`loopbend_solver_*`), timeouts, 503 rejections, worker restarts "
+        "and the pool's state, plus the process collectors. Needs no API key."
+    ),
+)
+def get_metrics() -> Response:
+    body, content_type = metrics.render()
+    return Response(content=body, media_type=content_type)

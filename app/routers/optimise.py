@@ -1,0 +1,39 @@
+"""POST /v1/optimise: the bends that make the movement bodily."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, Body, Request
+
+from app import limits, metrics
+from app.errors import SOLVER_RESPONSES
+from app.schemas import OPTIMISE_EXAMPLES, OptimiseRequest, OptimiseResponse
+
+router = APIRouter(prefix="/v1", tags=["inverse solve"])
+
+
+@router.post(
+    "/optimise",
+    response_model=OptimiseResponse,
+    responses=SOLVER_RESPONSES,
+    summary="Find the tip-back and toe-in bends for bodily movement",
+    description=(
+        "IPOPT chooses the bend moment pairs m1, m2 (and so the angles) with exact "
+        "derivatives through the whole rollout. `objective` 'final' drives the final tip and "
+        "rotation to zero; 'trajectory' keeps them small over the whole run. Bounds default "
+        "to 0-30 deg each; the start is the beam-theory suggestion unless `initial_guess` "
+        "is given. The answer is verified by an independent forward run: `final` is that "
+        "run's state, not the optimiser's. A solve that does not converge answers 200 with "
+        "`solver.success` false, a status (`bound_limited` naming the bound, "
+        "`max_iterations`, `time_limit`, `failed`), a message and the best point found."
+    ),
+)
+async def post_optimise(
+    request: Request,
+    body: Annotated[OptimiseRequest, Body(openapi_examples=OPTIMISE_EXAMPLES)],
+) -> dict:
+    limits.check_steps(body.case)
+    result = await request.app.state.pool.run("optimise", body.model_dump(mode="json"))
+    metrics.observe_solver(result["solver"]["status"], result["solver"]["iterations"])
+    return result

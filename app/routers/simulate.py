@@ -1,0 +1,65 @@
+"""POST /v1/simulate and POST /v1/loop: the forward model."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, Body, Request
+
+from app import limits
+from app.errors import SOLVER_RESPONSES
+from app.schemas import (
+    PAPER_CASE_EXAMPLES,
+    SIMULATE_EXAMPLES,
+    LoopRequest,
+    LoopResponse,
+    SimulateRequest,
+    SimulateResponse,
+)
+
+router = APIRouter(prefix="/v1", tags=["forward model"])
+
+
+@router.post(
+    "/simulate",
+    response_model=SimulateResponse,
+    responses=SOLVER_RESPONSES,
+    summary="Simulate the protraction step by step",
+    description=(
+        "Rolls the reduced-order model (wire flexibility at the bracket, slot play, smooth "
+        "contact and friction, PDL stiffness) over `case.steps` remodelling steps, the "
+        "paper's step rule: at each step the tooth takes its initial displacement under the "
+        "current force system. Bends as angles or as the paper's moment pairs. `final` and "
+        "`history` report the bracket's displacement (mesial, buccal, extrusion positive "
+        "occlusal), tip (positive mesial crown) and rotation (positive mesial-in). If the "
+        "bracket reaches the loop the run stops there (`closed_space`)."
+    ),
+)
+async def post_simulate(
+    request: Request,
+    body: Annotated[SimulateRequest, Body(openapi_examples=SIMULATE_EXAMPLES)],
+) -> dict:
+    limits.check_steps(body.case)
+    limits.check_history(body.case.steps, body.history_every)
+    return await request.app.state.pool.run("simulate", body.model_dump(mode="json"))
+
+
+@router.post(
+    "/loop",
+    response_model=LoopResponse,
+    responses=SOLVER_RESPONSES,
+    summary="The loop's force system at the bracket",
+    description=(
+        "The 6x6 flexibility of the wire at the point under the bracket centre with the "
+        "bracket `bracket_position_mm` mesial of its start (the clamp stays at "
+        "`interbracket_distance_mm`, the loop at `distance_from_molar_bracket_mm`, both from "
+        "the start). Loads (Fx, Fy, Fz, Mx, My, Mz) to displacements (ux, uy, uz, rx, ry, rz) "
+        "in N, N mm, mm, rad; its inverse on the transverse and rotational block; the "
+        "load-deflection rate and the moment-to-force ratio an orthodontist reads."
+    ),
+)
+async def post_loop(
+    request: Request,
+    body: Annotated[LoopRequest, Body(openapi_examples=PAPER_CASE_EXAMPLES)],
+) -> dict:
+    return await request.app.state.pool.run("loop", body.model_dump(mode="json"))

@@ -1,0 +1,91 @@
+"""Round trip of /v1/simulate, /v1/optimise and /v1/beam on loopback, one client.
+
+    .venv/bin/python benchmarks/bench_http.py [--runs 200]
+
+Starts ``loopbend serve`` on a free 127.0.0.1 port (as ./dev serve does), waits for
+/readyz, times sequential requests (median, p90), prints the table and stops the server.
+Nothing leaves the machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import socket
+import statistics
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+CASES = [
+    ("/v1/beam", {}),
+    ("/v1/simulate", {"history_every": 1500}),
+    ("/v1/simulate", {}),
+    ("/v1/simulate", {"history_every": 1}),
+    ("/v1/optimise", {}),
+]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def post(url: str, body: dict) -> None:
+    req = urllib.request.Request(url, data=json.dumps(body).encode(),
+                                 headers={"content-type": "application/json"})
+    with urllib.request.urlopen(req, timeout=30) as r:
+        r.read()
+
+
+def wait_ready(base: str, timeout_s: float = 120.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        try:
+            with urllib.request.urlopen(base + "/readyz", timeout=2) as r:
+                if r.status == 200:
+                    return
+        except OSError:
+            pass
+        time.sleep(0.2)
+    raise RuntimeError("server did not become ready")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--runs", type=int, default=200)
+    args = ap.parse_args()
+    port = free_port()
+    base = f"http://127.0.0.1:{port}"
+    env = dict(os.environ, LOOPBEND_LOG_LEVEL="warning")
+    server = subprocess.Popen(
+        [sys.executable, "-m", "app.cli", "serve", "--host", "127.0.0.1", "--port", str(port)],
+        cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )
+    try:
+        wait_ready(base)
+        print(f"N = 1500 steps, {args.runs} sequential requests per row, loopback")
+        for path, body in CASES:
+            for _ in range(5):
+                post(base + path, body)
+            times = []
+            for _ in range(args.runs):
+                t = time.perf_counter()
+                post(base + path, body)
+                times.append(1e3 * (time.perf_counter() - t))
+            times.sort()
+            p90 = times[int(0.9 * (len(times) - 1))]
+            print(f"  POST {path:<13} {json.dumps(body):<24} median {statistics.median(times):7.2f}"
+                  f" ms  p90 {p90:7.2f} ms")
+    finally:
+        server.terminate()
+        server.wait(timeout=20)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,94 @@
+"""POST /v1/simulate, /v1/loop and /v1/optimise through the app and its worker pool."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+E_MPA = 200e3
+W_MM, B_MM = 0.018 * 25.4, 0.025 * 25.4
+EIY = E_MPA * B_MM * W_MM**3 / 12
+EIZ = E_MPA * W_MM * B_MM**3 / 12
+GJ = E_MPA / 2.6 * 0.181 * W_MM * B_MM**3
+
+
+def test_simulate_default_moves_the_molar_mesially_and_tips_it(client):
+    r = client.post("/v1/simulate", json={"history_every": 100})
+    assert r.status_code == 200
+    body = r.json()
+    final = body["final"]
+    assert final["tip_deg"] > 0 and final["rotation_deg"] > 0 and final["mesial_mm"] > 0
+    steps = [row["step"] for row in body["history"]]
+    assert steps == list(range(100, 1501, 100))
+    last = body["history"][-1]
+    assert all(last[k] == pytest.approx(v) for k, v in final.items())
+    assert body["bends"] == {"tip_back_deg": 0.0, "toe_in_deg": 0.0, "m1_Nmm": 0.0,
+                             "m2_Nmm": 0.0}
+
+
+def test_bends_as_moments_equal_bends_as_angles(client):
+    """m1 = beta E Iy / h (h = 1 mm): the two request forms are the same wire."""
+    m1, m2 = 200.0, 60.0
+    tb, ti = math.degrees(m1 / EIY), math.degrees(m2 / EIZ)
+    a = client.post("/v1/simulate", json={"bends": {"m1_Nmm": m1, "m2_Nmm": m2},
+                                          "history_every": 1500}).json()
+    b = client.post("/v1/simulate", json={"bends": {"tip_back_deg": tb, "toe_in_deg": ti},
+                                          "history_every": 1500}).json()
+    assert a["bends"]["tip_back_deg"] == pytest.approx(tb, rel=1e-3)
+    assert a["bends"]["toe_in_deg"] == pytest.approx(ti, rel=1e-3)
+    for key in ("tip_deg", "rotation_deg", "mesial_mm"):
+        assert a["final"][key] == pytest.approx(b["final"][key], rel=2e-3, abs=1e-3)
+
+
+def test_loop_flexibility_diagonal_is_beam_theory(client):
+    body = client.post("/v1/loop", json={"bracket_position_mm": 2.0}).json()
+    cw = np.array(body["flexibility_matrix"])
+    span = 16.1 - 2.0
+    assert cw[4, 4] == pytest.approx((span + math.pi * 3.0) / EIY, rel=1e-9)
+    assert cw[5, 5] == pytest.approx((span + math.pi * 1.5) / EIZ + math.pi * 1.5 / GJ,
+                                     rel=1e-9)
+    held = ["ux", "uy", "uz", "rx", "ry", "rz"]
+    idx = [held.index(d) for d in body["stiffness_dofs"]]
+    k = np.array(body["stiffness_matrix"])
+    assert np.allclose(k @ cw[np.ix_(idx, idx)], np.eye(len(idx)), atol=1e-8)
+    assert body["load_deflection_rate_N_per_mm"] > 0
+
+
+def test_loop_position_at_the_loop_is_rejected(client):
+    r = client.post("/v1/loop", json={"bracket_position_mm": 9.0})
+    assert r.status_code == 422
+    assert "bracket_position_mm" in r.json()["message"]
+
+
+def test_optimise_default_is_bodily_and_verified(client):
+    r = client.post("/v1/optimise", json={})
+    assert r.status_code == 200
+    body = r.json()
+    assert body["solver"]["status"] == "converged" and body["solver"]["success"]
+    assert abs(body["final"]["tip_deg"]) < 0.05 and abs(body["final"]["rotation_deg"]) < 0.05
+    bends = body["bends"]
+    assert bends["m1_Nmm"] == pytest.approx(math.radians(bends["tip_back_deg"]) * EIY, rel=1e-3)
+    assert bends["m2_Nmm"] == pytest.approx(math.radians(bends["toe_in_deg"]) * EIZ, rel=1e-3)
+    beam = client.post("/v1/beam", json={}).json()["suggested_bends"]
+    assert body["beam_theory"] == pytest.approx(beam)
+    again = client.post("/v1/simulate", json={
+        "bends": {"tip_back_deg": bends["tip_back_deg"], "toe_in_deg": bends["toe_in_deg"]},
+        "history_every": 1500}).json()
+    assert abs(again["final"]["tip_deg"]) < 0.05 and abs(again["final"]["rotation_deg"]) < 0.05
+
+
+def test_optimise_bound_limited_is_200_with_the_bound(client):
+    r = client.post("/v1/optimise", json={"bounds": {"toe_in_max_deg": 1.0}})
+    assert r.status_code == 200
+    solver = r.json()["solver"]
+    assert solver["status"] == "bound_limited" and not solver["success"]
+    assert any("toe_in_max_deg" in b for b in solver["active_bounds"])
+
+
+def test_optimise_rejects_inverted_bounds(client):
+    r = client.post("/v1/optimise", json={"bounds": {"tip_back_min_deg": 20,
+                                                     "tip_back_max_deg": 10}})
+    assert r.status_code == 422
+    assert "tip_back_min_deg" in r.json()["message"]
