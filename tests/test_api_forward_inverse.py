@@ -92,3 +92,34 @@ def test_optimise_rejects_inverted_bounds(client):
                                                      "tip_back_max_deg": 10}})
     assert r.status_code == 422
     assert "tip_back_min_deg" in r.json()["message"]
+
+
+@pytest.mark.parametrize("label,matrix,words", [
+    ("non-symmetric", (np.eye(6) * 500 + np.triu(np.ones((6, 6)), 1)).tolist(), "symmetric"),
+    ("indefinite", np.diag([600, 300, 150, -10, 8000, 3000]).tolist(), "positive definite"),
+    ("wrong shape", np.eye(5).tolist(), "6x6"),
+])
+def test_own_stiffness_must_be_symmetric_positive_definite(client, label, matrix, words):
+    r = client.post("/v1/simulate", json={"case": {"molar": {"substructure_stiffness": matrix}}})
+    assert r.status_code == 422, label
+    detail = r.json()["details"][0]
+    assert detail["field"] == "case.molar.substructure_stiffness"
+    assert words in detail["message"]
+
+
+def test_own_stiffness_is_used_as_given(client):
+    """A stiffer tooth (the default film law times 4) moves a quarter as far per step."""
+    from solver.case import Case
+    from solver.parameters import stiffness_about_cr
+    from solver.pdl import stiffness_about
+
+    case = Case()
+    k_bracket = stiffness_about(stiffness_about_cr(case), np.array(case.cr_position_mm()),
+                                np.zeros(3))
+    own = {"case": {"steps": 1, "molar": {"substructure_stiffness": (4 * k_bracket).tolist()}},
+           "history_every": 1}
+    film = {"case": {"steps": 1}, "history_every": 1}
+    a = client.post("/v1/simulate", json=own).json()["final"]
+    b = client.post("/v1/simulate", json=film).json()["final"]
+    assert a["mesial_mm"] == pytest.approx(b["mesial_mm"] / 4, rel=1e-6)
+    assert a["tip_deg"] == pytest.approx(b["tip_deg"] / 4, rel=1e-6)
