@@ -19,7 +19,7 @@ DESCRIPTION = """
 Predicts how a running-loop archwire moves a protracted mandibular first molar, and
 which tip-back and toe-in bends make the movement bodily.
 
-Frame (MODEL.md section 1): origin at the molar bracket slot centre before movement,
+Frame: origin at the molar bracket slot centre before movement,
 x mesial, y buccal, z occlusal. Tip > 0 is mesial crown tip, rotation > 0 is
 mesial-in; tip-back and toe-in bends are positive when they oppose those.
 Every error answers `{"error", "message", "details"}`; `details` name the field

@@ -50,7 +50,8 @@ class SuggestedBends(BaseModel):
 
 
 class BeamResponse(BaseModel):
-    """Closed-form estimate (paper equations 2 to 5, moment arms as MODEL.md section 2)."""
+    """Closed-form estimate (paper equations 2 to 5; tip driven by the apical CR offset, rotation
+    by the lingual one)."""
 
     net_force_ratio: float = Field(description="F / P, net force over protraction force.")
     net_force_N: float = Field(description="Net force F acting at the centre of resistance, N.")
@@ -100,7 +101,8 @@ class Bends(BaseModel):
 
 
 class ToothState(BaseModel):
-    """The molar after a step; displacements are of the bracket centre (MODEL.md s.1)."""
+    """The molar after a step; displacements are of the bracket centre (x mesial, y buccal, z
+    occlusal)."""
 
     tip_deg: float = Field(description="Tip, deg; positive = mesial crown tip.")
     rotation_deg: float = Field(description="Rotation, deg; positive = mesial-in.")
@@ -163,7 +165,7 @@ class LoopRequest(CaseBody):
 
     bracket_position_mm: float = Field(
         0.0, ge=-5.0, le=40.0,
-        description="Mesial travel of the molar bracket from its start, mm (x of MODEL.md s.1).",
+        description="Mesial travel of the molar bracket from its start (its x), mm.",
         examples=[0.0],
     )
 
@@ -184,7 +186,7 @@ class LoopResponse(BaseModel):
         description="Occlusal force per mm of occlusal bracket activation, rotation held, N/mm."
     )
     moment_to_force_ratio_mm: float = Field(
-        description="My / Fz of that activation, mm (signed in the frame of MODEL.md s.1)."
+        description="My / Fz of that activation, mm (signed: x mesial, y buccal, z occlusal)."
     )
 
 
