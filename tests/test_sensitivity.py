@@ -1,0 +1,59 @@
+"""Tangent-linear rollout: its Jacobian against finite differences and CasADi's own AD."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from solver import parameters as prm
+from solver import rollout as ro
+from solver import sensitivity
+from solver.case import Case
+
+N = 300
+
+
+@pytest.mark.parametrize("bends_deg", [(0.0, 0.0), (11.5, 9.9), (20.0, 2.0)])
+def test_jacobian_matches_central_differences(bends_deg):
+    params = prm.parameter_vector(Case.model_validate({"steps": N}))
+    bends = np.radians(bends_deg)
+    angles, jac = sensitivity.angles_and_jacobian_function(N, False)(params, bends)
+    angles, jac = np.asarray(angles), np.asarray(jac)
+    plain = ro.rollout_function(N, False)
+
+    def outputs(b: np.ndarray) -> np.ndarray:
+        _, out = plain(params, b)
+        return np.asarray(out)[[ro.TIP, ro.ROTATION], :]
+
+    np.testing.assert_allclose(angles, outputs(bends), rtol=1e-12, atol=1e-12)
+    # the smooth contact corners are 1e-4 rad and 1e-6 N wide: a small step resolves them
+    h = 1e-8
+    for k in range(2):
+        step = np.zeros(2)
+        step[k] = h
+        fd = (outputs(bends + step) - outputs(bends - step)) / (2 * h)  # deg per rad
+        got = jac[2 * k:2 * k + 2, :]
+        scale = np.max(np.abs(fd))
+        np.testing.assert_allclose(got, fd, rtol=0, atol=1e-5 * scale)
+
+
+def test_final_jacobian_matches_casadi_forward_mode():
+    params = prm.parameter_vector(Case.model_validate({"steps": N}))
+    bends = np.radians([12.0, 5.0])
+    _, jac = sensitivity.angles_and_jacobian_function(N, False)(params, bends)
+    final_jac = np.asarray(jac)[:, -1].reshape(2, 2, order="F")
+    _, reference = ro.final_angles_jacobian_function(N, False)(params, bends)
+    np.testing.assert_allclose(final_jac, np.degrees(np.asarray(reference)), rtol=1e-9)
+
+
+def test_compiled_equals_virtual_machine():
+    if not ro.jit_available():
+        pytest.skip("no C compiler on this machine: only the virtual machine runs")
+    params = prm.parameter_vector(Case.model_validate({"steps": N}))
+    bends = np.radians([12.0, 5.0])
+    a = [np.asarray(x) for x in sensitivity.angles_and_jacobian_function(N, True)(params, bends)]
+    b = [np.asarray(x) for x in sensitivity.angles_and_jacobian_function(N, False)(params, bends)]
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_allclose(x, y, rtol=1e-12, atol=1e-12 * math.pi)
