@@ -102,12 +102,20 @@ class Result:
     ipopt_status: str
     objective_value: float
     active_bounds: list[str]
-    verified_tip_deg: float
-    verified_rotation_deg: float
     verified: StepRecord
     """The last step of the independent forward run of the returned bends."""
     beam_tip_back_deg: float
     beam_toe_in_deg: float
+
+    @property
+    def verified_tip_deg(self) -> float:
+        """Final tip of the verification run, deg (positive = mesial crown tip)."""
+        return self.verified.tip_deg
+
+    @property
+    def verified_rotation_deg(self) -> float:
+        """Final rotation of the verification run, deg (positive = mesial-in)."""
+        return self.verified.rotation_deg
 
 
 def _symbols() -> tuple[ca.MX, ca.MX, ca.MX, ca.MX, ca.MX]:
@@ -361,8 +369,6 @@ def optimise(case: Case, options: Options | None = None) -> Result:
         ipopt_status=ipopt_status,
         objective_value=float(sol["f"]),
         active_bounds=active,
-        verified_tip_deg=check.final.tip_deg,
-        verified_rotation_deg=check.final.rotation_deg,
         verified=check.final,
         beam_tip_back_deg=est.suggested_tip_back_deg,
         beam_toe_in_deg=est.suggested_toe_in_deg,

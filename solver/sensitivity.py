@@ -21,8 +21,8 @@ _ANGLES = [ro.TIP, ro.ROTATION]
 
 
 @lru_cache(maxsize=1)
-def _augmented_step() -> tuple[ca.Function, ca.DM]:
-    """(augmented step, dq/d(bends)): the bends enter the constants linearly."""
+def _augmented_step() -> ca.Function:
+    """The step augmented with its tangent (the bends enter the constants linearly)."""
     derived, step = ro.derived_function(), ro.step_function()
     p = ca.SX.sym("params", prm.N_PARAMS)
     bends = ca.SX.sym("bends_rad", prm.N_BENDS)
@@ -46,7 +46,7 @@ def _augmented_step() -> tuple[ca.Function, ca.DM]:
         ["state", "constants"],
         ["state_next", "outputs"],
     )
-    return aug, dq_db
+    return aug
 
 
 def angles_and_jacobian_function(n_steps: int, compiled: bool | None = None) -> ca.Function:
@@ -63,7 +63,7 @@ def angles_and_jacobian_function(n_steps: int, compiled: bool | None = None) -> 
 
 @lru_cache(maxsize=16)
 def _angles_and_jacobian(n_steps: int, compiled: bool) -> ca.Function:
-    aug, _ = _augmented_step()
+    aug = _augmented_step()
     p = ca.MX.sym("params", prm.N_PARAMS)
     bends = ca.MX.sym("bends_rad", prm.N_BENDS)
     q = ro.derived_function()(p, bends)
