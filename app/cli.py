@@ -123,7 +123,7 @@ def cmd_optimise(args: argparse.Namespace) -> int:
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
-    from solver.simulate import validate_against_paper
+    from solver.paper import validate_against_paper
 
     rows = [row.as_dict() for row in validate_against_paper()]
     if args.json:

@@ -47,7 +47,7 @@ def simulate_job(payload: dict) -> dict:
         "final": _state(run.final),
         "history": [{"step": row.step, **_state(row)} for row in run.history],
         "bends": {"tip_back_deg": run.tip_back_deg, "toe_in_deg": run.toe_in_deg,
-                  "m1_Nmm": run.tip_back_moment_Nmm, "m2_Nmm": run.toe_in_moment_Nmm},
+                  "m1_Nmm": run.m1_Nmm, "m2_Nmm": run.m2_Nmm},
         "steps_completed": run.steps_completed,
         "closed_space": run.closed_space,
         "closed_at_step": run.closed_at_step,
@@ -63,9 +63,9 @@ def loop_job(payload: dict) -> dict:
     fs = loop_force_system(req.case, req.bracket_position_mm)
     return {
         "bracket_position_mm": fs.bracket_position_mm,
-        "flexibility_matrix": fs.flexibility,
-        "stiffness_dofs": fs.held_dof_names,
-        "stiffness_matrix": fs.stiffness_transverse_rotational,
+        "flexibility_matrix": fs.flexibility_matrix,
+        "stiffness_dofs": fs.stiffness_dofs,
+        "stiffness_matrix": fs.stiffness_matrix,
         "load_deflection_rate_N_per_mm": fs.load_deflection_rate_N_per_mm,
         "moment_to_force_ratio_mm": fs.moment_to_force_ratio_mm,
     }
@@ -78,14 +78,12 @@ def optimise_job(payload: dict) -> dict:
 
     req = OptimiseRequest.model_validate(payload)
     rollout.note_request(req.case.steps)
-    b = req.bounds
     guess = req.initial_guess
     options = inverse.Options(
         objective=req.objective,
         weight_tip=req.weights.tip,
         weight_rotation=req.weights.rotation,
-        bounds=inverse.Bounds(b.tip_back_min_deg, b.tip_back_max_deg, b.toe_in_min_deg,
-                              b.toe_in_max_deg),
+        bounds=req.bounds,
         initial_guess_deg=None if guess is None else (guess.tip_back_deg, guess.toe_in_deg),
         max_wall_s=get_settings().ipopt_max_wall_s,
     )

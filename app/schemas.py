@@ -7,7 +7,7 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 from pydantic_core import PydanticCustomError
 
-from solver.case import Case
+from solver.case import BendBounds, Case
 
 
 class _Body(BaseModel):
@@ -204,26 +204,6 @@ class Weights(_Body):
                 f"weights.tip ({self.tip}) and weights.rotation ({self.rotation}) must not both "
                 "be zero: nothing would be minimised",
             )
-        return self
-
-
-class BendBounds(_Body):
-    """Bounds on the bends, degrees."""
-
-    tip_back_min_deg: float = Field(0.0, ge=-45, le=45, description="Least tip-back, deg.")
-    tip_back_max_deg: float = Field(30.0, ge=-45, le=45, description="Most tip-back, deg.")
-    toe_in_min_deg: float = Field(0.0, ge=-45, le=45, description="Least toe-in, deg.")
-    toe_in_max_deg: float = Field(30.0, ge=-45, le=45, description="Most toe-in, deg.")
-
-    @model_validator(mode="after")
-    def _ordered(self) -> BendBounds:
-        for name in ("tip_back", "toe_in"):
-            lo, hi = getattr(self, f"{name}_min_deg"), getattr(self, f"{name}_max_deg")
-            if not lo <= hi:
-                raise PydanticCustomError(
-                    "min_not_above_max",
-                    f"bounds.{name}_min_deg ({lo}) must not exceed bounds.{name}_max_deg ({hi})",
-                )
         return self
 
 

@@ -26,6 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from solver import parameters as prm  # noqa: E402
 from solver import rollout as ro  # noqa: E402
 from solver.case import Case  # noqa: E402
+from solver.jit import is_compiled, jit_available  # noqa: E402
 from solver.reference import simulate_reference  # noqa: E402
 from solver.simulate import simulate  # noqa: E402
 
@@ -114,11 +115,11 @@ def main() -> None:
     f_vm(p, b)
     report["vm_ms"] = _median_ms(lambda: f_vm(p, b), max(args.runs // 3, 20))
 
-    if ro.jit_available():
+    if jit_available():
         t0 = time.perf_counter()
         f_c = ro.rollout_function(n, True)
         report["build_compiled_s"] = time.perf_counter() - t0
-        report["compiled"] = ro.is_compiled(f_c)
+        report["compiled"] = is_compiled(f_c)
         f_c(p, b)
         report["compiled_ms"] = _median_ms(lambda: f_c(p, b), args.runs)
         jac = ro.final_angles_jacobian_function(n, True)

@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from solver.bends import BendAngles
 from solver.case import Case
 
 
@@ -49,6 +50,11 @@ class BeamEstimate:
     def suggested_toe_in_deg(self) -> float:
         """Toe-in bend that cancels the predicted rotation: the rotation with play."""
         return self.rotation_with_play_deg
+
+    @property
+    def suggested_bends(self) -> BendAngles:
+        """The suggested tip-back and toe-in together, deg."""
+        return BendAngles(self.suggested_tip_back_deg, self.suggested_toe_in_deg)
 
 
 def net_force_ratio(

@@ -20,14 +20,32 @@ parameter (default 1.0 mm) and is not fitted to those pairs.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from math import pi
 from numbers import Real
 from typing import Any
 
 import numpy as np
 
-DEFAULT_BEND_ELEMENT_LENGTH_MM = 1.0
 _RAD_PER_DEG = pi / 180.0
+
+
+@dataclass(frozen=True)
+class BendAngles:
+    """Bends as angles, deg (positive opposes mesial tip / mesial-in rotation)."""
+
+    tip_back_deg: float
+    toe_in_deg: float
+
+
+@dataclass(frozen=True)
+class BendPair:
+    """Bends in both forms: angles (deg) and the paper's moment pairs m = beta E I / h (N mm)."""
+
+    tip_back_deg: float
+    toe_in_deg: float
+    m1_Nmm: float
+    m2_Nmm: float
 
 
 def _numeric(*values: Any) -> bool:
@@ -66,7 +84,7 @@ def moments_from_angles(
     toe_in_deg: float,
     eiy_Nmm2: float,
     eiz_Nmm2: float,
-    h_mm: float = DEFAULT_BEND_ELEMENT_LENGTH_MM,
+    h_mm: float,
 ) -> tuple[float, float]:
     """Paper-style moment pair (N mm): ``m1 = beta_tb EIy / h``, ``m2 = beta_ti EIz / h``.
 
@@ -83,7 +101,7 @@ def angles_from_moments(
     m2_Nmm: float,
     eiy_Nmm2: float,
     eiz_Nmm2: float,
-    h_mm: float = DEFAULT_BEND_ELEMENT_LENGTH_MM,
+    h_mm: float,
 ) -> tuple[float, float]:
     """Inverse of :func:`moments_from_angles`: (tip-back, toe-in) in degrees."""
     return (

@@ -156,6 +156,26 @@ class Root(_Strict):
         return self
 
 
+class BendBounds(_Strict):
+    """Bounds on the bends, degrees."""
+
+    tip_back_min_deg: float = Field(0.0, ge=-45, le=45, description="Least tip-back, deg.")
+    tip_back_max_deg: float = Field(30.0, ge=-45, le=45, description="Most tip-back, deg.")
+    toe_in_min_deg: float = Field(0.0, ge=-45, le=45, description="Least toe-in, deg.")
+    toe_in_max_deg: float = Field(30.0, ge=-45, le=45, description="Most toe-in, deg.")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> BendBounds:
+        for name in ("tip_back", "toe_in"):
+            lo, hi = getattr(self, f"{name}_min_deg"), getattr(self, f"{name}_max_deg")
+            if not lo <= hi:
+                raise PydanticCustomError(
+                    "min_not_above_max",
+                    f"bounds.{name}_min_deg ({lo}) must not exceed bounds.{name}_max_deg ({hi})",
+                )
+        return self
+
+
 class Molar(_Strict):
     """The molar: centre of resistance, PDL and (optionally) a caller's own stiffness."""
 
@@ -266,4 +286,7 @@ class Case(_Strict):
 
 DEFAULT_CASE = Case()
 
-__all__ = ["Brackets", "Case", "DEFAULT_CASE", "Loop", "Mechanics", "Molar", "Pdl", "Root", "Wire"]
+__all__ = [
+    "BendBounds", "Brackets", "Case", "DEFAULT_CASE", "Loop", "Mechanics", "Molar", "Pdl", "Root",
+    "Wire",
+]

@@ -27,8 +27,9 @@ import numpy as np
 from solver import beam, sensitivity
 from solver import parameters as prm
 from solver import rollout as ro
-from solver.bends import angles_from_moments, moments_from_angles
-from solver.case import Case
+from solver.bends import BendAngles, BendPair, angles_from_moments, moments_from_angles
+from solver.case import BendBounds, Case
+from solver.layout import Entry, Layout
 
 if TYPE_CHECKING:
     from solver.simulate import StepRecord
@@ -39,11 +40,15 @@ M_SCALE_NMM = 100.0
 Objective = Literal["final", "trajectory"]
 Status = Literal["converged", "bound_limited", "max_iterations", "time_limit", "failed"]
 
-# NLP parameter vector: the rollout parameters, then h (mm), w_tip, w_rot.
-_H = prm.N_PARAMS
-_W_TIP = prm.N_PARAMS + 1
-_W_ROT = prm.N_PARAMS + 2
-_N_NLP_PARAMS = prm.N_PARAMS + 3
+NLP_PARAMS = Layout("NLP parameters", [
+    Entry("params", prm.PARAMS.size, "(PARAMS)", "the rollout parameters, layout PARAMS"),
+    Entry("bend_element_length_mm", 1, "mm", "h of m = beta E I / h"),
+    Entry("weight_tip", 1, "-", "objective weight of the tip"),
+    Entry("weight_rotation", 1, "-", "objective weight of the rotation"),
+])
+"""Layout of the NLP parameter vector (the case and the objective's weights)."""
+
+__doc__ = NLP_PARAMS.document(__doc__)
 
 _CONVERGED = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
 
@@ -57,29 +62,13 @@ class _Solver:
 
 
 @dataclass(frozen=True)
-class Bounds:
-    """Bend bounds in degrees (tip-back, toe-in)."""
-
-    tip_back_min_deg: float = 0.0
-    tip_back_max_deg: float = 30.0
-    toe_in_min_deg: float = 0.0
-    toe_in_max_deg: float = 30.0
-
-    def __post_init__(self) -> None:
-        for name in ("tip_back", "toe_in"):
-            lo, hi = getattr(self, f"{name}_min_deg"), getattr(self, f"{name}_max_deg")
-            if not lo <= hi:
-                raise ValueError(f"{name}_min_deg ({lo}) must not exceed {name}_max_deg ({hi})")
-
-
-@dataclass(frozen=True)
 class Options:
     """What to minimise and how hard to try."""
 
     objective: Objective = "final"
     weight_tip: float = 1.0
     weight_rotation: float = 1.0
-    bounds: Bounds = field(default_factory=Bounds)
+    bounds: BendBounds = field(default_factory=BendBounds)
     initial_guess_deg: tuple[float, float] | None = None
     """(tip_back_deg, toe_in_deg); None = the beam-theory suggestion, clipped to the bounds."""
     max_wall_s: float = 5.0
@@ -108,6 +97,26 @@ class Result:
     beam_toe_in_deg: float
 
     @property
+    def bends(self) -> BendPair:
+        """The bends found, in both forms."""
+        return BendPair(self.tip_back_deg, self.toe_in_deg, self.m1_Nmm, self.m2_Nmm)
+
+    @property
+    def final(self) -> StepRecord:
+        """The molar at the last step of the verification run."""
+        return self.verified
+
+    @property
+    def solver(self) -> Result:
+        """The solver outcome (status, iterations, ...): fields of this result."""
+        return self
+
+    @property
+    def beam_theory(self) -> BendAngles:
+        """The closed-form suggestion, to compare."""
+        return BendAngles(self.beam_tip_back_deg, self.beam_toe_in_deg)
+
+    @property
     def verified_tip_deg(self) -> float:
         """Final tip of the verification run, deg (positive = mesial crown tip)."""
         return self.verified.tip_deg
@@ -121,15 +130,17 @@ class Result:
 def _symbols() -> tuple[ca.MX, ca.MX, ca.MX, ca.MX, ca.MX]:
     """(z, P, params, bends, d bends / d z) for the NLP."""
     z = ca.MX.sym("z", 2)
-    p_nlp = ca.MX.sym("p", _N_NLP_PARAMS)
-    params = p_nlp[: prm.N_PARAMS]
-    h = p_nlp[_H]
-    dbends_dz = ca.vertcat(M_SCALE_NMM * h / params[prm.EIY], M_SCALE_NMM * h / params[prm.EIZ])
+    p_nlp = ca.MX.sym("p", NLP_PARAMS.size)
+    n = NLP_PARAMS.unpack(p_nlp)
+    params, h = n.params, n.bend_element_length_mm
+    v = prm.PARAMS.unpack(params)
+    dbends_dz = ca.vertcat(M_SCALE_NMM * h / v.eiy_Nmm2, M_SCALE_NMM * h / v.eiz_Nmm2)
     return z, p_nlp, params, dbends_dz * z, dbends_dz
 
 
 def _weights(p_nlp: ca.MX) -> ca.MX:
-    return ca.vertcat(ca.sqrt(p_nlp[_W_TIP]), ca.sqrt(p_nlp[_W_ROT]))
+    n = NLP_PARAMS.unpack(p_nlp)
+    return ca.vertcat(ca.sqrt(n.weight_tip), ca.sqrt(n.weight_rotation))
 
 
 def _residual_expression(objective: Objective, n_steps: int,
@@ -139,9 +150,11 @@ def _residual_expression(objective: Objective, n_steps: int,
     final, outputs = ro.rollout_function(n_steps, compiled)(params, bends)
     sw = _weights(p_nlp)
     if objective == "final":
-        angles = ca.vertcat(final[ro.THETA][1], -final[ro.THETA][2]) * (180.0 / math.pi)
+        theta = final[ro.STATE["theta_rad"]]
+        angles = ca.vertcat(theta[1], -theta[2]) * (180.0 / math.pi)
         return z, p_nlp, sw * angles
-    tip, rot = outputs[ro.TIP, :].T, outputs[ro.ROTATION, :].T
+    tip = outputs[ro.OUTPUTS["tip_deg"], :].T
+    rot = outputs[ro.OUTPUTS["rotation_deg"], :].T
     return z, p_nlp, ca.vertcat(sw[0] * tip, sw[1] * rot) / math.sqrt(n_steps)
 
 
@@ -204,7 +217,7 @@ class _GradF(ca.Callback):
         return ("f", "grad_f_x")[i]
 
     def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.dense(2, 1) if i == 0 else ca.Sparsity.dense(_N_NLP_PARAMS, 1)
+        return ca.Sparsity.dense(2, 1) if i == 0 else ca.Sparsity.dense(NLP_PARAMS.size, 1)
 
     def get_sparsity_out(self, i: int) -> ca.Sparsity:
         return ca.Sparsity.dense(1, 1) if i == 0 else ca.Sparsity.dense(2, 1)
@@ -235,7 +248,7 @@ class _HessL(ca.Callback):
         return "triu_hess_gamma_x_x"
 
     def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        sizes = (2, _N_NLP_PARAMS, 1, 0)
+        sizes = (2, NLP_PARAMS.size, 1, 0)
         return ca.Sparsity.dense(sizes[i], 1)
 
     def get_sparsity_out(self, i: int) -> ca.Sparsity:
@@ -281,7 +294,7 @@ def warm_up(n_steps: int = 1500, max_wall_s: float = 5.0) -> None:
                 ro.should_compile(n_steps))
 
 
-def _moment_bounds(case: Case, bounds: Bounds) -> tuple[np.ndarray, np.ndarray]:
+def _moment_bounds(case: Case, bounds: BendBounds) -> tuple[np.ndarray, np.ndarray]:
     s, h = case.section(), case.mechanics.bend_element_length_mm
     lo = moments_from_angles(bounds.tip_back_min_deg, bounds.toe_in_min_deg, s.eiy_Nmm2,
                              s.eiz_Nmm2, h)
@@ -311,7 +324,7 @@ _MESSAGES = {
 
 
 def _active_bounds(z: np.ndarray, lam_x: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-                   bounds: Bounds) -> list[str]:
+                   bounds: BendBounds) -> list[str]:
     """Bounds the answer sits on with a non-zero multiplier (the bound holds it back)."""
     names = (("tip_back_min_deg", "tip_back_max_deg"), ("toe_in_min_deg", "toe_in_max_deg"))
     active = []
@@ -338,9 +351,9 @@ def optimise(case: Case, options: Options | None = None) -> Result:
                                               est.suggested_toe_in_deg)
     z0 = np.array(moments_from_angles(*guess_deg, s.eiy_Nmm2, s.eiz_Nmm2, h)) / M_SCALE_NMM
     z0 = np.clip(z0, lo, hi)
-    p_nlp = np.concatenate(
-        [prm.parameter_vector(case), [h, options.weight_tip, options.weight_rotation]]
-    )
+    p_nlp = NLP_PARAMS.pack(params=prm.parameter_vector(case), bend_element_length_mm=h,
+                            weight_tip=options.weight_tip,
+                            weight_rotation=options.weight_rotation)
     solver = _solver(options.objective, case.steps, options.max_wall_s,
                      options.max_iterations, ro.should_compile(case.steps)).nlpsol
     start = time.perf_counter()

@@ -1,30 +1,10 @@
-"""Case -> flat numeric parameter vector of the rollout (named indices, units, signs).
+"""Case -> flat numeric parameter vector of the rollout (named entries, units, signs).
 
 The forward rollout (``solver.rollout``) is built once per step count with every case
-quantity as a symbolic parameter; this module fixes the layout of that vector. Frame and
-signs as MODEL.md 1 (x mesial, y buccal, z occlusal; origin at the molar bracket slot
-centre before movement). The bends are a separate two-vector ``(tip_back_rad, toe_in_rad)``
-so that they can be differentiated on their own.
-
-Layout (index: name, unit):
-
-====  =====================  =========================================================
-0-2   R_CR0                  centre of resistance before movement (x, y, z), mm
-3     CLAMP_X                premolar clamp position C0 (interbracket distance), mm
-4     LOOP_X                 loop distance from the molar bracket a, mm
-5     LOOP_D                 loop diameter D, mm (0: plain wire)
-6     EIY                    in-plane bending rigidity E Iy, N mm^2
-7     EIZ                    out-of-plane bending rigidity E Iz, N mm^2
-8     GJ                     torsional rigidity G J, N mm^2
-9     EA                     axial rigidity E A, N
-10    WIDTH                  molar bracket width W, mm
-11    MU                     wire-slot friction coefficient, -
-12    FORCE                  protraction force P, N
-13    PLAY_Y                 slot play about y (tip), rad
-14    PLAY_Z                 slot play about z (rotation), rad
-15-50 KINV                   inverse PDL stiffness about the CR, 6x6 row-major,
-                             (Fx,Fy,Fz,Mx,My,Mz) -> (ux,uy,uz,rx,ry,rz), mm/N, rad/(N mm)
-====  =====================  =========================================================
+quantity as a symbolic parameter; ``PARAMS`` below fixes the layout of that vector (the
+table is generated from it). Frame and signs as MODEL.md 1 (x mesial, y buccal, z occlusal;
+origin at the molar bracket slot centre before movement). The bends are a separate vector
+``BENDS`` = (tip_back_rad, toe_in_rad) so that they can be differentiated on their own.
 """
 
 from __future__ import annotations
@@ -34,60 +14,43 @@ import math
 import numpy as np
 
 from solver.case import Case
+from solver.layout import Entry, Layout
 from solver.pdl import check_user_stiffness, default_stiffness, stiffness_about
-from solver.root import RootGeometry
 from solver.wire import WireGeometry
 
-R_CR0 = slice(0, 3)
-CLAMP_X = 3
-LOOP_X = 4
-LOOP_D = 5
-EIY = 6
-EIZ = 7
-GJ = 8
-EA = 9
-WIDTH = 10
-MU = 11
-FORCE = 12
-PLAY_Y = 13
-PLAY_Z = 14
-KINV = slice(15, 51)
-N_PARAMS = 51
+PARAMS = Layout("Rollout parameters", [
+    Entry("r_cr0_mm", 3, "mm", "centre of resistance before movement (x, y, z)",
+          ("r_cr0_x_mm", "r_cr0_y_mm", "r_cr0_z_mm")),
+    Entry("clamp_x_mm", 1, "mm", "premolar clamp position C0 (interbracket distance)"),
+    Entry("loop_x_mm", 1, "mm", "loop distance from the molar bracket a"),
+    Entry("loop_diameter_mm", 1, "mm", "loop diameter D (0: plain wire)"),
+    Entry("eiy_Nmm2", 1, "N mm^2", "in-plane bending rigidity E Iy"),
+    Entry("eiz_Nmm2", 1, "N mm^2", "out-of-plane bending rigidity E Iz"),
+    Entry("gj_Nmm2", 1, "N mm^2", "torsional rigidity G J"),
+    Entry("ea_N", 1, "N", "axial rigidity E A"),
+    Entry("bracket_width_mm", 1, "mm", "molar bracket width W"),
+    Entry("friction_coefficient", 1, "-", "wire-slot friction coefficient mu"),
+    Entry("protraction_force_N", 1, "N", "protraction force P"),
+    Entry("play_tip_rad", 1, "rad", "slot play about y (tip)"),
+    Entry("play_rotation_rad", 1, "rad", "slot play about z (rotation)"),
+    Entry("kinv", 36, "mm/N, rad/(N mm)", "inverse PDL stiffness about the CR, 6x6 row-major, "
+          "(Fx,Fy,Fz,Mx,My,Mz) -> (ux,uy,uz,rx,ry,rz)",
+          tuple(f"kinv_{i}{j}" for i in range(6) for j in range(6))),
+])
+"""Layout of the rollout parameter vector (one line per entry)."""
 
-SCALAR_NAMES = (
-    "clamp_x_mm",
-    "loop_x_mm",
-    "loop_diameter_mm",
-    "eiy_Nmm2",
-    "eiz_Nmm2",
-    "gj_Nmm2",
-    "ea_N",
-    "bracket_width_mm",
-    "friction_coefficient",
-    "protraction_force_N",
-    "play_tip_rad",
-    "play_rotation_rad",
-)
-NAMES = (
-    ("r_cr0_x_mm", "r_cr0_y_mm", "r_cr0_z_mm")
-    + SCALAR_NAMES
-    + tuple(f"kinv_{i}{j}" for i in range(6) for j in range(6))
-)
+BENDS = Layout("Bends", [
+    Entry("tip_back_rad", 1, "rad", "tip-back bend (positive opposes mesial crown tip)"),
+    Entry("toe_in_rad", 1, "rad", "toe-in bend (positive opposes mesial-in rotation)"),
+])
+"""Layout of the bend vector."""
+
+__doc__ = BENDS.document(PARAMS.document(__doc__))
+
+N_PARAMS = PARAMS.size
+NAMES = PARAMS.names
 """One name per entry of the parameter vector, in order."""
-
-N_BENDS = 2
-TIP_BACK = 0
-TOE_IN = 1
-
-
-def _root(case: Case) -> RootGeometry:
-    """The case's root geometry, or the default root while the case has none."""
-    root = getattr(case.molar, "root", None)
-    if root is None:
-        return RootGeometry()
-    if isinstance(root, RootGeometry):
-        return root
-    return RootGeometry(**root.model_dump())
+N_BENDS = BENDS.size
 
 
 def stiffness_about_cr(case: Case) -> np.ndarray:
@@ -100,15 +63,7 @@ def stiffness_about_cr(case: Case) -> np.ndarray:
     user = case.molar.substructure_stiffness
     if user is not None:
         return stiffness_about(check_user_stiffness(user), np.zeros(3), r_cr)
-    pdl = case.molar.pdl
-    return default_stiffness(
-        pdl.youngs_modulus_MPa,
-        pdl.poisson_ratio,
-        pdl.thickness_mm,
-        case.molar.cr_apical_mm,
-        case.molar.cr_lingual_mm,
-        _root(case),
-    )
+    return default_stiffness(case.molar)
 
 
 MAX_CONDITION = 1e12
@@ -130,44 +85,47 @@ def inverse_stiffness(case: Case) -> np.ndarray:
 
 
 def parameter_vector(case: Case) -> np.ndarray:
-    """The case as the flat vector of the layout above, shape (N_PARAMS,).
+    """The case as the flat vector of ``PARAMS``, shape (PARAMS.size,).
 
     Raises ValueError when the tooth stiffness cannot be inverted.
     """
     section = case.section()
-    p = np.empty(N_PARAMS)
-    p[R_CR0] = case.cr_position_mm()
-    p[CLAMP_X] = case.brackets.interbracket_distance_mm
-    p[LOOP_X] = case.loop.distance_from_molar_bracket_mm
-    p[LOOP_D] = case.loop.diameter_mm
-    p[EIY] = section.eiy_Nmm2
-    p[EIZ] = section.eiz_Nmm2
-    p[GJ] = section.gj_Nmm2
-    p[EA] = section.ea_N
-    p[WIDTH] = case.brackets.molar_bracket_width_mm
-    p[MU] = case.mechanics.friction_coefficient
-    p[FORCE] = case.mechanics.protraction_force_N
-    p[PLAY_Y] = case.play_tip_rad()
-    p[PLAY_Z] = case.play_rotation_rad()
-    p[KINV] = inverse_stiffness(case).ravel()
-    return p
+    return PARAMS.pack(
+        r_cr0_mm=case.cr_position_mm(),
+        clamp_x_mm=case.brackets.interbracket_distance_mm,
+        loop_x_mm=case.loop.distance_from_molar_bracket_mm,
+        loop_diameter_mm=case.loop.diameter_mm,
+        eiy_Nmm2=section.eiy_Nmm2,
+        eiz_Nmm2=section.eiz_Nmm2,
+        gj_Nmm2=section.gj_Nmm2,
+        ea_N=section.ea_N,
+        bracket_width_mm=case.brackets.molar_bracket_width_mm,
+        friction_coefficient=case.mechanics.friction_coefficient,
+        protraction_force_N=case.mechanics.protraction_force_N,
+        play_tip_rad=case.play_tip_rad(),
+        play_rotation_rad=case.play_rotation_rad(),
+        kinv=inverse_stiffness(case),
+    )
 
 
 def bend_vector(tip_back_deg: float = 0.0, toe_in_deg: float = 0.0) -> np.ndarray:
     """Bends ``(tip_back_rad, toe_in_rad)`` from degrees (positive opposes tip / rotation)."""
-    return np.array([math.radians(tip_back_deg), math.radians(toe_in_deg)])
+    return BENDS.pack(tip_back_rad=math.radians(tip_back_deg), toe_in_rad=math.radians(toe_in_deg))
 
 
 def wire_geometry(p: object) -> WireGeometry:
     """The wire geometry held in a parameter vector (NumPy array or CasADi vector)."""
-    return WireGeometry(p[CLAMP_X], p[LOOP_X], p[LOOP_D], p[EIY], p[EIZ], p[GJ], p[EA])
+    v = PARAMS.unpack(p)
+    return WireGeometry(v.clamp_x_mm, v.loop_x_mm, v.loop_diameter_mm, v.eiy_Nmm2, v.eiz_Nmm2,
+                        v.gj_Nmm2, v.ea_N)
 
 
 def closure_limit_mm(p: object) -> object:
     """Largest bracket position ``a - D/2 - W/2`` (mm) before the bracket meets the loop."""
-    return p[LOOP_X] - 0.5 * p[LOOP_D] - 0.5 * p[WIDTH]
+    v = PARAMS.unpack(p)
+    return v.loop_x_mm - 0.5 * v.loop_diameter_mm - 0.5 * v.bracket_width_mm
 
 
 def as_dict(p: np.ndarray) -> dict[str, float]:
     """Named view of a parameter vector (for logs and error messages)."""
-    return {name: float(v) for name, v in zip(NAMES, np.asarray(p, dtype=float), strict=True)}
+    return PARAMS.as_dict(p)

@@ -23,14 +23,9 @@ from functools import lru_cache
 
 import numpy as np
 
+from solver.case import Molar
 from solver.root import DEFAULT_RESOLUTION, RootGeometry, SurfaceQuadrature, root_quadrature
 
-DEFAULT_ROOT = RootGeometry()
-PDL_YOUNGS_MODULUS_MPA = 0.13
-PDL_POISSON_RATIO = 0.45
-PDL_THICKNESS_MM = 0.2
-CR_APICAL_MM = 7.3
-CR_LINGUAL_MM = 5.3
 SYMMETRY_RTOL = 1e-6
 
 
@@ -55,6 +50,11 @@ def film_stiffness_N_per_mm3(
     kn = e * (1.0 - nu) / ((1.0 + nu) * (1.0 - 2.0 * nu) * t)
     ks = e / (2.0 * (1.0 + nu) * t)
     return kn, ks
+
+
+def _film(molar: Molar) -> tuple[float, float]:
+    pdl = molar.pdl
+    return film_stiffness_N_per_mm3(pdl.youngs_modulus_MPa, pdl.poisson_ratio, pdl.thickness_mm)
 
 
 # ----------------------------------------------------------------------------- rigid motion
@@ -176,24 +176,20 @@ def root_local_cr_mm(
     return centre_of_resistance(root_stiffness(root, kn, ks, resolution), np.zeros(3))
 
 
-def default_stiffness(
-    pdl_youngs_modulus_MPa: float = PDL_YOUNGS_MODULUS_MPA,
-    pdl_poisson_ratio: float = PDL_POISSON_RATIO,
-    pdl_thickness_mm: float = PDL_THICKNESS_MM,
-    cr_apical_mm: float = CR_APICAL_MM,
-    cr_lingual_mm: float = CR_LINGUAL_MM,
-    root: RootGeometry = DEFAULT_ROOT,
-) -> np.ndarray:
-    """6x6 PDL stiffness of the default root ABOUT the case's CR ``r_CR`` (N/mm, N, N mm/rad).
+def default_stiffness(molar: Molar | None = None) -> np.ndarray:
+    """6x6 PDL stiffness of ``molar.root`` with ``molar.pdl`` ABOUT the case's CR ``r_CR``
+    (N/mm, N, N mm/rad); ``molar`` defaults to the paper's, ``Molar()``. The molar's
+    ``substructure_stiffness`` is not looked at here.
 
     The root is translated rigidly so that its centre of resistance lands on
     ``r_CR = (0, -cr_lingual_mm, -cr_apical_mm)``; the stiffness about ``r_CR`` then equals the
     root-local stiffness about the root-local CR, so the CR offsets only fix where the
     matrix applies (use ``stiffness_about(K, r_CR, q)`` to move it elsewhere).
     """
-    cr_position_mm(cr_apical_mm, cr_lingual_mm)
-    kn, ks = film_stiffness_N_per_mm3(pdl_youngs_modulus_MPa, pdl_poisson_ratio, pdl_thickness_mm)
-    k_local = root_stiffness(root, kn, ks)
+    molar = Molar() if molar is None else molar
+    cr_position_mm(molar.cr_apical_mm, molar.cr_lingual_mm)
+    kn, ks = _film(molar)
+    k_local = root_stiffness(RootGeometry.from_model(molar.root), kn, ks)
     return stiffness_about(k_local, np.zeros(3), centre_of_resistance(k_local, np.zeros(3)))
 
 
@@ -267,30 +263,19 @@ class PdlSummary:
         return dict(self.__dict__)
 
 
-def default_root_summary(
-    pdl_youngs_modulus_MPa: float = PDL_YOUNGS_MODULUS_MPA,
-    pdl_poisson_ratio: float = PDL_POISSON_RATIO,
-    pdl_thickness_mm: float = PDL_THICKNESS_MM,
-    cr_apical_mm: float = CR_APICAL_MM,
-    cr_lingual_mm: float = CR_LINGUAL_MM,
-    root: RootGeometry = DEFAULT_ROOT,
-) -> PdlSummary:
-    """Surface area, film law, K[0, 0], CR and where the placed root's cervical line sits.
+def default_root_summary(molar: Molar | None = None) -> PdlSummary:
+    """Surface area, film law, K[0, 0], CR and where the placed root's cervical line sits
+    for ``molar`` (default ``Molar()``).
 
     ``cervical_line_centre_mm`` is the case-frame position of the root-local origin after the
     translation that puts the root's CR on ``r_CR``; ``stiffness_diagonal`` is about ``r_CR``.
     """
-    kn, ks = film_stiffness_N_per_mm3(pdl_youngs_modulus_MPa, pdl_poisson_ratio, pdl_thickness_mm)
-    r_cr = cr_position_mm(cr_apical_mm, cr_lingual_mm)
+    molar = Molar() if molar is None else molar
+    root = RootGeometry.from_model(molar.root)
+    kn, ks = _film(molar)
+    r_cr = cr_position_mm(molar.cr_apical_mm, molar.cr_lingual_mm)
     local_cr = root_local_cr_mm(root, kn, ks)
-    k = default_stiffness(
-        pdl_youngs_modulus_MPa,
-        pdl_poisson_ratio,
-        pdl_thickness_mm,
-        cr_apical_mm,
-        cr_lingual_mm,
-        root,
-    )
+    k = default_stiffness(molar)
     return PdlSummary(
         root_surface_area_mm2=root_quadrature(root).area_mm2,
         film_normal_stiffness_N_per_mm3=kn,

@@ -1,6 +1,7 @@
 """Plain NumPy reference of the rollout: the same model, a second implementation.
 
-Written independently of ``solver.rollout`` and ``solver.bracket``: the wire compliance
+Written independently of ``solver.rollout`` (whose vector layouts it shares) and
+``solver.bracket``: the wire compliance
 comes from ``solver.wire.flexibility_quadrature`` (Gauss-Legendre on the centerline,
 not the closed form), vectors are handled with ``np.cross`` and full 6x6 matrices, and
 the contact law is solved per plane from the compliance system written out directly.
@@ -12,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from solver import parameters as prm
+from solver.rollout import OUTPUTS, STATE
 from solver.wire import flexibility_quadrature
 
 EPS_PLAY_RAD = 1e-4
@@ -45,14 +47,16 @@ def _plane(cw: np.ndarray, i_d: int, i_r: int, d: float, psi: float, play: float
 
 def simulate_reference(params: np.ndarray, bends_rad: np.ndarray,
                        n_steps: int) -> tuple[np.ndarray, np.ndarray]:
-    """(final_state (7,), outputs (n_steps, 8)) in the layout of ``solver.rollout``."""
+    """(final_state, outputs (n_steps, OUTPUTS.size)) in the layouts of ``solver.rollout``."""
     p = np.asarray(params, dtype=float)
     geom = prm.wire_geometry(p)
-    r_cr0 = p[prm.R_CR0]
-    kinv = p[prm.KINV].reshape(6, 6)
-    a, diameter, width = p[prm.LOOP_X], p[prm.LOOP_D], p[prm.WIDTH]
-    mu, force, c0 = p[prm.MU], p[prm.FORCE], p[prm.CLAMP_X]
-    beta = np.array([0.0, -bends_rad[0], bends_rad[1]])
+    v, b = prm.PARAMS.unpack(p), prm.BENDS.unpack(np.asarray(bends_rad, dtype=float))
+    r_cr0 = v.r_cr0_mm
+    kinv = v.kinv.reshape(6, 6)
+    a, diameter, width = v.loop_x_mm, v.loop_diameter_mm, v.bracket_width_mm
+    mu, force, c0 = v.friction_coefficient, v.protraction_force_N, v.clamp_x_mm
+    play_y, play_z = v.play_tip_rad, v.play_rotation_rad
+    beta = np.array([0.0, -b.tip_back_rad, b.toe_in_rad])
     apex = np.array([a, 0.0, -diameter])
     premolar = np.array([c0, 0.0, 0.0])
     limit = a - 0.5 * diameter - 0.5 * width
@@ -61,7 +65,7 @@ def simulate_reference(params: np.ndarray, bends_rad: np.ndarray,
     theta = np.zeros(3)
     f_prev = 0.0
     arm0 = -r_cr0
-    out = np.zeros((n_steps, 8))
+    out = np.zeros((n_steps, OUTPUTS.size))
     closed = False
     for k in range(n_steps):
         arm = arm0 + np.cross(theta, arm0)
@@ -70,8 +74,8 @@ def simulate_reference(params: np.ndarray, bends_rad: np.ndarray,
             wire_point = np.array([rb[0], 0.0, 0.0])
             w0 = wire_point + np.cross(beta, wire_point - apex)
             cw = flexibility_quadrature(rb[0], geom)
-            f_z, m_y = _plane(cw, 2, 4, rb[2] - w0[2], theta[1] - beta[1], p[prm.PLAY_Y], f_prev)
-            f_y, m_z = _plane(cw, 1, 5, rb[1] - w0[1], theta[2] - beta[2], p[prm.PLAY_Z], f_prev)
+            f_z, m_y = _plane(cw, 2, 4, rb[2] - w0[2], theta[1] - beta[1], play_y, f_prev)
+            f_y, m_z = _plane(cw, 1, 5, rb[1] - w0[1], theta[2] - beta[2], play_z, f_prev)
             edges = np.array([f_z / 2 + m_y / width, f_z / 2 - m_y / width,
                               f_y / 2 + m_z / width, f_y / 2 - m_z / width])
             friction = mu * np.sum(np.sqrt(edges**2 + EPS_ABS_N**2))
@@ -85,6 +89,7 @@ def simulate_reference(params: np.ndarray, bends_rad: np.ndarray,
                 closed = True
             else:
                 u, theta, f_prev, rb = u_new, theta_new, friction, rb_new
-        out[k] = [_DEG * theta[1], -_DEG * theta[2], rb[0], rb[1], rb[2], f_t[0], friction,
-                  float(closed)]
-    return np.concatenate([u, theta, [f_prev]]), out
+        out[k] = OUTPUTS.pack(tip_deg=_DEG * theta[1], rotation_deg=-_DEG * theta[2],
+                              mesial_mm=rb[0], buccal_mm=rb[1], extrusion_mm=rb[2],
+                              net_force_N=f_t[0], friction_N=friction, closed=float(closed))
+    return STATE.pack(u_cr_mm=u, theta_rad=theta, friction_prev_N=f_prev), out

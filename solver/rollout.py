@@ -1,11 +1,10 @@
 """Forward rollout over the paper's remodelling steps as CasADi functions (MODEL.md 3.3-3.6).
 
 Built once per process and step count, evaluated many times. Inputs of every function:
-``params`` (the vector of ``solver.parameters``) and ``bends_rad`` = (tip_back, toe_in).
+``params`` (``solver.parameters.PARAMS``) and ``bends_rad`` (``solver.parameters.BENDS``).
 
-State (``STATE_NAMES``): ``u_cr`` (3, mm) displacement of the CR point, ``theta`` (3, rad)
-accumulated small rotation vector, ``friction_prev_N`` (friction of the previous step).
-The rollout starts from zero. One step:
+State (``STATE``, tabled below): CR displacement, accumulated small rotation vector and the
+friction of the previous step; the rollout starts from zero. One step:
 
 1. arm ``e = e0 + theta x e0`` with ``e0 = r_b0 - r_cr0``; bracket ``r_b = r_cr0 + u_cr + e``.
 2. wire compliance ``Cw(xb)``, ``xb = r_b[0]`` (closed form of ``solver.wire``; exactly a
@@ -21,25 +20,17 @@ Space closure: a step whose result would put the bracket against the loop
 (``xb + W/2 >= a - D/2``) is not taken; the state stays frozen (finite, no NaN) and the
 ``closed`` output is 1 from that step on.
 
-Per-step outputs (``OUTPUT_NAMES``, after the update): tip (deg, + mesial crown), rotation
-(deg, + mesial-in = minus the rotation about z), bracket displacement mesial / buccal /
-extrusion (mm, + occlusal), net mesial force ``F_t[0]`` (N), friction (N), closed (0/1).
+Per-step outputs: ``OUTPUTS`` (tabled below), after the update.
 
 Build: one SX step (about 400 instructions) on a constants vector computed once per
-evaluation (``derived_function``); ``mapaccum`` over chunks of ``CHUNK_STEPS`` steps, nested
-in a ``mapaccum`` over the chunks; cached per process and step count. With a C compiler on
-the path the rollout is compiled (CasADi ``jit``, ``-O2``, in a private temporary
-directory), else it runs on CasADi's virtual machine (``LOOPBEND_JIT=0`` forces the VM).
+evaluation (``derived_function``, layout ``constants_layout()``); ``mapaccum`` over chunks
+of ``CHUNK_STEPS`` steps, nested in a ``mapaccum`` over the chunks; cached per process and
+step count. Compiled or not as ``solver.jit`` decides.
 """
 
 from __future__ import annotations
 
-import atexit
-import logging
 import math
-import os
-import shutil
-import tempfile
 from functools import lru_cache
 
 import casadi as ca
@@ -48,44 +39,54 @@ import numpy as np
 from solver import parameters as prm
 from solver.bends import bend_rotation_rad, unloaded_offset_mm
 from solver.bracket import friction_force, plane_loads
+from solver.jit import build_function, jit_available
+from solver.layout import Entry, Layout
 from solver.wire import flexibility_entries
 
-STATE_NAMES = ("u_cr_x", "u_cr_y", "u_cr_z", "theta_x", "theta_y", "theta_z", "friction_prev_N")
-N_STATE = 7
-U_CR = slice(0, 3)
-THETA = slice(3, 6)
-FRICTION_PREV = 6
+STATE = Layout("Rollout state", [
+    Entry("u_cr_mm", 3, "mm", "displacement of the CR point", ("u_cr_x", "u_cr_y", "u_cr_z")),
+    Entry("theta_rad", 3, "rad", "accumulated small rotation vector",
+          ("theta_x", "theta_y", "theta_z")),
+    Entry("friction_prev_N", 1, "N", "friction of the previous step"),
+])
+"""Layout of the rollout state (starts from zero)."""
 
-OUTPUT_NAMES = (
-    "tip_deg",
-    "rotation_deg",
-    "mesial_mm",
-    "buccal_mm",
-    "extrusion_mm",
-    "net_force_N",
-    "friction_N",
-    "closed",
-)
-N_OUTPUT = 8
-TIP, ROTATION, MESIAL, BUCCAL, EXTRUSION, NET_FORCE, FRICTION, CLOSED = range(N_OUTPUT)
+OUTPUTS = Layout("Rollout per-step outputs", [
+    Entry("tip_deg", 1, "deg", "tip, + mesial crown"),
+    Entry("rotation_deg", 1, "deg", "rotation, + mesial-in (minus the rotation about z)"),
+    Entry("mesial_mm", 1, "mm", "bracket position x, + mesial"),
+    Entry("buccal_mm", 1, "mm", "bracket position y, + buccal"),
+    Entry("extrusion_mm", 1, "mm", "bracket position z, + occlusal"),
+    Entry("net_force_N", 1, "N", "net mesial force on the tooth"),
+    Entry("friction_N", 1, "N", "wire-slot friction"),
+    Entry("closed", 1, "0/1", "1 from the step that would close the space on"),
+])
+"""Layout of one column of the rollout outputs (after the step's update)."""
 
-# Compliance entries the contact law needs: (row, column) of Cw, ordered
+STATE_NAMES = STATE.names
+N_STATE = STATE.size
+OUTPUT_NAMES = OUTPUTS.names
+N_OUTPUT = OUTPUTS.size
+
+__doc__ = OUTPUTS.document(STATE.document(__doc__))
+
+# Compliance entries the contact law needs: name -> (row, column) of Cw, ordered
 # xz plane (uz/Fz, uz/My, ry/My, uz/Fx, ry/Fx), then xy plane (uy/Fy, uy/Mz, rz/Mz, uy/Fx, rz/Fx).
-COMPLIANCE_ENTRIES = (
-    (2, 2), (2, 4), (4, 4), (2, 0), (4, 0),
-    (1, 1), (1, 5), (5, 5), (1, 0), (5, 0),
-)
-CUBIC_OFFSET = 14
-"""Index of the first cubic coefficient in the constants vector (after r_cr0 and 11 scalars)."""
+COMPLIANCE = {
+    "uz_Fz": (2, 2), "uz_My": (2, 4), "ry_My": (4, 4), "uz_Fx": (2, 0), "ry_Fx": (4, 0),
+    "uy_Fy": (1, 1), "uy_Mz": (1, 5), "rz_Mz": (5, 5), "uy_Fx": (1, 0), "rz_Fx": (5, 0),
+}
+COMPLIANCE_ENTRIES = tuple(COMPLIANCE.values())
+
+
+def cubic_entry_name(name: str) -> str:
+    """Constants-layout entry holding the cubic of compliance entry ``name``."""
+    return f"cw_{name}_cubic"
+
+
 _CUBIC_NODES = np.array([0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0])
 _VANDERMONDE_INV = np.linalg.inv(np.vander(_CUBIC_NODES, 4, increasing=True))
 _DEG = 180.0 / math.pi
-
-_LOG = logging.getLogger(__name__)
-
-JIT_ENV = "LOOPBEND_JIT"
-"""Environment switch: ``0`` forces CasADi's virtual machine even when a compiler exists."""
-
 
 def _cross(a: ca.SX, b: ca.SX) -> ca.SX:
     return ca.vertcat(
@@ -101,10 +102,10 @@ def _cubic_coefficients(p: ca.SX) -> tuple[list[ca.SX | None], ...]:
     ``None`` marks an entry that is structurally zero (symmetry), dropped from the step.
     """
     geom = prm.wire_geometry(p)
-    a = p[prm.LOOP_X]
+    a = prm.PARAMS.unpack(p).loop_x_mm
     samples = [flexibility_entries(a * float(t), geom) for t in _CUBIC_NODES]
     out = []
-    for i, j in COMPLIANCE_ENTRIES:
+    for i, j in COMPLIANCE.values():
         values = ca.vertcat(*[ca.SX(s[i][j]) for s in samples])
         if all(values[k].is_zero() for k in range(4)):
             out.append(None)
@@ -120,51 +121,74 @@ def _horner(coeffs: list[ca.SX] | None, x: ca.SX) -> ca.SX | float:
     return coeffs[0] + x * (coeffs[1] + x * (coeffs[2] + x * coeffs[3]))
 
 
-@lru_cache(maxsize=1)
-def _layout() -> tuple[ca.Function, ca.Function, ca.Function]:
-    """(derived, step, step Jacobian): per-evaluation constants, the lean step on them, and
-    the Jacobian of the (unfrozen) step map with respect to the state."""
-    p = ca.SX.sym("params", prm.N_PARAMS)
-    bends = ca.SX.sym("bends_rad", prm.N_BENDS)
-    cubics = _cubic_coefficients(p)
-    kept = [k for k, c in enumerate(cubics) if c is not None]
+def _constants_layout(kept: list[str]) -> Layout:
+    """Layout of the per-evaluation constants; ``kept``: compliance entries not zero."""
+    return Layout("Rollout constants", [
+        Entry("r_cr0_mm", 3, "mm", "centre of resistance before movement"),
+        Entry("loop_x_mm", 1, "mm", "loop distance from the molar bracket a"),
+        Entry("tip_back_rad", 1, "rad", "tip-back bend"),
+        Entry("toe_in_rad", 1, "rad", "toe-in bend"),
+        Entry("play_tip_rad", 1, "rad", "slot play about y"),
+        Entry("play_rotation_rad", 1, "rad", "slot play about z"),
+        Entry("bracket_width_mm", 1, "mm", "molar bracket width W"),
+        Entry("friction_coefficient", 1, "-", "wire-slot friction coefficient mu"),
+        Entry("protraction_force_N", 1, "N", "protraction force P"),
+        Entry("clamp_x_mm", 1, "mm", "premolar clamp position C0"),
+        Entry("closure_limit_mm", 1, "mm", "largest bracket x before it meets the loop"),
+        Entry("loop_diameter_mm", 1, "mm", "loop diameter D"),
+        *[Entry(cubic_entry_name(k), 4, "mm/N, 1/N, rad/(N mm) per mm^n",
+                f"coefficients k0..k3 of Cw {k} as a cubic in xb") for k in kept],
+        Entry("kinv", 36, "mm/N, rad/(N mm)", "inverse PDL stiffness about the CR, row-major"),
+    ])
 
-    r_cr0 = p[prm.R_CR0]
-    tip_back, toe_in = bends[prm.TIP_BACK], bends[prm.TOE_IN]
-    scalars = [
-        p[prm.LOOP_X],
-        tip_back,
-        toe_in,
-        p[prm.PLAY_Y],
-        p[prm.PLAY_Z],
-        p[prm.WIDTH],
-        p[prm.MU],
-        p[prm.FORCE],
-        p[prm.CLAMP_X],
-        prm.closure_limit_mm(p),
-        p[prm.LOOP_D],
-    ]
-    assert 3 + len(scalars) == CUBIC_OFFSET
-    derived_expr = ca.vertcat(
-        r_cr0, *scalars, *[ca.vertcat(*cubics[k]) for k in kept], p[prm.KINV]
+
+@lru_cache(maxsize=1)
+def _layout() -> tuple[ca.Function, ca.Function, ca.Function, Layout]:
+    """(derived, step, step Jacobian, constants layout): per-evaluation constants, the lean
+    step on them, the Jacobian of the (unfrozen) step map with respect to the state."""
+    p = ca.SX.sym("params", prm.PARAMS.size)
+    bends = ca.SX.sym("bends_rad", prm.BENDS.size)
+    cubics = dict(zip(COMPLIANCE, _cubic_coefficients(p), strict=True))
+    kept = [k for k, c in cubics.items() if c is not None]
+    constants = _constants_layout(kept)
+    v, b = prm.PARAMS.unpack(p), prm.BENDS.unpack(bends)
+    derived_expr = constants.join(
+        r_cr0_mm=v.r_cr0_mm,
+        loop_x_mm=v.loop_x_mm,
+        tip_back_rad=b.tip_back_rad,
+        toe_in_rad=b.toe_in_rad,
+        play_tip_rad=v.play_tip_rad,
+        play_rotation_rad=v.play_rotation_rad,
+        bracket_width_mm=v.bracket_width_mm,
+        friction_coefficient=v.friction_coefficient,
+        protraction_force_N=v.protraction_force_N,
+        clamp_x_mm=v.clamp_x_mm,
+        closure_limit_mm=prm.closure_limit_mm(p),
+        loop_diameter_mm=v.loop_diameter_mm,
+        kinv=v.kinv,
+        **{cubic_entry_name(k): ca.vertcat(*cubics[k]) for k in kept},
     )
     derived = ca.Function("rollout_constants", [p, bends], [derived_expr], ["params", "bends_rad"],
                           ["constants"])
 
     # The step works on the derived constants only.
-    q = ca.SX.sym("constants", derived_expr.shape[0])
-    x = ca.SX.sym("state", N_STATE)
-    r0 = q[0:3]
-    a, tb, ti, play_y, play_z, width, mu, force, c0, limit, diameter = (
-        q[3 + k] for k in range(11)
-    )
-    base = CUBIC_OFFSET
-    coeffs: list[list[ca.SX] | None] = [None] * len(COMPLIANCE_ENTRIES)
-    for n, k in enumerate(kept):
-        coeffs[k] = [q[base + 4 * n + m] for m in range(4)]
-    kinv = ca.reshape(q[base + 4 * len(kept):], 6, 6).T  # row-major in the vector
+    q = ca.SX.sym("constants", constants.size)
+    x = ca.SX.sym("state", STATE.size)
+    c = constants.unpack(q)
+    r0 = c.r_cr0_mm
+    a, tb, ti, play_y, play_z = (c.loop_x_mm, c.tip_back_rad, c.toe_in_rad, c.play_tip_rad,
+                                 c.play_rotation_rad)
+    width, mu, force, c0 = (c.bracket_width_mm, c.friction_coefficient, c.protraction_force_N,
+                            c.clamp_x_mm)
+    limit, diameter = c.closure_limit_mm, c.loop_diameter_mm
+    coeffs: list[list[ca.SX] | None] = []
+    for k in COMPLIANCE:
+        piece = getattr(c, cubic_entry_name(k), None)
+        coeffs.append(None if piece is None else [piece[m] for m in range(4)])
+    kinv = ca.reshape(c.kinv, 6, 6).T  # row-major in the vector
 
-    u, theta, f_prev = x[U_CR], x[THETA], x[FRICTION_PREV]
+    s = STATE.unpack(x)
+    u, theta, f_prev = s.u_cr_mm, s.theta_rad, s.friction_prev_N
     e0 = -r0
     e = e0 + _cross(theta, e0)
     rb = r0 + u + e
@@ -191,17 +215,25 @@ def _layout() -> tuple[ca.Function, ca.Function, ca.Function]:
     u_kept = u + taken * dq[0:3]
     theta_kept = theta + taken * dq[3:6]
     friction_kept = f_prev + taken * (friction - f_prev)
-    x_next = ca.vertcat(u_kept, theta_kept, friction_kept)
+    x_next = STATE.join(u_cr_mm=u_kept, theta_rad=theta_kept, friction_prev_N=friction_kept)
     rb_kept = r0 + u_kept + e0 + _cross(theta_kept, e0)
-    y = ca.vertcat(
-        _DEG * theta_kept[1], -_DEG * theta_kept[2], rb_kept, f_t[0], friction, closed
+    y = OUTPUTS.join(
+        tip_deg=_DEG * theta_kept[1], rotation_deg=-_DEG * theta_kept[2],
+        mesial_mm=rb_kept[0], buccal_mm=rb_kept[1], extrusion_mm=rb_kept[2],
+        net_force_N=f_t[0], friction_N=friction, closed=closed,
     )
     step = ca.Function("rollout_step", [x, q], [x_next, y], ["state", "constants"],
                        ["state_next", "outputs"])
-    candidate = ca.vertcat(u + dq[0:3], theta + dq[3:6], friction)
+    candidate = STATE.join(u_cr_mm=u + dq[0:3], theta_rad=theta + dq[3:6],
+                           friction_prev_N=friction)
     step_jac = ca.Function("rollout_step_jacobian", [x, q], [ca.jacobian(candidate, x)],
                            ["state", "constants"], ["jacobian"])
-    return derived, step, step_jac
+    return derived, step, step_jac, constants
+
+
+def constants_layout() -> Layout:
+    """Layout of the constants vector (depends on which compliance entries are non-zero)."""
+    return _layout()[3]
 
 
 def derived_function() -> ca.Function:
@@ -222,100 +254,11 @@ def overshoot_factor(params: np.ndarray, bends_rad: np.ndarray, state: np.ndarra
     no mode overshoots by more than its own size. A value above 1 means that the steps
     diverge (a PDL far too soft for the wire): the run has no physical meaning.
     """
-    derived, _, step_jac = _layout()
+    derived, _, step_jac, _ = _layout()
     jac = step_jac(state, derived(params, bends_rad)).full()
     eig = np.linalg.eigvals(jac)
     negative = eig[eig.real < 0.0]
     return float(np.abs(negative).max()) if negative.size else 0.0
-
-
-def jit_available() -> bool:
-    """True when a C compiler is on the path and the ``LOOPBEND_JIT`` switch is not ``0``."""
-    if os.environ.get(JIT_ENV, "1") == "0":
-        return False
-    return shutil.which("gcc") is not None or shutil.which("cc") is not None
-
-
-_JIT_DIRS: dict[int, str] = {}
-_JIT_PREFIX = "loopbend-jit-"
-
-
-def _sweep_stale_jit_directories() -> None:
-    """Remove build directories left by processes of this package that no longer exist."""
-    root = tempfile.gettempdir()
-    for name in os.listdir(root):
-        if not name.startswith(_JIT_PREFIX):
-            continue
-        pid_text = name[len(_JIT_PREFIX):].split("-", 1)[0]
-        if not pid_text.isdigit():
-            continue
-        try:
-            os.kill(int(pid_text), 0)
-        except ProcessLookupError:
-            shutil.rmtree(os.path.join(root, name), ignore_errors=True)
-        except OSError:
-            pass  # exists (another user's process) or not ours to judge
-
-
-def _jit_directory() -> str:
-    """A private temporary directory of this process for compiled code (removed at exit).
-
-    Named after the process id, so that directories of killed processes (no exit handler)
-    are swept by the next process that compiles.
-    """
-    pid = os.getpid()
-    if pid not in _JIT_DIRS:
-        _sweep_stale_jit_directories()
-        path = tempfile.mkdtemp(prefix=f"{_JIT_PREFIX}{pid}-")
-        _JIT_DIRS[pid] = path
-
-        def _remove(owner: int = pid, target: str = path) -> None:
-            if os.getpid() == owner:  # forked children inherit the handler: not theirs
-                shutil.rmtree(target, ignore_errors=True)
-
-        atexit.register(_remove)
-    return _JIT_DIRS[pid]
-
-
-def _jit_options() -> dict:
-    """Function options for compiled evaluation with the system C compiler (``-O2``)."""
-    compiler = "gcc" if shutil.which("gcc") else "cc"
-    directory = _jit_directory()
-    return {
-        "jit": True,
-        "compiler": "shell",
-        "jit_cleanup": False,  # the whole directory goes at exit
-        "jit_name": "loopbend",
-        "jit_options": {
-            "compiler": compiler,
-            "flags": ["-O2"],
-            "verbose": False,
-            "cleanup": False,
-            "directory": directory + os.sep,
-        },
-    }
-
-
-_COMPILED: set[str] = set()
-
-
-def build_function(name: str, inputs: list, outputs: list, names: tuple,
-                   compiled: bool) -> ca.Function:
-    """A CasADi function, compiled with the system C compiler when asked (VM on failure)."""
-    if compiled:
-        try:
-            f = ca.Function(name, inputs, outputs, *names, _jit_options())
-        except RuntimeError as exc:
-            _LOG.warning("compiling %s failed, using the virtual machine: %s", name, exc)
-        else:
-            _COMPILED.add(name)
-            return f
-    return ca.Function(name, inputs, outputs, *names)
-
-
-def is_compiled(function: ca.Function) -> bool:
-    """True when ``function`` was built here as compiled code."""
-    return function.name() in _COMPILED
 
 
 CHUNK_STEPS = 100
@@ -326,8 +269,8 @@ work memory grows by ~15 doubles per step instead of ~180."""
 @lru_cache(maxsize=4)
 def _chunk_function(chunk: int) -> ca.Function:
     """``(state, constants) -> (state after chunk steps, the chunk's outputs as one column)``."""
-    _, step, _ = _layout()
-    x = ca.MX.sym("state", N_STATE)
+    _, step, _, _ = _layout()
+    x = ca.MX.sym("state", STATE.size)
     q = ca.MX.sym("constants", step.size1_in(1))
     states, outputs = step.mapaccum("rollout_chunk_steps", chunk)(x, q)
     return ca.Function("rollout_chunk", [x, q], [states[:, -1], ca.vec(outputs)],
@@ -338,18 +281,18 @@ def _symbolic_rollout(n_steps: int) -> tuple[ca.MX, ca.MX, ca.MX, ca.MX]:
     """Symbols (params, bends) and expressions (final state, outputs 8 x n_steps)."""
     if n_steps < 1:
         raise ValueError(f"n_steps must be >= 1, got {n_steps}")
-    derived, step, _ = _layout()
-    p = ca.MX.sym("params", prm.N_PARAMS)
-    bends = ca.MX.sym("bends_rad", prm.N_BENDS)
+    derived, step, _, _ = _layout()
+    p = ca.MX.sym("params", prm.PARAMS.size)
+    bends = ca.MX.sym("bends_rad", prm.BENDS.size)
     q = derived(p, bends)
     chunk = min(n_steps, CHUNK_STEPS)
     n_chunks, rest = divmod(n_steps, chunk)
-    x = ca.MX(ca.DM.zeros(N_STATE))
+    x = ca.MX(ca.DM.zeros(STATE.size))
     pieces = []
     if n_chunks:  # constants broadcast over the chunks (and, inside, over the steps)
         ends, outs = _chunk_function(chunk).mapaccum("rollout_chunks", n_chunks)(x, q)
         x = ends[:, -1]
-        pieces.append(ca.reshape(outs, N_OUTPUT, chunk * n_chunks))
+        pieces.append(ca.reshape(outs, OUTPUTS.size, chunk * n_chunks))
     if rest:
         states, outs = step.mapaccum("rollout_tail", rest)(x, q)
         x = states[:, -1]
@@ -409,7 +352,8 @@ def final_angles_function(n_steps: int) -> ca.Function:
     (no compilation), so that ``jacobian()`` and ``nlpsol`` work on it directly.
     """
     p, bends, final, _ = _symbolic_rollout(int(n_steps))
-    angles = ca.vertcat(final[THETA][1], -final[THETA][2])
+    theta = final[STATE["theta_rad"]]
+    angles = ca.vertcat(theta[1], -theta[2])
     return ca.Function(f"final_angles_{n_steps}", [p, bends], [angles], ["params", "bends_rad"],
                        ["angles"])
 
@@ -426,8 +370,8 @@ def final_angles_jacobian_function(n_steps: int, compiled: bool | None = None) -
 @lru_cache(maxsize=16)
 def _angles_jacobian(n_steps: int, compiled: bool) -> ca.Function:
     f = final_angles_function(n_steps)
-    p = ca.MX.sym("params", prm.N_PARAMS)
-    bends = ca.MX.sym("bends_rad", prm.N_BENDS)
+    p = ca.MX.sym("params", prm.PARAMS.size)
+    bends = ca.MX.sym("bends_rad", prm.BENDS.size)
     angles = f(p, bends)
     jac = ca.jacobian(angles, bends)
     name = f"final_angles_jac_{n_steps}" + ("_c" if compiled else "")

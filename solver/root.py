@@ -33,6 +33,8 @@ from functools import lru_cache
 import numpy as np
 from numpy.polynomial.legendre import leggauss
 
+from solver.case import Root
+
 DEFAULT_RESOLUTION = 32
 
 
@@ -40,16 +42,22 @@ DEFAULT_RESOLUTION = 32
 class RootGeometry:
     """Two-rooted mandibular first molar root; all lengths in mm (see the module docstring)."""
 
-    mesiodistal_width_mm: float = 9.0
+    mesiodistal_width_mm: float
     """Mesiodistal width of the root at the cervical line (trunk width along x)."""
-    buccolingual_width_mm: float = 8.5
+    buccolingual_width_mm: float
     """Buccolingual width of the trunk and of each root base (along y)."""
-    trunk_length_mm: float = 3.0
+    trunk_length_mm: float
     """Cervical line to furcation (height of the root trunk)."""
-    root_length_mm: float = 13.5
+    root_length_mm: float
     """Cervical line to apex (total root length, trunk included)."""
-    root_separation_mm: float = 5.0
+    root_separation_mm: float
     """Distance between the mesial and the distal root axes (along x)."""
+
+    @classmethod
+    def from_model(cls, root: Root | None = None) -> RootGeometry:
+        """The geometry of a case's ``molar.root`` (default: the paper's, ``Root()``)."""
+        root = Root() if root is None else root
+        return cls(**root.model_dump())
 
     def __post_init__(self) -> None:
         for f in fields(self):

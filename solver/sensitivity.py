@@ -16,24 +16,25 @@ import casadi as ca
 
 from solver import parameters as prm
 from solver import rollout as ro
+from solver.jit import build_function
 
-_ANGLES = [ro.TIP, ro.ROTATION]
+_ANGLES = [ro.OUTPUTS["tip_deg"], ro.OUTPUTS["rotation_deg"]]
 
 
 @lru_cache(maxsize=1)
 def _augmented_step() -> ca.Function:
     """The step augmented with its tangent (the bends enter the constants linearly)."""
     derived, step = ro.derived_function(), ro.step_function()
-    p = ca.SX.sym("params", prm.N_PARAMS)
-    bends = ca.SX.sym("bends_rad", prm.N_BENDS)
+    p = ca.SX.sym("params", prm.PARAMS.size)
+    bends = ca.SX.sym("bends_rad", prm.BENDS.size)
     dq_db = ca.jacobian(derived(p, bends), bends)
     if not dq_db.is_constant():
         raise RuntimeError("rollout constants are expected to be linear in the bends")
     dq_db = ca.DM(ca.evalf(dq_db))
 
     n_q = derived.size1_out(0)
-    x = ca.SX.sym("x", ro.N_STATE)
-    s = ca.SX.sym("s", ro.N_STATE, prm.N_BENDS)
+    x = ca.SX.sym("x", ro.STATE.size)
+    s = ca.SX.sym("s", ro.STATE.size, prm.BENDS.size)
     q = ca.SX.sym("q", n_q)
     x_next, y = step(x, q)
     y_angles = y[_ANGLES]
@@ -64,12 +65,12 @@ def angles_and_jacobian_function(n_steps: int, compiled: bool | None = None) -> 
 @lru_cache(maxsize=16)
 def _angles_and_jacobian(n_steps: int, compiled: bool) -> ca.Function:
     aug = _augmented_step()
-    p = ca.MX.sym("params", prm.N_PARAMS)
-    bends = ca.MX.sym("bends_rad", prm.N_BENDS)
+    p = ca.MX.sym("params", prm.PARAMS.size)
+    bends = ca.MX.sym("bends_rad", prm.BENDS.size)
     q = ro.derived_function()(p, bends)
     steps = aug.mapaccum("sensitivity_steps", n_steps)
-    x0 = ca.DM.zeros(ro.N_STATE * (1 + prm.N_BENDS))
+    x0 = ca.DM.zeros(ro.STATE.size * (1 + prm.BENDS.size))
     _, outputs = steps(x0, ca.repmat(q, 1, n_steps))
     name = f"angles_jacobian_{n_steps}" + ("_c" if compiled else "")
-    return ro.build_function(name, [p, bends], [outputs[0:2, :], outputs[2:6, :]],
+    return build_function(name, [p, bends], [outputs[0:2, :], outputs[2:6, :]],
                              (["params", "bends_rad"], ["angles", "jacobian"]), compiled)

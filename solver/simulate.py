@@ -16,8 +16,9 @@ import numpy as np
 
 from solver import parameters as prm
 from solver import rollout as ro
-from solver.bends import angles_from_moments, moments_from_angles
+from solver.bends import BendPair, angles_from_moments, moments_from_angles
 from solver.case import DEFAULT_CASE, Case
+from solver.jit import is_compiled
 from solver.wire import (
     DOF_NAMES,
     HELD_DOFS,
@@ -53,8 +54,10 @@ class SimulationResult:
 
     tip_back_deg: float
     toe_in_deg: float
-    tip_back_moment_Nmm: float
-    toe_in_moment_Nmm: float
+    m1_Nmm: float
+    """Tip-back moment pair m1 = beta_tb E Iy / h, N mm."""
+    m2_Nmm: float
+    """Toe-in moment pair m2 = beta_ti E Iz / h, N mm."""
     steps_requested: int
     steps_completed: int
     final: StepRecord
@@ -66,6 +69,11 @@ class SimulationResult:
     """True when the rollout ran as compiled C code, False on CasADi's virtual machine."""
     rollout_ms: float
     timing_ms: float
+
+    @property
+    def bends(self) -> BendPair:
+        """The bends used, in both forms."""
+        return BendPair(self.tip_back_deg, self.toe_in_deg, self.m1_Nmm, self.m2_Nmm)
 
     def history_dicts(self) -> list[dict[str, float]]:
         """The history as plain dicts."""
@@ -85,36 +93,14 @@ class LoopForceSystem:
 
     bracket_position_mm: float
     dof_names: list[str]
-    flexibility: list[list[float]]
+    flexibility_matrix: list[list[float]]
     """6x6 ``Cw``: (Fx,Fy,Fz,Mx,My,Mz) -> (ux,uy,uz,rx,ry,rz); mm/N, 1/N, rad/(N mm)."""
-    held_dof_names: list[str]
-    stiffness_transverse_rotational: list[list[float]]
+    stiffness_dofs: list[str]
+    """Names of the held degrees of freedom, the rows and columns of ``stiffness_matrix``."""
+    stiffness_matrix: list[list[float]]
     """Inverse of the held (uy,uz,rx,ry,rz) block, the wire free to slide."""
     load_deflection_rate_N_per_mm: float
     moment_to_force_ratio_mm: float
-
-    def as_dict(self) -> dict[str, object]:
-        """Plain dict (JSON-able)."""
-        return asdict(self)
-
-
-@dataclass(frozen=True)
-class PaperComparison:
-    """One FE case of the paper (MODEL.md 3.7) beside this model, final values at N steps."""
-
-    label: str
-    tip_back_deg: float
-    toe_in_deg: float
-    paper_tip_deg: float | None
-    paper_rotation_deg: float | None
-    paper_mesial_mm: float | None
-    paper_net_force_N: float | None
-    paper_note: str
-    model_tip_deg: float
-    model_rotation_deg: float
-    model_mesial_mm: float
-    model_net_force_N: float
-    model_closed_space: bool
 
     def as_dict(self) -> dict[str, object]:
         """Plain dict (JSON-able)."""
@@ -147,8 +133,10 @@ def resolve_bends(
 
 
 # Output columns in the field order of StepRecord (after ``step``).
-_RECORD_COLUMNS = [ro.TIP, ro.ROTATION, ro.MESIAL, ro.EXTRUSION, ro.BUCCAL, ro.NET_FORCE,
-                   ro.FRICTION]
+_RECORD_COLUMNS = [ro.OUTPUTS[f.name] for f in fields(StepRecord) if f.name != "step"]
+_KINEMATICS = [ro.OUTPUTS[n] for n in ("tip_deg", "rotation_deg", "mesial_mm", "buccal_mm",
+                                       "extrusion_mm")]
+_ANGLES = [ro.OUTPUTS["tip_deg"], ro.OUTPUTS["rotation_deg"]]
 
 
 def _records(steps: list[int], outputs: np.ndarray) -> list[StepRecord]:
@@ -159,12 +147,12 @@ def _records(steps: list[int], outputs: np.ndarray) -> list[StepRecord]:
 
 def _sample(outputs: np.ndarray, every: int) -> tuple[list[StepRecord], StepRecord, int | None]:
     """History every ``every`` steps plus the last valid one, the final record, closure step."""
-    flags = np.flatnonzero(outputs[:, ro.CLOSED] > 0.5)
+    flags = np.flatnonzero(outputs[:, ro.OUTPUTS["closed"]] > 0.5)
     closed_at = int(flags[0]) + 1 if flags.size else None
     done = outputs.shape[0] if closed_at is None else closed_at - 1
     if done == 0:  # closed before the first step: report the start with the first forces
         start = outputs[:1].copy()
-        start[0, [ro.TIP, ro.ROTATION, ro.MESIAL, ro.BUCCAL, ro.EXTRUSION]] = 0.0
+        start[0, _KINEMATICS] = 0.0
         record = StepRecord(0, *start[0, _RECORD_COLUMNS].tolist())
         return [record], record, closed_at
     steps = list(range(every, done + 1, every))
@@ -215,7 +203,7 @@ def simulate(
     final_state = final_state.full().ravel()
     if not (np.all(np.isfinite(outputs)) and np.all(np.isfinite(final_state))):
         raise ValueError(_DIVERGED + " (non-finite state)")
-    turned = np.abs(outputs[:, [ro.TIP, ro.ROTATION]]).max()
+    turned = np.abs(outputs[:, _ANGLES]).max()
     if turned > MAX_ANGLE_DEG:
         raise ValueError(_DIVERGED + f" (the molar would turn by {turned:.3g} deg, beyond the "
                          f"small-rotation model's {MAX_ANGLE_DEG:g} deg)")
@@ -229,15 +217,15 @@ def simulate(
     return SimulationResult(
         tip_back_deg=tb_deg,
         toe_in_deg=ti_deg,
-        tip_back_moment_Nmm=m1,
-        toe_in_moment_Nmm=m2,
+        m1_Nmm=m1,
+        m2_Nmm=m2,
         steps_requested=case.steps,
         steps_completed=final.step,
         final=final,
         history=history,
         closed_space=closed_at is not None,
         closed_at_step=closed_at,
-        compiled=ro.is_compiled(function),
+        compiled=is_compiled(function),
         rollout_ms=rollout_ms,
         timing_ms=1e3 * (time.perf_counter() - start),
     )
@@ -268,42 +256,12 @@ def loop_force_system(
     return LoopForceSystem(
         bracket_position_mm=float(bracket_position_mm),
         dof_names=list(DOF_NAMES),
-        flexibility=cw.tolist(),
-        held_dof_names=[DOF_NAMES[i] for i in HELD_DOFS],
-        stiffness_transverse_rotational=stiffness_transverse_rotational(cw).tolist(),
+        flexibility_matrix=cw.tolist(),
+        stiffness_dofs=[DOF_NAMES[i] for i in HELD_DOFS],
+        stiffness_matrix=stiffness_transverse_rotational(cw).tolist(),
         load_deflection_rate_N_per_mm=load_deflection_rate_N_per_mm(cw),
         moment_to_force_ratio_mm=moment_to_force_ratio_mm(cw),
     )
-
-
-# MODEL.md 3.7: the paper's FE results at N = 1500 (bend ANGLES as the paper prints them).
-PAPER_CASES = (
-    ("no bends", 0.0, 0.0, 9.6, 5.4, 4.6, 0.8, "tip +9.6 deg, rotation +5.4 deg, 4.6 mm"),
-    ("tip-back 11.5 / toe-in 9.9 deg", 11.5, 9.9, None, None, 2.0, 0.8,
-     "bodily: tip and rotation under 1 deg, about 2.0 mm"),
-    ("tip-back 14.2 / toe-in 18.7 deg", 14.2, 18.7, -4.9, -1.5, None, 0.8,
-     "tip -4.9 deg (distal), rotation -1.5 deg"),
-)
-"""(label, tip-back, toe-in, tip, rotation, mesial mm, net force N, note); None = not given.
-The net force is the paper's 'about 0.8 N in the translation phase whatever the bends'."""
-
-
-def validate_against_paper(case: Case = DEFAULT_CASE) -> list[PaperComparison]:
-    """The three FE cases of the paper beside this model's final values (default case)."""
-    rows = []
-    for label, tb, ti, tip, rot, dist, force, note in PAPER_CASES:
-        result = simulate(case, tb, ti, history_every=max(case.steps, 1))
-        f = result.final
-        rows.append(
-            PaperComparison(
-                label=label, tip_back_deg=tb, toe_in_deg=ti, paper_tip_deg=tip,
-                paper_rotation_deg=rot, paper_mesial_mm=dist, paper_net_force_N=force,
-                paper_note=note, model_tip_deg=f.tip_deg, model_rotation_deg=f.rotation_deg,
-                model_mesial_mm=f.mesial_mm, model_net_force_N=f.net_force_N,
-                model_closed_space=result.closed_space,
-            )
-        )
-    return rows
 
 
 def warm_up(step_counts: Iterable[int] = (DEFAULT_CASE.steps,)) -> None:

@@ -58,9 +58,9 @@ class WireGeometry:
     def from_section(
         cls,
         section: Section,
-        clamp_x_mm: Any = 16.1,
-        loop_x_mm: Any = 10.5,
-        loop_diameter_mm: Any = 3.0,
+        clamp_x_mm: Any,
+        loop_x_mm: Any,
+        loop_diameter_mm: Any,
     ) -> WireGeometry:
         """Geometry with the rigidities of ``section`` (wide side along ``y``)."""
         return cls(

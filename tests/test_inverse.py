@@ -12,8 +12,8 @@ from solver import inverse
 from solver import parameters as prm
 from solver import rollout as ro
 from solver.bends import moments_from_angles
-from solver.case import Case
-from solver.inverse import Bounds, Options, optimise
+from solver.case import BendBounds, Case
+from solver.inverse import Options, optimise
 from solver.simulate import simulate
 
 
@@ -89,7 +89,7 @@ def test_trajectory_objective_keeps_the_tooth_more_upright(default_answer):
 
 def test_bounds_that_exclude_the_answer_are_reported(default_answer):
     assert default_answer.tip_back_deg > 6.0
-    r = optimise(Case(), Options(bounds=Bounds(tip_back_max_deg=5.0)))
+    r = optimise(Case(), Options(bounds=BendBounds(tip_back_max_deg=5.0)))
     assert r.status == "bound_limited" and not r.success
     assert any("tip_back_max_deg" in b for b in r.active_bounds)
     assert "tip_back_max_deg" in r.message

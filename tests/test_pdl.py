@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from numpy.polynomial.legendre import leggauss
 
+from solver.case import Molar
 from solver.pdl import (
     centre_of_resistance,
     check_user_stiffness,
@@ -139,7 +140,7 @@ def test_rigid_map_matches_cross_product():
 
 def test_virtual_work_matches_film_energy():
     """q^T K q equals the film energy of the rigid displacement field, summed point by point."""
-    quad = root_quadrature(RootGeometry())
+    quad = root_quadrature(RootGeometry.from_model())
     p = np.array([0.3, -1.0, -4.0])
     k = surface_stiffness(quad, KN, KS, p)
     for _ in range(5):
@@ -151,7 +152,7 @@ def test_virtual_work_matches_film_energy():
 
 
 def test_stiffness_about_matches_direct_assembly_and_round_trips():
-    quad = root_quadrature(RootGeometry())
+    quad = root_quadrature(RootGeometry.from_model())
     p, q = np.array([0.0, 0.0, 0.0]), np.array([1.0, -5.3, -7.3])
     k_p = surface_stiffness(quad, KN, KS, p)
     k_q = surface_stiffness(quad, KN, KS, q)
@@ -188,7 +189,7 @@ def test_default_mesial_stiffness_in_model_range():
     k00 = mesial_translational_stiffness_N_per_mm(k)
     assert 500.0 <= k00 <= 700.0
     # Independently of the G-matrix assembly: K00 = sum w (kn nx^2 + ks (1 - nx^2)).
-    quad = root_quadrature(RootGeometry())
+    quad = root_quadrature(RootGeometry.from_model())
     nx2 = quad.normals[:, 0] ** 2
     assert k00 == pytest.approx(quad.weights_mm2 @ (KN * nx2 + KS * (1 - nx2)), rel=1e-12)
 
@@ -196,7 +197,8 @@ def test_default_mesial_stiffness_in_model_range():
 @pytest.mark.parametrize("apical, lingual", [(7.3, 5.3), (6.0, 4.5), (9.0, 0.0)])
 def test_cr_recovered_from_matrix_about_bracket(apical, lingual):
     r_cr = np.array([0.0, -lingual, -apical])
-    k_cr = default_stiffness(cr_apical_mm=apical, cr_lingual_mm=lingual)
+    k_cr = default_stiffness(  # model_copy: lingual 0 lies outside the API's range
+        Molar().model_copy(update={"cr_apical_mm": apical, "cr_lingual_mm": lingual}))
     k_bracket = stiffness_about(k_cr, r_cr, np.zeros(3))
     np.testing.assert_allclose(centre_of_resistance(k_bracket, np.zeros(3)), r_cr, atol=0.1)
     np.testing.assert_allclose(centre_of_resistance(k_bracket, np.zeros(3)), r_cr, atol=1e-9)
@@ -217,7 +219,7 @@ def test_force_through_cr_translates_and_force_at_bracket_tips_mesially():
 
 
 def test_default_converged_in_resolution():
-    root = RootGeometry()
+    root = RootGeometry.from_model()
     coarse = root_stiffness(root, KN, KS, 16)
     fine = root_stiffness(root, KN, KS, 48)
     np.testing.assert_allclose(coarse, fine, rtol=1e-7, atol=1e-7 * np.abs(fine).max())
@@ -225,14 +227,21 @@ def test_default_converged_in_resolution():
 
 def test_softer_pdl_scales_stiffness_linearly():
     k = default_stiffness()
-    np.testing.assert_allclose(default_stiffness(pdl_youngs_modulus_MPa=0.26), 2 * k, rtol=1e-12)
-    np.testing.assert_allclose(default_stiffness(pdl_thickness_mm=0.4), k / 2, rtol=1e-12)
+    stiffer = Molar.model_validate({"pdl": {"youngs_modulus_MPa": 0.26}})
+    thicker = Molar.model_validate({"pdl": {"thickness_mm": 0.4}})
+    np.testing.assert_allclose(default_stiffness(stiffer), 2 * k, rtol=1e-12)
+    np.testing.assert_allclose(default_stiffness(thicker), k / 2, rtol=1e-12)
 
 
 def test_other_root_geometry_still_places_cr():
-    root = RootGeometry(10.0, 9.5, 4.0, 14.0, 5.5)
+    root = {"mesiodistal_width_mm": 10.0, "buccolingual_width_mm": 9.5, "trunk_length_mm": 4.0,
+            "root_length_mm": 14.0, "root_separation_mm": 5.5}
     r_cr = np.array([0.0, -4.5, -6.0])
-    k = default_stiffness(0.13, 0.45, 0.2, 6.0, 4.5, root)
+    k = default_stiffness(Molar.model_validate({"pdl": {"youngs_modulus_MPa": 0.13,
+                                                        "poisson_ratio": 0.45,
+                                                        "thickness_mm": 0.2},
+                                                "cr_apical_mm": 6.0, "cr_lingual_mm": 4.5,
+                                                "root": root}))
     np.testing.assert_allclose(
         centre_of_resistance(stiffness_about(k, r_cr, np.zeros(3)), np.zeros(3)), r_cr, atol=1e-9
     )
@@ -253,7 +262,7 @@ def test_summary_is_consistent():
     assert s.centre_of_resistance_mm == pytest.approx((0.0, -5.3, -7.3))
     assert s.film_normal_stiffness_N_per_mm3 == pytest.approx(KN)
     assert s.mesial_translational_stiffness_N_per_mm == pytest.approx(default_stiffness()[0, 0])
-    assert 0 < s.cr_depth_below_cervical_line_mm < RootGeometry().root_length_mm
+    assert 0 < s.cr_depth_below_cervical_line_mm < RootGeometry.from_model().root_length_mm
     assert s.cervical_line_centre_mm[2] == pytest.approx(-7.3 + s.cr_depth_below_cervical_line_mm)
     assert set(s.as_dict()) >= {"root_surface_area_mm2", "stiffness_diagonal"}
 

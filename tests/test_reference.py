@@ -8,6 +8,7 @@ import pytest
 from solver import parameters as prm
 from solver import rollout as ro
 from solver.case import Case
+from solver.jit import jit_available
 from solver.reference import simulate_reference
 
 RTOL = 1e-8
@@ -42,7 +43,7 @@ CASES = [random_case(np.random.default_rng(seed), 200) for seed in range(12)]
 @pytest.mark.parametrize("case, bends", CASES, ids=[f"seed{k}" for k in range(len(CASES))])
 @pytest.mark.parametrize("compiled", [False, True], ids=["vm", "compiled"])
 def test_rollout_matches_reference_on_random_cases(case, bends, compiled):
-    if compiled and not ro.jit_available():
+    if compiled and not jit_available():
         pytest.skip("no C compiler")
     p = prm.parameter_vector(case)
     final, out = ro.rollout_function(case.steps, compiled)(p, bends)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from solver import jit
 from solver import parameters as prm
 from solver import rollout as ro
 from solver.case import Case
@@ -16,9 +17,10 @@ N_SHORT = 300
 
 def test_parameter_layout_is_complete_and_named():
     assert len(prm.NAMES) == prm.N_PARAMS == 51
-    singles = [prm.CLAMP_X, prm.LOOP_X, prm.LOOP_D, prm.EIY, prm.EIZ, prm.GJ, prm.EA, prm.WIDTH,
-               prm.MU, prm.FORCE, prm.PLAY_Y, prm.PLAY_Z]
-    taken = list(range(51))[prm.R_CR0] + singles + list(range(51))[prm.KINV]
+    taken = []
+    for entry in prm.PARAMS.entries:
+        index = prm.PARAMS[entry.name]
+        taken += [index] if isinstance(index, int) else list(range(51))[index]
     assert sorted(taken) == list(range(51))
     p = prm.parameter_vector(Case())
     named = prm.as_dict(p)
@@ -26,7 +28,7 @@ def test_parameter_layout_is_complete_and_named():
     assert named["r_cr0_y_mm"] == -5.3 and named["r_cr0_z_mm"] == -7.3
     assert named["play_tip_rad"] == pytest.approx(0.004 * 25.4 / 4.0)
     k = default_stiffness()
-    assert p[prm.KINV].reshape(6, 6) @ k == pytest.approx(np.eye(6), abs=1e-9)
+    assert p[prm.PARAMS["kinv"]].reshape(6, 6) @ k == pytest.approx(np.eye(6), abs=1e-9)
 
 
 def test_user_substructure_about_the_bracket_is_moved_to_the_cr():
@@ -37,20 +39,23 @@ def test_user_substructure_about_the_bracket_is_moved_to_the_cr():
     k_bracket = 0.5 * (k_bracket + k_bracket.T)
     user = Case.model_validate({"molar": {"substructure_stiffness": k_bracket.tolist()}})
     p_user, p_default = prm.parameter_vector(user), prm.parameter_vector(Case())
-    assert p_user[prm.KINV] == pytest.approx(p_default[prm.KINV], rel=1e-8, abs=1e-12)
+    kinv = prm.PARAMS["kinv"]
+    assert p_user[kinv] == pytest.approx(p_default[kinv], rel=1e-8, abs=1e-12)
 
 
 def test_compliance_cubics_reproduce_the_closed_form():
     derived = ro.derived_function()
     p = prm.parameter_vector(Case.model_validate({"loop": {"diameter_mm": 2.5}}))
     q = np.asarray(derived(p, np.zeros(2))).ravel()
-    kept = [k for k, (i, j) in enumerate(ro.COMPLIANCE_ENTRIES)
+    kept = [k for k, (i, j) in ro.COMPLIANCE.items()
             if flexibility_entries(0.3, prm.wire_geometry(p))[i][j] != 0.0]
-    coeffs = q[ro.CUBIC_OFFSET:ro.CUBIC_OFFSET + 4 * len(kept)].reshape(-1, 4)
+    layout = ro.constants_layout()
+    assert [k for k in ro.COMPLIANCE if ro.cubic_entry_name(k) in layout] == kept
+    coeffs = [q[layout[ro.cubic_entry_name(k)]] for k in kept]
     for xb in (-1.5, 0.0, 2.7, 5.9, 7.0):
         cw = flexibility_matrix(xb, prm.wire_geometry(p))
         for row, k in zip(coeffs, kept, strict=True):
-            i, j = ro.COMPLIANCE_ENTRIES[k]
+            i, j = ro.COMPLIANCE[k]
             value = np.polynomial.polynomial.polyval(xb, row)
             assert value == pytest.approx(cw[i, j], rel=1e-12, abs=1e-14 * abs(cw).max())
 
@@ -67,19 +72,20 @@ def test_final_angles_match_the_rollout_outputs():
     final, out = ro.rollout_function(N_SHORT, False)(p, bends)
     angles = np.asarray(ro.final_angles_function(N_SHORT)(p, bends)).ravel()
     out = np.asarray(out)
-    assert np.degrees(angles) == pytest.approx(out[[ro.TIP, ro.ROTATION], -1], rel=1e-12)
+    rows = [ro.OUTPUTS["tip_deg"], ro.OUTPUTS["rotation_deg"]]
+    assert np.degrees(angles) == pytest.approx(out[rows, -1], rel=1e-12)
     final = np.asarray(final).ravel()
     assert angles == pytest.approx([final[4], -final[5]], rel=1e-15)
 
 
-@pytest.mark.skipif(not ro.jit_available(), reason="no C compiler")
+@pytest.mark.skipif(not jit.jit_available(), reason="no C compiler")
 def test_compiled_and_virtual_machine_agree():
     p = prm.parameter_vector(Case())
     bends = prm.bend_vector(12.0, 8.0)
     a = np.asarray(ro.rollout_function(N_SHORT, True)(p, bends)[1])
     b = np.asarray(ro.rollout_function(N_SHORT, False)(p, bends)[1])
     assert a == pytest.approx(b, rel=1e-12, abs=1e-12)
-    assert ro.is_compiled(ro.rollout_function(N_SHORT, True))
+    assert jit.is_compiled(ro.rollout_function(N_SHORT, True))
 
 
 @pytest.mark.parametrize("bends_deg", [(0.0, 0.0), (11.5, 9.9), (3.0, 17.0), (19.0, 2.0)])
@@ -112,15 +118,16 @@ def test_space_closure_freezes_the_state_and_stays_finite():
     f = ro.rollout_function(1500, False)
     final, out = f(p, np.zeros(2))
     out = np.asarray(out).T
-    closed = out[:, ro.CLOSED]
+    closed = out[:, ro.OUTPUTS["closed"]]
     first = int(np.argmax(closed > 0.5))
     assert 0 < first < 1500 and np.all(closed[first:] == 1.0) and np.all(closed[:first] == 0.0)
     assert np.all(np.isfinite(out)) and np.all(np.isfinite(np.asarray(final)))
     limit = 6.0 - 1.0 - 2.0
-    assert out[first - 1, ro.MESIAL] < limit
+    assert out[first - 1, ro.OUTPUTS["mesial_mm"]] < limit
     # Frozen: kinematics after closure repeat the last step taken.
-    frozen = out[first:, :ro.NET_FORCE]
-    assert np.all(frozen == out[first - 1, :ro.NET_FORCE])
+    kinematics = ro.OUTPUTS["net_force_N"]  # the columns before the forces
+    frozen = out[first:, :kinematics]
+    assert np.all(frozen == out[first - 1, :kinematics])
     # The gradient through a closed rollout is finite.
     _, jac = ro.final_angles_jacobian_function(1500, False)(p, prm.bend_vector(1.0, 1.0))
     assert np.all(np.isfinite(np.asarray(jac)))
@@ -132,13 +139,13 @@ def test_invalid_step_count():
 
 
 def test_jit_switch_and_private_build_directory(monkeypatch, tmp_path):
-    monkeypatch.setenv(ro.JIT_ENV, "0")
-    assert not ro.jit_available()
-    assert not ro.is_compiled(ro.rollout_function(N_SHORT))
-    if not (ro.shutil.which("gcc") or ro.shutil.which("cc")):
+    monkeypatch.setenv(jit.JIT_ENV, "0")
+    assert not jit.jit_available()
+    assert not jit.is_compiled(ro.rollout_function(N_SHORT))
+    if not (jit.shutil.which("gcc") or jit.shutil.which("cc")):
         return
     # Compiled code goes to a private temporary directory, never to the working directory.
-    monkeypatch.delenv(ro.JIT_ENV)
+    monkeypatch.delenv(jit.JIT_ENV)
     monkeypatch.chdir(tmp_path)
-    assert ro.is_compiled(ro.rollout_function(N_SHORT + 1, True))
+    assert jit.is_compiled(ro.rollout_function(N_SHORT + 1, True))
     assert list(tmp_path.iterdir()) == []

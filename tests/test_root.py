@@ -1,5 +1,6 @@
 """Root geometry and surface quadrature, checked against independent integrals."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -15,7 +16,7 @@ from solver.root import (
     trunk_lateral_quadrature,
 )
 
-ROOT = RootGeometry()
+ROOT = RootGeometry.from_model()
 
 
 def _dims(root: RootGeometry) -> tuple[float, float, float, float, float]:
@@ -160,7 +161,7 @@ def test_default_root_is_anatomically_sized():
 
 def test_quadrature_is_cached_and_read_only():
     q1 = root_quadrature(ROOT)
-    assert root_quadrature(RootGeometry()) is q1
+    assert root_quadrature(RootGeometry.from_model()) is q1
     with pytest.raises(ValueError):
         q1.weights_mm2[0] = 1.0
 
@@ -177,7 +178,7 @@ def test_quadrature_is_cached_and_read_only():
 )
 def test_invalid_geometry_rejected(kwargs, message):
     with pytest.raises(ValueError, match=message):
-        RootGeometry(**kwargs)
+        dataclasses.replace(ROOT, **kwargs)
 
 
 def test_resolution_too_small_rejected():

@@ -11,6 +11,7 @@ from solver import parameters as prm
 from solver import rollout as ro
 from solver import sensitivity
 from solver.case import Case
+from solver.jit import jit_available
 
 N = 300
 
@@ -25,7 +26,7 @@ def test_jacobian_matches_central_differences(bends_deg):
 
     def outputs(b: np.ndarray) -> np.ndarray:
         _, out = plain(params, b)
-        return np.asarray(out)[[ro.TIP, ro.ROTATION], :]
+        return np.asarray(out)[[ro.OUTPUTS["tip_deg"], ro.OUTPUTS["rotation_deg"]], :]
 
     np.testing.assert_allclose(angles, outputs(bends), rtol=1e-12, atol=1e-12)
     # the smooth contact corners are 1e-4 rad and 1e-6 N wide: a small step resolves them
@@ -49,7 +50,7 @@ def test_final_jacobian_matches_casadi_forward_mode():
 
 
 def test_compiled_equals_virtual_machine():
-    if not ro.jit_available():
+    if not jit_available():
         pytest.skip("no C compiler on this machine: only the virtual machine runs")
     params = prm.parameter_vector(Case.model_validate({"steps": N}))
     bends = np.radians([12.0, 5.0])

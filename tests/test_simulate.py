@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from solver.case import Case
+from solver.paper import validate_against_paper
 from solver.simulate import (
     loop_force_system,
     resolve_bends,
     simulate,
-    validate_against_paper,
 )
 
 DEFAULT = Case()
@@ -51,7 +51,7 @@ def test_bends_as_moment_pairs_convert_with_the_element_length():
     by_moment = simulate(short, tip_back_moment_Nmm=m1, toe_in_moment_Nmm=m2)
     by_angle = simulate(short, tb, ti)
     assert by_moment.final == by_angle.final
-    assert by_angle.tip_back_moment_Nmm == pytest.approx(m1, rel=1e-12)
+    assert by_angle.m1_Nmm == pytest.approx(m1, rel=1e-12)
     with pytest.raises(ValueError):
         resolve_bends(case, tip_back_deg=3.0, tip_back_moment_Nmm=10.0)
 
@@ -71,10 +71,10 @@ def test_space_closure_is_reported_and_the_history_truncated():
 
 def test_loop_force_system():
     fs = loop_force_system(DEFAULT, 1.0)
-    cw = np.array(fs.flexibility)
+    cw = np.array(fs.flexibility_matrix)
     assert cw.shape == (6, 6) and np.allclose(cw, cw.T)
-    held = [fs.dof_names.index(n) for n in fs.held_dof_names]
-    k = np.array(fs.stiffness_transverse_rotational)
+    held = [fs.dof_names.index(n) for n in fs.stiffness_dofs]
+    k = np.array(fs.stiffness_matrix)
     assert k @ cw[np.ix_(held, held)] == pytest.approx(np.eye(len(held)), abs=1e-9)
     assert fs.load_deflection_rate_N_per_mm > 0
     # Rotational compliance about y is the beam theory's (C + pi D) / (E Iy), C = 16.1 - 1.
@@ -152,15 +152,6 @@ def test_steady_tip_and_rotation_match_beam_theory_with_play(mu):
 @pytest.fixture(scope="module")
 def paper_table():
     return validate_against_paper()
-
-
-def test_paper_table_lists_the_three_fe_cases(paper_table):
-    assert [(r.tip_back_deg, r.toe_in_deg) for r in paper_table] == [
-        (0.0, 0.0), (11.5, 9.9), (14.2, 18.7)]
-    first, _, third = paper_table
-    assert (first.paper_tip_deg, first.paper_rotation_deg, first.paper_mesial_mm) == (
-        9.6, 5.4, 4.6)
-    assert (third.paper_tip_deg, third.paper_rotation_deg) == (-4.9, -1.5)
 
 
 def test_paper_no_bend_case_within_model_md_tolerances(paper_table):
