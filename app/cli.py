@@ -62,8 +62,8 @@ def _flatten(payload: dict, prefix: str = "") -> list[tuple[str, object]]:
 
 
 def cmd_beam(args: argparse.Namespace) -> int:
-    from app.routers.beam import beam_response
     from app.schemas import BeamRequest
+    from app.services.beam import beam_response
 
     request = BeamRequest(case=case_from_args(args), net_force_N=args.net_force_N)
     _print(beam_response(request).model_dump(), args.json, "Beam-theory estimate (deg, N)")
@@ -86,8 +86,8 @@ def _bends_payload(args: argparse.Namespace) -> dict:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from app.jobs import simulate_job
     from app.schemas import SimulateRequest
+    from app.services.simulate import simulate_job
 
     request = SimulateRequest.model_validate(
         {"case": case_from_args(args).model_dump(mode="json"), "bends": _bends_payload(args),
@@ -105,8 +105,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_optimise(args: argparse.Namespace) -> int:
-    from app.jobs import optimise_job
     from app.schemas import OptimiseRequest
+    from app.services.optimise import optimise_job
 
     body: dict = {"case": case_from_args(args).model_dump(mode="json"),
                   "objective": args.objective}
@@ -177,12 +177,10 @@ def cmd_openapi(args: argparse.Namespace) -> int:
     return 0
 
 
-
-
 def cmd_plot(args: argparse.Namespace) -> int:
     from pydantic import ValidationError
 
-    from app.routers.plot import render_plot
+    from app.services.plot import render_plot
 
     fmt = args.format or ("svg" if args.out.lower().endswith(".svg") else "png")
     tip_back, toe_in = args.bends if args.bends else (0.0, 0.0)

@@ -140,7 +140,7 @@ ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
     422: {"model": ErrorResponse, "description": "A field broke a rule; details name it."},
 }
 
-# For routes that hand work to the solver pool (app.executor.SolverPool.run).
+# For routes that hand work to the solver pool (app.pool.SolverPool.run).
 SOLVER_RESPONSES: dict[int | str, dict[str, Any]] = {
     **ERROR_RESPONSES,
     422: {"model": ErrorResponse, "description": (

@@ -1,25 +1,16 @@
 """Size limits the routes check before handing work to a solver worker.
 
-``check_steps(case)`` and ``check_history(steps, history_every)`` raise a 422
-``ServiceError`` (code ``limit_exceeded``) whose detail names the field and the limit.
-Both read the limits of the application serving the current request (the request
-middleware publishes its settings), or the process settings outside a request.
+``check_steps(case, settings)`` and ``check_history(steps, history_every, settings)`` raise
+a 422 ``ServiceError`` (code ``limit_exceeded``) whose detail names the field and the limit.
+Routes apply them through the dependencies of ``app.deps``, with the serving app's settings.
 """
 
 from __future__ import annotations
 
 import math
-from contextvars import ContextVar
 
 from app.errors import ServiceError
-from app.settings import Settings, get_settings
-
-current_settings: ContextVar[Settings | None] = ContextVar("loopbend_settings", default=None)
-
-
-def active_settings(settings: Settings | None = None) -> Settings:
-    """``settings``, else the serving app's, else the process settings."""
-    return settings or current_settings.get() or get_settings()
+from app.settings import Settings
 
 
 def _limit_error(field: str, rule: str, message: str) -> ServiceError:
@@ -29,10 +20,10 @@ def _limit_error(field: str, rule: str, message: str) -> ServiceError:
     )
 
 
-def check_steps(case: object, settings: Settings | None = None, field: str = "case.steps") -> int:
+def check_steps(case: object, settings: Settings, field: str = "case.steps") -> int:
     """Reject ``case.steps`` (or an int) above LOOPBEND_MAX_STEPS; return the steps."""
     steps = int(getattr(case, "steps", case))
-    limit = active_settings(settings).max_steps
+    limit = settings.max_steps
     if steps > limit:
         raise _limit_error(
             field, "max_steps", f"{steps} steps is above the limit of {limit} steps"
@@ -49,7 +40,7 @@ def history_rows(steps: int, history_every: int) -> int:
 def check_history(
     steps: int,
     history_every: int | None,
-    settings: Settings | None = None,
+    settings: Settings,
     field: str = "history_every",
 ) -> int:
     """Reject a ``history_every`` that would return more than LOOPBEND_MAX_HISTORY_ROWS rows.
@@ -60,7 +51,7 @@ def check_history(
         return 0
     if history_every < 1:
         raise _limit_error(field, "greater_than_equal", f"must be at least 1, got {history_every}")
-    limit = active_settings(settings).max_history_rows
+    limit = settings.max_history_rows
     rows = history_rows(steps, history_every)
     if rows > limit:
         smallest = math.ceil(steps / (limit - 1))

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import AsyncIterator
+from collections.abc import AsyncIterator, Callable, Mapping
 from contextlib import asynccontextmanager
 from typing import Any
 
@@ -10,10 +10,13 @@ from fastapi import FastAPI
 from fastapi_offline import FastAPIOffline
 
 from app import __version__, errors, security
-from app.executor import SolverPool
-from app.middleware import BodyLimitMiddleware, RequestContextMiddleware, configure_logging
+from app.logs import configure_logging
+from app.middleware import BodyLimitMiddleware, RequestContextMiddleware
+from app.pool import SolverPool
 from app.routers import ALL_ROUTERS
+from app.services import jobs as service_jobs
 from app.settings import Settings, get_settings
+from app.worker import Job
 
 DESCRIPTION = """
 Predicts how a running-loop archwire moves a protracted mandibular first molar, and
@@ -32,27 +35,37 @@ answers 504, and 503 with `Retry-After` when too many solves are in flight.
 """
 
 
-def create_app(settings: Settings | None = None, *, extra_jobs: str | None = None) -> FastAPI:
+def create_app(
+    settings: Settings | None = None,
+    *,
+    jobs: Mapping[str, Job] | None = None,
+    warm_up: Callable[[], None] | None = service_jobs.warm_up,
+) -> FastAPI:
     """Build the application (docs and their assets served locally, no CDN).
 
-    ``settings`` default to the LOOPBEND_* environment; ``extra_jobs`` names a module whose
-    ``JOBS`` are added to the solver workers' (tests use it for deliberately slow jobs).
+    ``settings`` default to the LOOPBEND_* environment. ``jobs`` (default the service's
+    ``app.services.jobs.JOBS``) and ``warm_up`` are what the solver workers run; tests pass
+    their own (deliberately slow or failing jobs, no warm-up).
     """
     settings = settings or get_settings()
     configure_logging(settings.log_level)
 
-    @asynccontextmanager
-    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        configure_logging(settings.log_level)
-        pool = SolverPool(
+    def new_pool() -> SolverPool:
+        return SolverPool(
             settings.solver_processes,
             settings.request_timeout_s,
             settings.max_inflight,
             start_method=settings.solver_start_method,
             startup_timeout_s=settings.worker_startup_timeout_s,
             retry_after_s=settings.retry_after_s,
-            extra_jobs=extra_jobs,
+            jobs=service_jobs.JOBS if jobs is None else jobs,
+            warm_up=warm_up,
         )
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        configure_logging(settings.log_level)
+        pool = new_pool()
         app.state.pool = pool
         await pool.start()
         try:
@@ -68,7 +81,7 @@ def create_app(settings: Settings | None = None, *, extra_jobs: str | None = Non
         lifespan=lifespan,
     )
     app.state.settings = settings
-    app.state.pool = None
+    app.state.pool = new_pool()  # not started: 503 until the lifespan starts a fresh one
     errors.install(app)
     for router in ALL_ROUTERS:
         app.include_router(router)
@@ -77,7 +90,7 @@ def create_app(settings: Settings | None = None, *, extra_jobs: str | None = Non
     # then the body limit.
     app.add_middleware(BodyLimitMiddleware, max_bytes=settings.max_body_bytes)
     security.install(app, settings)
-    app.add_middleware(RequestContextMiddleware, settings=settings)
+    app.add_middleware(RequestContextMiddleware)
     _document_common_errors(app)
     return app
 

@@ -2,9 +2,9 @@
 
 ``RequestContextMiddleware`` is the outermost layer: it gives every request an id (the
 client's ``X-Request-ID`` when it is sane, else a new one), echoes it in the response,
-publishes the app's settings to ``app.limits``, turns any exception that escapes the app
-into the JSON 500 (the traceback goes to the log, never to the client), and logs one JSON
-line per request: id, method, route, path, status, duration_ms.
+turns any exception that escapes the app into the JSON 500 (the traceback goes to the
+log, never to the client), and logs one JSON line per request: id, method, route, path,
+status, duration_ms. Log formatting lives in ``app.logs``.
 
 ``BodyLimitMiddleware`` answers 413 for a body over the limit: at once when
 ``Content-Length`` says so, otherwise by counting the bytes as they arrive (chunked
@@ -13,14 +13,10 @@ bodies too).
 
 from __future__ import annotations
 
-import json
 import logging
 import re
-import sys
 import time
 import uuid
-from contextvars import ContextVar
-from datetime import UTC, datetime
 from typing import Any
 
 from starlette.exceptions import HTTPException
@@ -28,68 +24,12 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from app import metrics
 from app.errors import error_json
-from app.limits import current_settings
-from app.settings import Settings
+from app.logs import request_id_var
 
-request_id_var: ContextVar[str | None] = ContextVar("loopbend_request_id", default=None)
 access_log = logging.getLogger("loopbend.access")
 log = logging.getLogger("loopbend")
 
 _SANE_ID = re.compile(r"^[A-Za-z0-9._:-]{1,128}$")
-_HANDLER_MARK = "_loopbend_json_handler"
-
-
-# --------------------------------------------------------------------------- logging
-
-
-class JsonFormatter(logging.Formatter):
-    """One JSON object per line: ts, level, logger, message, request_id and extras."""
-
-    _FIELDS = ("request_id", "method", "route", "path", "status", "duration_ms", "client")
-
-    def format(self, record: logging.LogRecord) -> str:
-        entry: dict[str, Any] = {
-            "ts": datetime.fromtimestamp(record.created, UTC).isoformat(timespec="milliseconds"),
-            "level": record.levelname.lower(),
-            "logger": record.name,
-            "message": record.getMessage(),
-        }
-        for name in self._FIELDS:
-            value = getattr(record, name, None)
-            if value is not None:
-                entry[name] = value
-        if "request_id" not in entry and (rid := request_id_var.get()) is not None:
-            entry["request_id"] = rid
-        if record.exc_info:
-            entry["exception"] = self.formatException(record.exc_info)
-        return json.dumps(entry, default=str)
-
-
-class RequestIdFilter(logging.Filter):
-    """Stamp each record with the current request's id while it is being logged."""
-
-    def filter(self, record: logging.LogRecord) -> bool:
-        if getattr(record, "request_id", None) is None:
-            rid = request_id_var.get()
-            if rid is not None:
-                record.request_id = rid
-        return True
-
-
-def configure_logging(level: str = "info") -> None:
-    """Send the 'loopbend' loggers to stderr as JSON lines (idempotent).
-
-    Uvicorn's own access line is switched off: the request middleware logs each request.
-    """
-    logger = logging.getLogger("loopbend")
-    logger.setLevel(level.upper())
-    if not any(getattr(h, _HANDLER_MARK, False) for h in logger.handlers):
-        handler = logging.StreamHandler(sys.stderr)
-        handler.setFormatter(JsonFormatter())
-        handler.addFilter(RequestIdFilter())
-        setattr(handler, _HANDLER_MARK, True)
-        logger.addHandler(handler)
-    logging.getLogger("uvicorn.access").disabled = True
 
 
 # --------------------------------------------------------------------------- request context
@@ -132,9 +72,8 @@ def _documented_paths(app: Any) -> list[tuple[str, re.Pattern[str]]]:
 class RequestContextMiddleware:
     """Request id, access log line, metrics and the last-resort JSON 500."""
 
-    def __init__(self, app: ASGIApp, settings: Settings) -> None:
+    def __init__(self, app: ASGIApp) -> None:
         self.app = app
-        self.settings = settings
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":
@@ -144,7 +83,6 @@ class RequestContextMiddleware:
         supplied = _header(scope, b"x-request-id")
         rid = supplied if supplied and _SANE_ID.match(supplied) else uuid.uuid4().hex
         rid_token = request_id_var.set(rid)
-        settings_token = current_settings.set(self.settings)
         status = 500
         response_started = False
 
@@ -184,7 +122,6 @@ class RequestContextMiddleware:
                     "client": client[0] if client else None,
                 },
             )
-            current_settings.reset(settings_token)
             request_id_var.reset(rid_token)
 
 

@@ -252,3 +252,28 @@ OPTIMISE_EXAMPLES = {
         "value": {"bounds": {"tip_back_max_deg": 8.0}},
     },
 }
+
+
+class PlotRequest(SimulateRequest):
+    """The body of /v1/simulate plus the image format and the unbent overlay."""
+
+    format: Literal["png", "svg"] = Field(
+        "png", description="Image format: 'png' (1000 x 750 px) or 'svg' (text kept as text).",
+        examples=["png"],
+    )
+    compare_without_bends: bool = Field(
+        False, description="Overlay the same case run without bends (dashed).", examples=[True],
+    )
+
+
+PLOT_EXAMPLES = {
+    "paper_bodily_compare": {
+        "summary": "The paper's bodily bends (11.5 / 9.9 deg) against no bends, PNG",
+        "value": {"bends": {"tip_back_deg": 11.5, "toe_in_deg": 9.9}, "history_every": 10,
+                  "compare_without_bends": True},
+    },
+    "no_bends_svg": {
+        "summary": "The paper's case without bends, SVG",
+        "value": {"history_every": 10, "format": "svg"},
+    },
+}

@@ -37,10 +37,10 @@ def _red_pixels(pixels: np.ndarray) -> int:  # the dashed unbent run is drawn in
 
 
 def test_plot_job_is_registered_with_the_workers():
-    from app.jobs import JOBS
-    from app.routers.plot import plot_job
+    from app.services.jobs import JOBS
+    from app.services.plot import plot_job
 
-    assert "plot" in JOBS, "app.jobs.JOBS lacks 'plot' (app.routers.plot.plot_job)"
+    assert "plot" in JOBS, "app.services.jobs.JOBS lacks 'plot' (app.services.plot.plot_job)"
     result = JOBS["plot"]({"case": {"steps": 20}, "format": "svg"})
     assert result["content_type"] == "image/svg+xml"
     assert result == plot_job({"case": {"steps": 20}, "format": "svg"})

@@ -1,7 +1,7 @@
 """The solver pool: results, error mapping, timeouts with worker replacement, back-pressure.
 
-This module is also the pool's extra jobs module in these tests (``JOBS`` below), so the
-workers can run deliberately slow, failing or dying jobs next to the real ones.
+The pools here run the fake jobs of ``tests.service.fakes`` with no warm-up: they never
+build CasADi.
 """
 
 from __future__ import annotations
@@ -13,51 +13,8 @@ import time
 import pytest
 
 from app.errors import ServiceError
-from app.executor import SolverPool
-
-
-def _sleep(payload: dict) -> dict:
-    time.sleep(float(payload.get("s", 30.0)))
-    return {"slept": payload.get("s")}
-
-
-def _spin(payload: dict) -> dict:
-    """Burn CPU without ever yielding (like a stuck numerical loop)."""
-    end = time.monotonic() + float(payload.get("s", 30.0))
-    x = 0
-    while time.monotonic() < end:
-        x += 1
-    return {"x": x}
-
-
-def _pid(payload: dict) -> dict:
-    return {"pid": os.getpid(), "omp": os.environ.get("OMP_NUM_THREADS")}
-
-
-def _reject(payload: dict) -> dict:
-    raise ValueError("the loop cannot reach the premolar: space already closed")
-
-
-def _boom(payload: dict) -> dict:
-    raise RuntimeError("secret internal detail")
-
-
-def _die(payload: dict) -> dict:
-    os._exit(3)
-
-
-def _big(payload: dict) -> dict:
-    return {"rows": [{"step": i, "tip_deg": 0.1 * i} for i in range(int(payload["n"]))]}
-
-
-def _service(payload: dict) -> dict:
-    raise ServiceError(409, "conflict", "a job's own error", [{"field": "x", "rule": "r",
-                                                               "message": "m"}])
-
-
-JOBS = {"sleep": _sleep, "spin": _spin, "pid": _pid, "reject": _reject, "boom": _boom,
-        "die": _die, "big": _big, "service": _service}
-EXTRA = "tests.test_executor"
+from app.pool import SolverPool
+from tests.service.fakes import FAKE_JOBS
 
 
 @pytest.fixture(scope="module")
@@ -69,7 +26,7 @@ def loop():
 
 @pytest.fixture(scope="module")
 def pool(loop):
-    pool = SolverPool(2, timeout_s=10.0, max_inflight=8, extra_jobs=EXTRA)
+    pool = SolverPool(2, timeout_s=10.0, max_inflight=8, jobs=FAKE_JOBS)
     loop.run_until_complete(pool.start())
     assert loop.run_until_complete(pool.wait_ready(60))
     yield pool
@@ -94,11 +51,16 @@ def _error(run, coro) -> ServiceError:
 
 
 def test_beam_job_matches_the_inline_answer(run, pool):
-    from app.jobs import run_job
+    from app.services.beam import beam_job
 
     payload = {"case": {"brackets": {"interbracket_distance_mm": 11.5}}}
-    assert run(pool.run("beam", payload)) == run_job("beam", payload)
+    assert run(pool.run("beam", payload)) == beam_job(payload)
     assert pool.ready and pool.stats()["idle"] == 2
+
+
+def test_a_pool_of_fake_jobs_does_not_load_casadi(run, pool):
+    run(pool.run("beam", {}))
+    assert run(pool.run("pid", {}))["casadi_loaded"] is False
 
 
 def test_workers_are_reused_and_single_threaded(run, pool):
@@ -201,7 +163,7 @@ def test_idle_workers_are_watched_without_traffic(run, pool, loop):
 @pytest.fixture(scope="module")
 def solo(loop):
     """One worker, at most two requests in flight."""
-    pool = SolverPool(1, timeout_s=5.0, max_inflight=2, extra_jobs=EXTRA, retry_after_s=3)
+    pool = SolverPool(1, timeout_s=5.0, max_inflight=2, jobs=FAKE_JOBS, retry_after_s=3)
     loop.run_until_complete(pool.start())
     yield pool
     loop.run_until_complete(pool.close())
@@ -244,7 +206,7 @@ def test_no_free_worker_within_the_limit_is_503_busy(loop, solo):
 
 
 def test_closed_pool_is_unavailable_and_not_ready(loop):
-    pool = SolverPool(1, extra_jobs=EXTRA)
+    pool = SolverPool(1, jobs=FAKE_JOBS)
     assert not pool.ready
 
     async def scenario():
@@ -263,4 +225,4 @@ def test_closed_pool_is_unavailable_and_not_ready(loop):
 
 def test_fork_is_refused():
     with pytest.raises(ValueError, match="spawn"):
-        SolverPool(1, start_method="fork")
+        SolverPool(1, start_method="fork", jobs=FAKE_JOBS)

@@ -12,7 +12,9 @@ from fastapi import Request
 from app import limits
 from app.errors import ServiceError
 from app.main import create_app
+from app.services.jobs import JOBS
 from app.settings import Settings
+from tests.service.fakes import FAKE_JOBS
 
 SMALL = Settings(max_steps=20_000, max_history_rows=50, max_body_bytes=4096, solver_processes=2,
                  request_timeout_s=0.5, max_inflight=2, retry_after_s=2)
@@ -47,14 +49,17 @@ def test_check_history_counts_rows_and_suggests_the_smallest_accepted_stride():
     assert limits.check_history(20_000, 3, s) <= 10_000  # the suggestion is accepted
 
 
-def test_the_serving_apps_settings_apply():
-    token = limits.current_settings.set(Settings(max_steps=10))
-    try:
-        with pytest.raises(ServiceError):
-            limits.check_steps(20)
-    finally:
-        limits.current_settings.reset(token)
-    assert limits.check_steps(20) == 20  # outside a request: the process settings
+@pytest.mark.parametrize("route", ["/v1/simulate", "/v1/simulate/plot", "/v1/optimise"])
+def test_the_serving_apps_settings_apply(route):
+    from fastapi.testclient import TestClient
+
+    client = TestClient(create_app(Settings(max_steps=10)))  # no lifespan: no pool at all
+    r = client.post(route, json={"case": {"steps": 20}})
+    assert r.status_code == 422, r.text  # the limit is checked before the pool is asked for
+    assert r.json()["details"][0] == {"field": "case.steps", "rule": "max_steps",
+                                      "message": "20 steps is above the limit of 10 steps"}
+    r = client.post(route, json={"case": {"steps": 10}})
+    assert (r.status_code, r.json()["error"]) == (503, "unavailable")  # within it: to the pool
 
 
 # ----------------------------------------------------------------------------- over HTTP
@@ -64,7 +69,7 @@ class Service:
     """An app with its lifespan up on a private event loop, and an HTTP client for it."""
 
     def __init__(self, settings: Settings) -> None:
-        self.app = create_app(settings, extra_jobs="tests.test_executor")
+        self.app = create_app(settings, jobs={**JOBS, **FAKE_JOBS})
         for job in ("sleep", "spin"):
             self._route(job)
         self.loop = asyncio.new_event_loop()

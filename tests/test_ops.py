@@ -13,8 +13,8 @@ import pytest
 from fastapi.testclient import TestClient
 
 from app import metrics
+from app.logs import JsonFormatter
 from app.main import create_app
-from app.middleware import JsonFormatter
 from app.settings import Settings
 
 ROOT = Path(__file__).resolve().parents[1]

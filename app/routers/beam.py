@@ -7,28 +7,10 @@ from typing import Annotated
 from fastapi import APIRouter, Body
 
 from app.errors import ERROR_RESPONSES
-from app.schemas import PAPER_CASE_EXAMPLES, BeamRequest, BeamResponse, SuggestedBends
-from solver import beam
+from app.schemas import PAPER_CASE_EXAMPLES, BeamRequest, BeamResponse
+from app.services.beam import beam_response
 
 router = APIRouter(prefix="/v1", tags=["beam theory"])
-
-
-def beam_response(request: BeamRequest) -> BeamResponse:
-    """Run the estimate and shape the answer (also used by the CLI)."""
-    est = beam.estimate(request.case, request.net_force_N)
-    return BeamResponse(
-        net_force_ratio=est.net_force_ratio,
-        net_force_N=est.net_force_N,
-        tip_deg=est.tip_deg,
-        rotation_deg=est.rotation_deg,
-        play_tip_deg=est.play_tip_deg,
-        play_rotation_deg=est.play_rotation_deg,
-        tip_with_play_deg=est.tip_with_play_deg,
-        rotation_with_play_deg=est.rotation_with_play_deg,
-        suggested_bends=SuggestedBends(
-            tip_back_deg=est.suggested_tip_back_deg, toe_in_deg=est.suggested_toe_in_deg
-        ),
-    )
 
 
 @router.post(

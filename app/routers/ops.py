@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Request
+from fastapi import APIRouter
 from fastapi.responses import JSONResponse, Response
 from pydantic import BaseModel, Field
 
 from app import metrics
+from app.deps import PoolDep
 from app.errors import ErrorResponse, error_json
 
 router = APIRouter(tags=["operations"])
@@ -36,11 +37,7 @@ class Readiness(BaseModel):
         "began. Needs no API key."
     ),
 )
-def readyz(request: Request) -> Readiness | JSONResponse:
-    pool = getattr(request.app.state, "pool", None)
-    if pool is None:
-        return error_json(503, "not_ready", "the solver pool has not started",
-                          headers={"Retry-After": "1"})
+def readyz(pool: PoolDep) -> Readiness | JSONResponse:
     stats = pool.stats()
     counts = {k: v for k, v in stats.items() if k != "ready"}
     if not stats["ready"]:

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from fastapi import APIRouter
 
-from fastapi import APIRouter, Body, Request
-
-from app import limits, metrics
+from app import metrics
+from app.deps import OptimiseBody, PoolDep
 from app.errors import SOLVER_RESPONSES
-from app.schemas import OPTIMISE_EXAMPLES, OptimiseRequest, OptimiseResponse
+from app.schemas import OptimiseResponse
 
 router = APIRouter(prefix="/v1", tags=["inverse solve"])
 
@@ -29,11 +28,7 @@ router = APIRouter(prefix="/v1", tags=["inverse solve"])
         "`max_iterations`, `time_limit`, `failed`), a message and the best point found."
     ),
 )
-async def post_optimise(
-    request: Request,
-    body: Annotated[OptimiseRequest, Body(openapi_examples=OPTIMISE_EXAMPLES)],
-) -> dict:
-    limits.check_steps(body.case)
-    result = await request.app.state.pool.run("optimise", body.model_dump(mode="json"))
+async def post_optimise(body: OptimiseBody, pool: PoolDep) -> dict:
+    result = await pool.run("optimise", body.model_dump(mode="json"))
     metrics.observe_solver(result["solver"]["status"], result["solver"]["iterations"])
     return result

@@ -4,18 +4,11 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Body, Request
+from fastapi import APIRouter, Body
 
-from app import limits
+from app.deps import PoolDep, SimulateBody
 from app.errors import SOLVER_RESPONSES
-from app.schemas import (
-    PAPER_CASE_EXAMPLES,
-    SIMULATE_EXAMPLES,
-    LoopRequest,
-    LoopResponse,
-    SimulateRequest,
-    SimulateResponse,
-)
+from app.schemas import PAPER_CASE_EXAMPLES, LoopRequest, LoopResponse, SimulateResponse
 
 router = APIRouter(prefix="/v1", tags=["forward model"])
 
@@ -35,13 +28,8 @@ router = APIRouter(prefix="/v1", tags=["forward model"])
         "bracket reaches the loop the run stops there (`closed_space`)."
     ),
 )
-async def post_simulate(
-    request: Request,
-    body: Annotated[SimulateRequest, Body(openapi_examples=SIMULATE_EXAMPLES)],
-) -> dict:
-    limits.check_steps(body.case)
-    limits.check_history(body.case.steps, body.history_every)
-    return await request.app.state.pool.run("simulate", body.model_dump(mode="json"))
+async def post_simulate(body: SimulateBody, pool: PoolDep) -> dict:
+    return await pool.run("simulate", body.model_dump(mode="json"))
 
 
 @router.post(
@@ -59,7 +47,6 @@ async def post_simulate(
     ),
 )
 async def post_loop(
-    request: Request,
-    body: Annotated[LoopRequest, Body(openapi_examples=PAPER_CASE_EXAMPLES)],
+    body: Annotated[LoopRequest, Body(openapi_examples=PAPER_CASE_EXAMPLES)], pool: PoolDep
 ) -> dict:
-    return await request.app.state.pool.run("loop", body.model_dump(mode="json"))
+    return await pool.run("loop", body.model_dump(mode="json"))

@@ -1,14 +1,11 @@
-"""Solver work off the event loop: a small pool of worker processes.
+"""The parent side of the solver pool: worker processes, admission, timeouts, replacement.
 
-Each worker is a ``multiprocessing`` process started with the 'spawn' (or 'forkserver')
-method, never 'fork' after CasADi is loaded. It calls ``app.jobs.warm_up()`` once, so that
-its CasADi functions are built once, then runs one job at a time sent over its own pipe:
-CasADi symbolics and IPOPT's MUMPS are not shared across threads, and a stuck job can be
-killed without touching the other workers.
+``SolverPool(processes, ..., jobs=JOBS, warm_up=warm_up)`` keeps ``processes`` workers
+(``app.worker``) alive; each calls ``warm_up()`` once, then runs the jobs of ``jobs`` (a
+name to function table; functions and table must pickle by reference, that is be defined
+at module level). ``SolverPool.run(job, payload)`` is the only thing a route needs::
 
-``SolverPool.run(job, payload)`` is the only thing a route needs::
-
-    result = await request.app.state.pool.run("simulate", body.model_dump(mode="json"))
+    result = await pool.run("simulate", body.model_dump(mode="json"))
 
 It raises ``app.errors.ServiceError``:
 
@@ -28,84 +25,20 @@ from __future__ import annotations
 import asyncio
 import collections
 import contextlib
-import importlib
 import itertools
 import logging
 import multiprocessing
-import os
-import signal
 import time
-import traceback
+from collections.abc import Callable, Mapping
 from concurrent.futures import ThreadPoolExecutor
 from multiprocessing.connection import Connection
 from typing import Any
 
 from app import metrics
 from app.errors import ServiceError
+from app.worker import Hello, Job, Reply, Task, worker_main
 
 log = logging.getLogger("loopbend.executor")
-
-# Numerical libraries in a worker use one thread each: the pool is the parallelism.
-_THREAD_ENV = {
-    "OMP_NUM_THREADS": "1",
-    "OPENBLAS_NUM_THREADS": "1",
-    "MKL_NUM_THREADS": "1",
-    "VECLIB_MAXIMUM_THREADS": "1",
-    "NUMEXPR_NUM_THREADS": "1",
-}
-
-
-# --------------------------------------------------------------------------- worker side
-
-
-def _worker_main(conn: Connection, extra_jobs: str | None) -> None:
-    """Entry point of a worker process: warm up once, then serve jobs until told to stop."""
-    for key, value in _THREAD_ENV.items():
-        os.environ.setdefault(key, value)
-    # Ctrl-C in a terminal reaches the whole process group; the parent shuts workers down.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        from app import jobs
-
-        if extra_jobs:
-            jobs.JOBS.update(importlib.import_module(extra_jobs).JOBS)
-        jobs.warm_up()
-    except BaseException:  # noqa: BLE001 - report any start failure to the parent
-        with contextlib.suppress(Exception):
-            conn.send(("failed", traceback.format_exc()))
-        return
-    conn.send(("ready", os.getpid()))
-    while True:
-        try:
-            message = conn.recv()
-        except (EOFError, OSError, KeyboardInterrupt):
-            return
-        if message is None:
-            return
-        seq, job, payload = message
-        reply = _run_one(jobs, seq, job, payload)
-        try:
-            conn.send(reply)
-        except (EOFError, OSError):
-            return
-        except Exception:  # the result would not pickle
-            conn.send((seq, "error", traceback.format_exc()))
-
-
-def _run_one(jobs: Any, seq: int, job: str, payload: dict) -> tuple:
-    started = time.perf_counter()
-    try:
-        result = jobs.run_job(job, payload)
-    except ServiceError as exc:
-        return seq, "service", (exc.status, exc.code, exc.message, exc.details, exc.headers)
-    except (ValueError, ArithmeticError) as exc:  # a physically impossible request
-        return seq, "rejected", str(exc) or type(exc).__name__
-    except Exception:
-        return seq, "error", traceback.format_exc()
-    return seq, "ok", result, time.perf_counter() - started
-
-
-# --------------------------------------------------------------------------- parent side
 
 
 class _Worker:
@@ -143,8 +76,8 @@ class SolverPool:
     ``processes`` workers are kept alive (a dead or killed one is replaced); at most
     ``max_inflight`` calls of ``run`` are admitted at once (waiting for a worker or
     running), the next get 503 'busy'. ``timeout_s`` is the default wall-clock limit of
-    one call, from its start (waiting included). ``extra_jobs`` names a module whose
-    ``JOBS`` dict is merged into ``app.jobs.JOBS`` inside the workers (tests use it).
+    one call, from its start (waiting included). ``jobs`` is the table the workers run,
+    ``warm_up`` what each calls once before its first job (None: nothing).
     """
 
     def __init__(
@@ -156,7 +89,8 @@ class SolverPool:
         start_method: str = "spawn",
         startup_timeout_s: float = 120.0,
         retry_after_s: int = 1,
-        extra_jobs: str | None = None,
+        jobs: Mapping[str, Job],
+        warm_up: Callable[[], None] | None = None,
     ) -> None:
         if start_method not in ("spawn", "forkserver"):
             raise ValueError("start_method must be 'spawn' or 'forkserver'")
@@ -165,7 +99,8 @@ class SolverPool:
         self.max_inflight = max_inflight
         self.startup_timeout_s = startup_timeout_s
         self.retry_after_s = retry_after_s
-        self.extra_jobs = extra_jobs
+        self.jobs = dict(jobs)
+        self.warm_up = warm_up
         self._ctx = multiprocessing.get_context(start_method)
         self._idle: collections.deque[_Worker] = collections.deque()
         self._waiters: collections.deque[asyncio.Future[_Worker]] = collections.deque()
@@ -253,7 +188,7 @@ class SolverPool:
     # ---- the API
 
     async def run(self, job: str, payload: dict, timeout_s: float | None = None) -> dict:
-        """Run ``app.jobs.run_job(job, payload)`` in a worker; raise ServiceError on failure."""
+        """Run ``jobs[job](payload)`` in a worker; raise ServiceError on failure."""
         limit = self.timeout_s if timeout_s is None else timeout_s
         if self._closed or not self._started:
             raise self._unavailable("the solver pool is not running")
@@ -331,7 +266,7 @@ class SolverPool:
         loop = asyncio.get_running_loop()
         seq = next(self._seq)
         try:
-            worker.conn.send((seq, job, payload))
+            worker.conn.send(Task(seq, job, payload))
         except (OSError, EOFError):
             self._retire(worker, "died", "pipe broken")
             raise self._unavailable("a solver worker stopped; retry the request") from None
@@ -368,27 +303,27 @@ class SolverPool:
             self._retire(worker, "cancelled", "request cancelled")
             raise
         worker.pending = None
-        if reply[0] != seq:
+        reply = Reply(*reply)
+        if reply.seq != seq:
             self._retire(worker, "protocol", "answered out of turn")
             raise self._unavailable("a solver worker answered out of turn; retry the request")
         self._release(worker)
-        kind = reply[1]
-        if kind == "ok":
-            metrics.observe_job(job, "ok", reply[3])
-            return reply[2]
-        if kind == "rejected":
+        if reply.kind == "ok":
+            metrics.observe_job(job, "ok", reply.seconds)
+            return reply.value
+        if reply.kind == "rejected":
             metrics.observe_job(job, "rejected")
-            message = reply[2]
+            message = reply.value
             raise ServiceError(
                 422, "solver_rejected", message,
                 [{"field": "body", "rule": "solver_rejected", "message": message}],
             )
-        if kind == "service":
-            status, code, message, details, headers = reply[2]
-            metrics.observe_job(job, "rejected" if status < 500 else "error")
-            raise ServiceError(status, code, message, details, headers)
+        if reply.kind == "service":
+            failure = reply.value
+            metrics.observe_job(job, "rejected" if failure.status < 500 else "error")
+            raise ServiceError(*failure)
         metrics.observe_job(job, "error")
-        log.error("job %r failed in worker %s:\n%s", job, worker.pid, reply[2])
+        log.error("job %r failed in worker %s:\n%s", job, worker.pid, reply.value)
         raise ServiceError(500, "internal_error", "internal error; the request was logged")
 
     def _release(self, worker: _Worker) -> None:
@@ -462,7 +397,7 @@ class SolverPool:
                         _discard(worker.pending)
                 raise
             except Exception as exc:  # start failed, timed out, or died during warm-up
-                hello = ("failed", f"{type(exc).__name__}: {exc}")
+                hello = Hello("failed", f"{type(exc).__name__}: {exc}")
             finally:
                 self._starting -= 1
             if worker is not None and worker.pending is not None:
@@ -470,7 +405,8 @@ class SolverPool:
                     worker.pending = None
                 else:
                     _discard(worker.pending)
-            if hello[0] == "ready" and worker is not None and not self._closed:
+            hello = Hello(*hello)
+            if hello.status == "ready" and worker is not None and not self._closed:
                 log.info("solver worker %s ready (slot %d)", worker.pid, slot)
                 self._release(worker)
                 return
@@ -479,14 +415,14 @@ class SolverPool:
                 await self._reap(worker, 5.0)
             if self._closed:
                 return
-            log.error("solver worker for slot %d failed to start:\n%s", slot, hello[1])
+            log.error("solver worker for slot %d failed to start:\n%s", slot, hello.detail)
             await asyncio.sleep(backoff)
             backoff = min(backoff * 2, 30.0)
 
     def _start_process(self, slot: int) -> _Worker:
         parent_conn, child_conn = self._ctx.Pipe(duplex=True)
         process = self._ctx.Process(
-            target=_worker_main, args=(child_conn, self.extra_jobs),
+            target=worker_main, args=(child_conn, self.jobs, self.warm_up),
             name=f"loopbend-solver-{slot}", daemon=True,
         )
         process.start()

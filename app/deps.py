@@ -1,0 +1,66 @@
+"""Route dependencies: the serving app's settings, its solver pool, and request bodies
+checked against the size limits before any work is handed to a worker.
+
+A route declares what it needs by type::
+
+    async def post_simulate(body: SimulateBody, pool: PoolDep) -> dict: ...
+
+(No ``from __future__ import annotations`` here: ``limited_body`` builds its dependency's
+signature from the model it is given, which FastAPI reads at import time.)
+"""
+
+from typing import Annotated, Any
+
+from fastapi import Body, Depends, Request
+from pydantic import BaseModel
+
+from app import limits
+from app.pool import SolverPool
+from app.schemas import (
+    OPTIMISE_EXAMPLES,
+    PLOT_EXAMPLES,
+    SIMULATE_EXAMPLES,
+    OptimiseRequest,
+    PlotRequest,
+    SimulateRequest,
+)
+from app.settings import Settings
+
+
+def get_app_settings(request: Request) -> Settings:
+    """The settings of the application serving this request."""
+    return request.app.state.settings
+
+
+SettingsDep = Annotated[Settings, Depends(get_app_settings)]
+
+
+def get_pool(request: Request) -> SolverPool:
+    """The app's solver pool (outside the lifespan one that is not started: its ``run``
+    answers 503 ``unavailable``, after the body and the limits have been checked)."""
+    return request.app.state.pool
+
+
+PoolDep = Annotated[SolverPool, Depends(get_pool)]
+
+
+def limited_body(model: type[BaseModel], examples: dict[str, Any], *, history: bool) -> Any:
+    """``Annotated[model, Depends(...)]``: the JSON body as ``model``, with ``case.steps``
+    (and, if ``history``, the history rows ``history_every`` gives) within the app's limits
+    (422 ``limit_exceeded`` naming the field otherwise)."""
+
+    def within_limits(
+        body: Annotated[model, Body(openapi_examples=examples)],  # type: ignore[valid-type]
+        settings: SettingsDep,
+    ) -> BaseModel:
+        limits.check_steps(body.case, settings)
+        if history:
+            limits.check_history(body.case.steps, body.history_every, settings)
+        return body
+
+    return Annotated[model, Depends(within_limits)]
+
+
+SimulateBody = limited_body(SimulateRequest, SIMULATE_EXAMPLES, history=True)
+PlotBody = limited_body(PlotRequest, PLOT_EXAMPLES, history=True)
+OptimiseBody = limited_body(OptimiseRequest, OPTIMISE_EXAMPLES, history=False)

@@ -1,0 +1,28 @@
+"""The job table the solver workers run, and their warm-up."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from app.services.beam import beam_job
+from app.services.loop import loop_job
+from app.services.optimise import optimise_job
+from app.services.plot import plot_job
+from app.services.simulate import simulate_job
+
+JOBS: dict[str, Callable[[dict], dict]] = {
+    "beam": beam_job,
+    "simulate": simulate_job,
+    "loop": loop_job,
+    "optimise": optimise_job,
+    "plot": plot_job,
+}
+
+
+def warm_up() -> None:
+    """Build (and compile) the default solver functions once, at worker start."""
+    from app.settings import get_settings
+    from solver import inverse, simulate
+
+    simulate.warm_up()
+    inverse.warm_up(max_wall_s=get_settings().ipopt_max_wall_s)

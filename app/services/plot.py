@@ -1,0 +1,40 @@
+"""The forward run as a figure (PNG or SVG), and the unbent run beside it if asked."""
+
+from __future__ import annotations
+
+import base64
+
+from app.schemas import PlotRequest
+from app.services.simulate import simulate_job
+
+
+def render_plot(payload: dict) -> tuple[bytes, str]:
+    """Validate ``payload`` (a PlotRequest as JSON), run the simulation(s), draw the figure.
+
+    Returns the image bytes and their content type. The history and bends are those
+    /v1/simulate answers for the same body.
+    """
+    from solver.plot import CONTENT_TYPES, case_title, render_simulation_plot
+
+    request = PlotRequest.model_validate(payload)
+    simulate_body = request.model_dump(mode="json", exclude={"format", "compare_without_bends"})
+    run = simulate_job(simulate_body)
+    unbent = None
+    if request.compare_without_bends:
+        without = {key: value for key, value in simulate_body.items() if key != "bends"}
+        unbent = simulate_job(without)["history"]
+    data = render_simulation_plot(
+        run["history"],
+        fmt=request.format,
+        tip_back_deg=run["bends"]["tip_back_deg"],
+        toe_in_deg=run["bends"]["toe_in_deg"],
+        compare_history=unbent,
+        title=case_title(request.case),
+    )
+    return data, CONTENT_TYPES[request.format]
+
+
+def plot_job(payload: dict) -> dict:
+    """Worker job: the figure as ``{"content_type", "data_b64"}`` (JSON-able, picklable)."""
+    data, content_type = render_plot(payload)
+    return {"content_type": content_type, "data_b64": base64.b64encode(data).decode("ascii")}
