@@ -134,9 +134,9 @@ def test_no_stack_trace_reaches_the_client(caplog):
     assert json.loads(JsonFormatter().format(logged[0]))["request_id"] == "boom-1"
 
 
-def test_every_setting_is_documented_in_the_readme():
-    readme = (ROOT / "README.md").read_text()
-    section = readme.split("## Configuration", 1)[1].split("\n## ", 1)[0]
+def test_every_setting_is_documented_in_operations():
+    text = (ROOT / "docs" / "OPERATIONS.md").read_text()
+    section = text.split("## Configuration", 1)[1].split("\n## ", 1)[0]
     for name in Settings.model_fields:
         assert f"LOOPBEND_{name.upper()}" in section, name
 
