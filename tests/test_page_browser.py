@@ -184,6 +184,7 @@ def _wait_done(pg) -> str:
     return pg.get_attribute("body", "data-state")
 
 
+@pytest.mark.slow
 def test_browser_negative_force_is_reported_beside_the_force_field(page):
     page.fill("#force", "-1")
     page.click("#btn-optimise")
@@ -207,6 +208,7 @@ def test_browser_negative_force_is_reported_beside_the_force_field(page):
     assert page.text_content("#force-error").strip() == ""
 
 
+@pytest.mark.slow
 def test_browser_empty_entry_is_reported_without_a_request(page):
     requests: list[str] = []
     page.on("request", lambda r: requests.append(r.url) if "/v1/" in r.url else None)
@@ -217,6 +219,7 @@ def test_browser_empty_entry_is_reported_without_a_request(page):
     assert requests == []
 
 
+@pytest.mark.slow
 def test_browser_find_optimal_bends_matches_the_api(page, live_server, tmp_path):
     with page.expect_request(lambda r: r.url.endswith("/v1/optimise")) as sent:
         page.click("#btn-optimise")
@@ -248,6 +251,7 @@ def test_browser_find_optimal_bends_matches_the_api(page, live_server, tmp_path)
     assert os.path.getsize(shot) > 10_000
 
 
+@pytest.mark.slow
 def test_browser_estimate_shows_beam_theory_numbers(page, live_server):
     page.fill("#interbracket", "11.5")
     page.click("#btn-estimate")
@@ -259,6 +263,7 @@ def test_browser_estimate_shows_beam_theory_numbers(page, live_server):
     assert f"{format_value(api['rotation_deg'])} deg" in table
 
 
+@pytest.mark.slow
 def test_browser_simulate_shows_final_values_and_plot(page, live_server):
     page.fill("#tip-back", "10")
     page.fill("#toe-in", "8")
@@ -277,6 +282,7 @@ def test_browser_simulate_shows_final_values_and_plot(page, live_server):
         "return i.complete && i.naturalWidth === 1000; }", timeout=SOLVE_TIMEOUT_MS)
 
 
+@pytest.mark.slow
 def test_browser_errors_land_beside_bend_and_cross_field_inputs(page):
     page.fill("#tip-back", "100")
     page.fill("#loop-distance", "2")  # the loop would overlap the molar bracket

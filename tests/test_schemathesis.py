@@ -31,6 +31,8 @@ BUDGET_PER_OPERATION_S = 12.0
 SENT: Counter[str] = Counter()
 SPENT: Counter[str] = Counter()
 
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def api_schema():
