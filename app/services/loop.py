@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from app.schemas import LoopRequest
+from app.schemas import LoopRequest, LoopResponse
 
 
 def loop_job(payload: dict) -> dict:
@@ -11,11 +11,4 @@ def loop_job(payload: dict) -> dict:
 
     req = LoopRequest.model_validate(payload)
     fs = loop_force_system(req.case, req.bracket_position_mm)
-    return {
-        "bracket_position_mm": fs.bracket_position_mm,
-        "flexibility_matrix": fs.flexibility_matrix,
-        "stiffness_dofs": fs.stiffness_dofs,
-        "stiffness_matrix": fs.stiffness_matrix,
-        "load_deflection_rate_N_per_mm": fs.load_deflection_rate_N_per_mm,
-        "moment_to_force_ratio_mm": fs.moment_to_force_ratio_mm,
-    }
+    return LoopResponse.model_validate(fs, from_attributes=True).model_dump(mode="json")

@@ -2,15 +2,7 @@
 
 from __future__ import annotations
 
-from app.schemas import BendMoments, SimulateRequest
-
-STATE_KEYS = ("tip_deg", "rotation_deg", "mesial_mm", "extrusion_mm", "buccal_mm",
-              "net_force_N", "friction_N")
-
-
-def tooth_state(record: object) -> dict:
-    """The ToothState fields of a solver state record (deg, mm, N)."""
-    return {k: getattr(record, k) for k in STATE_KEYS}
+from app.schemas import BendMoments, SimulateRequest, SimulateResponse
 
 
 def simulate_job(payload: dict) -> dict:
@@ -26,13 +18,4 @@ def simulate_job(payload: dict) -> dict:
     else:
         run = simulate(req.case, req.bends.tip_back_deg, req.bends.toe_in_deg,
                        history_every=req.history_every)
-    return {
-        "final": tooth_state(run.final),
-        "history": [{"step": row.step, **tooth_state(row)} for row in run.history],
-        "bends": {"tip_back_deg": run.tip_back_deg, "toe_in_deg": run.toe_in_deg,
-                  "m1_Nmm": run.m1_Nmm, "m2_Nmm": run.m2_Nmm},
-        "steps_completed": run.steps_completed,
-        "closed_space": run.closed_space,
-        "closed_at_step": run.closed_at_step,
-        "timing_ms": run.timing_ms,
-    }
+    return SimulateResponse.model_validate(run, from_attributes=True).model_dump(mode="json")
