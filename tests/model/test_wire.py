@@ -20,7 +20,7 @@ from solver.wire import (
     moment_to_force_ratio_mm,
     stiffness_transverse_rotational,
 )
-from tests.frame_fe import element_rotation, element_stiffness_local, frame_flexibility
+from tests.model.frame_fe import element_rotation, element_stiffness_local, frame_flexibility
 
 # 0.018 x 0.025 in stainless steel, E = 200 GPa, nu = 0.3 (the paper's wire).
 SECTION = Section.from_inches(0.018, 0.025, 200.0, 0.3)
@@ -101,6 +101,7 @@ def _compare_with_frame(xb, clamp_x, loop_x, diameter, n_loop_segments=128):
     return closed, fe
 
 
+@pytest.mark.slow  # a random-case sweep
 def test_closed_form_matches_frame_fe():
     """(b) every non-zero entry within 0.5 % of the frame FE; symmetry zeros are zero."""
     worst = 0.0

@@ -17,7 +17,7 @@ from app.logs import JsonFormatter
 from app.main import create_app
 from app.settings import Settings
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _sample(text: str, name: str, **labels: str) -> float | None:

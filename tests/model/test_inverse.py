@@ -117,6 +117,7 @@ def _random_case(rng: np.random.Generator) -> Case:
     })
 
 
+@pytest.mark.slow  # a random-case sweep
 def test_random_cases_converge_or_say_why():
     rng = np.random.default_rng(20261213)
     outcomes = []

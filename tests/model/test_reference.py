@@ -40,6 +40,7 @@ def assert_agree(final_a, out_a, final_b, out_b):
 CASES = [random_case(np.random.default_rng(seed), 200) for seed in range(12)]
 
 
+@pytest.mark.slow  # a random-case sweep
 @pytest.mark.parametrize("case, bends", CASES, ids=[f"seed{k}" for k in range(len(CASES))])
 @pytest.mark.parametrize("compiled", [False, True], ids=["vm", "compiled"])
 def test_rollout_matches_reference_on_random_cases(case, bends, compiled):

@@ -24,7 +24,7 @@ import pytest
 from solver.case import DEFAULT_CASE, Case
 from solver.plot import format_value
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 CHROMIUM = Path(os.environ.get("LOOPBEND_CHROMIUM", "/usr/bin/chromium"))
 SCREENSHOT_ENV = "LOOPBEND_SCREENSHOT"
 """Set to a path (e.g. docs/page.png) to keep the page screenshot the test takes."""
