@@ -71,10 +71,16 @@ def cmd_beam(args: argparse.Namespace) -> int:
 
 
 def _bend_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--bends", nargs=2, type=float, metavar=("TB", "TI"),
-                        help="tip-back and toe-in bends, deg")
-    parser.add_argument("--moments", nargs=2, type=float, metavar=("M1", "M2"),
-                        help="bends as the paper's moment pairs m1 m2, N mm")
+    parser.add_argument(
+        "--bends", nargs=2, type=float, metavar=("TB", "TI"), help="tip-back and toe-in bends, deg"
+    )
+    parser.add_argument(
+        "--moments",
+        nargs=2,
+        type=float,
+        metavar=("M1", "M2"),
+        help="bends as the paper's moment pairs m1 m2, N mm",
+    )
 
 
 def _bends_payload(args: argparse.Namespace) -> dict:
@@ -90,17 +96,27 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from app.services.simulate import simulate_job
 
     request = SimulateRequest.model_validate(
-        {"case": case_from_args(args).model_dump(mode="json"), "bends": _bends_payload(args),
-         "history_every": args.history_every}
+        {
+            "case": case_from_args(args).model_dump(mode="json"),
+            "bends": _bends_payload(args),
+            "history_every": args.history_every,
+        }
     )
     result = simulate_job(request.model_dump(mode="json"))
     if args.json:
         print(json.dumps(result, indent=2))
         return 0
-    _print({"bends": result["bends"], "final": result["final"],
+    _print(
+        {
+            "bends": result["bends"],
+            "final": result["final"],
             "steps_completed": result["steps_completed"],
-            "closed_space": result["closed_space"], "timing_ms": result["timing_ms"]},
-           False, "Forward simulation: the molar after the last step (deg, mm, N)")
+            "closed_space": result["closed_space"],
+            "timing_ms": result["timing_ms"],
+        },
+        False,
+        "Forward simulation: the molar after the last step (deg, mm, N)",
+    )
     return 0
 
 
@@ -108,8 +124,7 @@ def cmd_optimise(args: argparse.Namespace) -> int:
     from app.schemas import OptimiseRequest
     from app.services.optimise import optimise_job
 
-    body: dict = {"case": case_from_args(args).model_dump(mode="json"),
-                  "objective": args.objective}
+    body: dict = {"case": case_from_args(args).model_dump(mode="json"), "objective": args.objective}
     bounds = {}
     if args.max_tip_back_deg is not None:
         bounds["tip_back_max_deg"] = args.max_tip_back_deg
@@ -140,8 +155,12 @@ def _paper_table(rows: list[dict]) -> str:
     lines = ["| bends TB / TI (deg) | quantity | paper (FE) | model |", "|---|---|---|---|"]
     for row in rows:
         label = row["label"]
-        for key, unit in (("tip", "deg"), ("rotation", "deg"), ("mesial", "mm"),
-                          ("net_force", "N")):
+        for key, unit in (
+            ("tip", "deg"),
+            ("rotation", "deg"),
+            ("mesial", "mm"),
+            ("net_force", "N"),
+        ):
             paper, model = row.get(f"paper_{key}_{unit}"), row.get(f"model_{key}_{unit}")
             if paper is None and model is None:
                 continue
@@ -240,12 +259,21 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("plot", help="plot tip, rotation and movement against step to a file")
     _case_arguments(p)
     p.add_argument("--out", required=True, help="output file (.png or .svg)")
-    p.add_argument("--format", choices=["png", "svg"],
-                   help="image format (default: from the file name, else png)")
-    p.add_argument("--bends", nargs=2, type=float, metavar=("TIP_BACK_DEG", "TOE_IN_DEG"),
-                   help="tip-back and toe-in bends, deg (default 0 0)")
-    p.add_argument("--compare-without-bends", action="store_true",
-                   help="overlay the run without bends")
+    p.add_argument(
+        "--format",
+        choices=["png", "svg"],
+        help="image format (default: from the file name, else png)",
+    )
+    p.add_argument(
+        "--bends",
+        nargs=2,
+        type=float,
+        metavar=("TIP_BACK_DEG", "TOE_IN_DEG"),
+        help="tip-back and toe-in bends, deg (default 0 0)",
+    )
+    p.add_argument(
+        "--compare-without-bends", action="store_true", help="overlay the run without bends"
+    )
     p.set_defaults(func=cmd_plot)
 
     p = sub.add_parser("openapi", help="write the OpenAPI document (default: openapi.json)")

@@ -35,8 +35,14 @@ class ErrorResponse(BaseModel):
 class ServiceError(Exception):
     """An error with an HTTP status, an error code and a message."""
 
-    def __init__(self, status: int, code: str, message: str, details: list[dict] | None = None,
-                 headers: dict[str, str] | None = None) -> None:
+    def __init__(
+        self,
+        status: int,
+        code: str,
+        message: str,
+        details: list[dict] | None = None,
+        headers: dict[str, str] | None = None,
+    ) -> None:
         super().__init__(message)
         self.status = status
         self.code = code
@@ -45,8 +51,13 @@ class ServiceError(Exception):
         self.headers = headers
 
 
-def error_json(status: int, code: str, message: str, details: list[dict] | None = None,
-               headers: dict[str, str] | None = None) -> JSONResponse:
+def error_json(
+    status: int,
+    code: str,
+    message: str,
+    details: list[dict] | None = None,
+    headers: dict[str, str] | None = None,
+) -> JSONResponse:
     body = {"error": code, "message": message, "details": details or []}
     return JSONResponse(status_code=status, content=body, headers=headers)
 
@@ -57,7 +68,7 @@ def validation_details(errors: list[dict[str, Any]]) -> list[dict[str, str]]:
     for err in errors:
         msg = str(err.get("msg", "invalid value"))
         if msg.startswith("Value error, "):
-            msg = msg[len("Value error, "):]
+            msg = msg[len("Value error, ") :]
         # drop "body" and union-member tags (class names such as BendAngles)
         loc = [str(p) for p in err.get("loc", ()) if p != "body" and not str(p)[:1].isupper()]
         field = ".".join(loc) or "body"
@@ -84,8 +95,11 @@ async def _on_validation(request: Request, exc: RequestValidationError) -> JSONR
         message = f"malformed JSON body at character {where}: {reason}"
         detail = {"field": "body", "rule": "json_invalid", "message": message}
         return error_json(400, "malformed_json", message, [detail])
-    unparsed = [e for e in raw if tuple(e.get("loc", ())) == ("body",)
-                and isinstance(e.get("input"), bytes | bytearray)]
+    unparsed = [
+        e
+        for e in raw
+        if tuple(e.get("loc", ())) == ("body",) and isinstance(e.get("input"), bytes | bytearray)
+    ]
     if unparsed:  # a body sent without a JSON content type is never parsed
         sent = request.headers.get("content-type") or "none"
         message = f"the body must be JSON sent with Content-Type: application/json (got {sent})"
@@ -95,9 +109,17 @@ async def _on_validation(request: Request, exc: RequestValidationError) -> JSONR
     return error_json(422, "validation_error", _summary(details), details)
 
 
-_HTTP_CODES = {400: "bad_request", 401: "unauthorized", 403: "forbidden", 404: "not_found",
-               405: "method_not_allowed", 413: "payload_too_large",
-               415: "unsupported_media_type", 503: "unavailable", 504: "timeout"}
+_HTTP_CODES = {
+    400: "bad_request",
+    401: "unauthorized",
+    403: "forbidden",
+    404: "not_found",
+    405: "method_not_allowed",
+    413: "payload_too_large",
+    415: "unsupported_media_type",
+    503: "unavailable",
+    504: "timeout",
+}
 
 
 async def _on_http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
@@ -114,8 +136,9 @@ async def _on_http(request: Request, exc: StarletteHTTPException) -> JSONRespons
         code = "malformed_json"
         message = "malformed JSON body: it could not be decoded (send UTF-8 JSON)"
         details = [{"field": "body", "rule": "json_invalid", "message": message}]
-    return error_json(exc.status_code, code, message, details,
-                      headers=getattr(exc, "headers", None))
+    return error_json(
+        exc.status_code, code, message, details, headers=getattr(exc, "headers", None)
+    )
 
 
 async def _on_service(_: Request, exc: ServiceError) -> JSONResponse:
@@ -143,13 +166,25 @@ ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
 # For routes that hand work to the solver pool (app.pool.SolverPool.run).
 SOLVER_RESPONSES: dict[int | str, dict[str, Any]] = {
     **ERROR_RESPONSES,
-    422: {"model": ErrorResponse, "description": (
-        "A field broke a rule (validation_error), a size limit was passed (limit_exceeded: "
-        "case.steps, history_every) or the solver found the case physically impossible "
-        "(solver_rejected); details name the field and rule.")},
-    503: {"model": ErrorResponse, "description": (
-        "busy: too many solves in flight, or unavailable: workers starting or a worker "
-        "stopped; retry after the Retry-After header's seconds.")},
-    504: {"model": ErrorResponse, "description": (
-        "timeout: the computation ran past the wall-clock limit (LOOPBEND_REQUEST_TIMEOUT_S).")},
+    422: {
+        "model": ErrorResponse,
+        "description": (
+            "A field broke a rule (validation_error), a size limit was passed (limit_exceeded: "
+            "case.steps, history_every) or the solver found the case physically impossible "
+            "(solver_rejected); details name the field and rule."
+        ),
+    },
+    503: {
+        "model": ErrorResponse,
+        "description": (
+            "busy: too many solves in flight, or unavailable: workers starting or a worker "
+            "stopped; retry after the Retry-After header's seconds."
+        ),
+    },
+    504: {
+        "model": ErrorResponse,
+        "description": (
+            "timeout: the computation ran past the wall-clock limit (LOOPBEND_REQUEST_TIMEOUT_S)."
+        ),
+    },
 }

@@ -15,7 +15,9 @@ from app.settings import Settings
 
 def _limit_error(field: str, rule: str, message: str) -> ServiceError:
     return ServiceError(
-        422, "limit_exceeded", f"{field}: {message}",
+        422,
+        "limit_exceeded",
+        f"{field}: {message}",
         [{"field": field, "rule": rule, "message": message}],
     )
 
@@ -25,9 +27,7 @@ def check_steps(case: object, settings: Settings, field: str = "case.steps") -> 
     steps = int(getattr(case, "steps", case))
     limit = settings.max_steps
     if steps > limit:
-        raise _limit_error(
-            field, "max_steps", f"{steps} steps is above the limit of {limit} steps"
-        )
+        raise _limit_error(field, "max_steps", f"{steps} steps is above the limit of {limit} steps")
     return steps
 
 
@@ -56,7 +56,8 @@ def check_history(
     if rows > limit:
         smallest = math.ceil(steps / (limit - 1))
         raise _limit_error(
-            field, "max_history_rows",
+            field,
+            "max_history_rows",
             f"{steps} steps sampled every {history_every} give {rows} history rows, above the "
             f"limit of {limit} rows; use history_every >= {smallest}",
         )

@@ -108,7 +108,7 @@ def _document_common_errors(app: FastAPI) -> None:
             "type": "http",
             "scheme": "bearer",
             "description": "Required on /v1 routes only when the service runs with "
-                           "LOOPBEND_API_KEY set; the token is that key.",
+            "LOOPBEND_API_KEY set; the token is that key.",
         }
         ref = {"$ref": "#/components/schemas/ErrorResponse"}
         content = {"application/json": {"schema": ref}}
@@ -116,24 +116,36 @@ def _document_common_errors(app: FastAPI) -> None:
             for operation in operations.values():
                 responses = operation.setdefault("responses", {})
                 if security.is_protected(path):
-                    responses.setdefault("401", {
-                        "description": "Missing or wrong API key (only when one is set).",
-                        "content": content,
-                    })
+                    responses.setdefault(
+                        "401",
+                        {
+                            "description": "Missing or wrong API key (only when one is set).",
+                            "content": content,
+                        },
+                    )
                     operation["security"] = [{}, {security.BEARER_SCHEME: []}]
                 if "requestBody" in operation:
-                    responses.setdefault("413", {
-                        "description": "The body is larger than the limit (64 KiB).",
+                    responses.setdefault(
+                        "413",
+                        {
+                            "description": "The body is larger than the limit (64 KiB).",
+                            "content": content,
+                        },
+                    )
+                    responses.setdefault(
+                        "415",
+                        {
+                            "description": "The body was not sent as application/json.",
+                            "content": content,
+                        },
+                    )
+                responses.setdefault(
+                    "500",
+                    {
+                        "description": "Unexpected failure; logged, no details returned.",
                         "content": content,
-                    })
-                    responses.setdefault("415", {
-                        "description": "The body was not sent as application/json.",
-                        "content": content,
-                    })
-                responses.setdefault("500", {
-                    "description": "Unexpected failure; logged, no details returned.",
-                    "content": content,
-                })
+                    },
+                )
         return schema
 
     app.openapi = openapi  # type: ignore[method-assign]

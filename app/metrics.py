@@ -16,22 +16,39 @@ from prometheus_client import CONTENT_TYPE_LATEST, REGISTRY, Counter, Histogram,
 from prometheus_client.core import GaugeMetricFamily
 from prometheus_client.registry import Collector
 
-_LATENCY_BUCKETS = (0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5, 5.0,
-                    10.0, 30.0)
+_LATENCY_BUCKETS = (
+    0.001,
+    0.0025,
+    0.005,
+    0.01,
+    0.025,
+    0.05,
+    0.1,
+    0.25,
+    0.5,
+    1.0,
+    2.5,
+    5.0,
+    10.0,
+    30.0,
+)
 
 HTTP_REQUESTS = Counter(
-    "loopbend_http_requests_total", "HTTP requests answered, by route template and status.",
+    "loopbend_http_requests_total",
+    "HTTP requests answered, by route template and status.",
     ["method", "route", "status"],
 )
 HTTP_LATENCY = Histogram(
     "loopbend_http_request_duration_seconds",
     "Wall-clock time from request start to the end of the response, by route and status.",
-    ["method", "route", "status"], buckets=_LATENCY_BUCKETS,
+    ["method", "route", "status"],
+    buckets=_LATENCY_BUCKETS,
 )
 JOB_LATENCY = Histogram(
     "loopbend_job_duration_seconds",
     "Solver job time inside a worker process (successful jobs), by job.",
-    ["job"], buckets=_LATENCY_BUCKETS,
+    ["job"],
+    buckets=_LATENCY_BUCKETS,
 )
 JOB_OUTCOMES = Counter(
     "loopbend_jobs_total",
@@ -42,7 +59,8 @@ SOLVER_OUTCOMES = Counter(
     "loopbend_solver_runs_total", "Optimisation solves by IPOPT return status.", ["status"]
 )
 SOLVER_ITERATIONS = Histogram(
-    "loopbend_solver_iterations", "IPOPT iterations per optimisation solve.",
+    "loopbend_solver_iterations",
+    "IPOPT iterations per optimisation solve.",
     buckets=(1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 3000),
 )
 TIMEOUTS = Counter(
@@ -55,7 +73,8 @@ REJECTIONS = Counter(
     ["reason"],
 )
 WORKER_RESTARTS = Counter(
-    "loopbend_worker_restarts_total", "Solver worker processes killed and replaced, by reason.",
+    "loopbend_worker_restarts_total",
+    "Solver worker processes killed and replaced, by reason.",
     ["reason"],
 )
 

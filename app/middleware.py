@@ -63,8 +63,9 @@ def _documented_paths(app: Any) -> list[tuple[str, re.Pattern[str]]]:
             templates = list(app.openapi().get("paths", {}))
         except Exception:  # noqa: BLE001 - a label lookup must never fail a request
             templates = []
-        cached = [(t, re.compile(re.sub(r"\\{[^/]+?\\}", "[^/]+", re.escape(t))))
-                  for t in templates]
+        cached = [
+            (t, re.compile(re.sub(r"\\{[^/]+?\\}", "[^/]+", re.escape(t)))) for t in templates
+        ]
         setattr(app.state, _PATHS_ATTR, cached)
     return cached
 
@@ -101,8 +102,9 @@ class RequestContextMiddleware:
         except Exception:
             log.exception("unhandled error on %s %s", scope.get("method"), scope.get("path"))
             if not response_started:
-                response = error_json(500, "internal_error",
-                                      "internal error; the request was logged")
+                response = error_json(
+                    500, "internal_error", "internal error; the request was logged"
+                )
                 await response(scope, receive, send_with_id)
         finally:
             duration = time.perf_counter() - started
@@ -152,8 +154,9 @@ class BodyLimitMiddleware:
     def _too_large(self) -> Any:
         message = f"request body is larger than the limit of {self.max_bytes} bytes"
         detail = {"field": "body", "rule": "max_body_bytes", "message": message}
-        return error_json(413, "payload_too_large", message, [detail],
-                          headers={"Connection": "close"})
+        return error_json(
+            413, "payload_too_large", message, [detail], headers={"Connection": "close"}
+        )
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":

@@ -44,8 +44,9 @@ log = logging.getLogger("loopbend.executor")
 class _Worker:
     """One worker process and the parent's end of its pipe."""
 
-    def __init__(self, process: multiprocessing.process.BaseProcess, conn: Connection,
-                 slot: int) -> None:
+    def __init__(
+        self, process: multiprocessing.process.BaseProcess, conn: Connection, slot: int
+    ) -> None:
         self.process = process
         self.conn = conn
         self.slot = slot
@@ -151,8 +152,9 @@ class SolverPool:
 
     async def wait_ready(self, timeout_s: float | None = None, all_workers: bool = True) -> bool:
         """Wait until every worker (or one, if not ``all_workers``) has warmed up."""
-        deadline = time.monotonic() + (timeout_s if timeout_s is not None else
-                                       self.startup_timeout_s)
+        deadline = time.monotonic() + (
+            timeout_s if timeout_s is not None else self.startup_timeout_s
+        )
         while time.monotonic() < deadline and not self._closed:
             live = len(self._idle) + len(self._busy)
             if live >= (self.processes if all_workers else 1):
@@ -196,7 +198,8 @@ class SolverPool:
             metrics.observe_rejection("busy")
             metrics.observe_job(job, "busy")
             raise ServiceError(
-                503, "busy",
+                503,
+                "busy",
                 f"too many solves in flight (limit {self.max_inflight}); retry shortly",
                 headers={"Retry-After": str(self.retry_after_s)},
             )
@@ -216,8 +219,9 @@ class SolverPool:
     # ---- internals
 
     def _unavailable(self, message: str) -> ServiceError:
-        return ServiceError(503, "unavailable", message,
-                            headers={"Retry-After": str(self.retry_after_s)})
+        return ServiceError(
+            503, "unavailable", message, headers={"Retry-After": str(self.retry_after_s)}
+        )
 
     async def _acquire(self, deadline: float, limit: float) -> _Worker:
         """An idle, live worker, marked busy; 503 if none frees up before the deadline."""
@@ -244,9 +248,9 @@ class SolverPool:
                             f"no solver worker was ready within the {limit:g} s limit"
                         ) from None
                     raise ServiceError(
-                        503, "busy",
-                        f"every solver worker stayed busy for the {limit:g} s limit; "
-                        "retry shortly",
+                        503,
+                        "busy",
+                        f"every solver worker stayed busy for the {limit:g} s limit; retry shortly",
                         headers={"Retry-After": str(self.retry_after_s)},
                     ) from None
                 except asyncio.CancelledError:
@@ -261,8 +265,9 @@ class SolverPool:
             self._busy.add(worker)
             return worker
 
-    async def _execute(self, worker: _Worker, job: str, payload: dict, deadline: float,
-                       limit: float) -> dict:
+    async def _execute(
+        self, worker: _Worker, job: str, payload: dict, deadline: float, limit: float
+    ) -> dict:
         loop = asyncio.get_running_loop()
         seq = next(self._seq)
         try:
@@ -273,8 +278,9 @@ class SolverPool:
         except Exception:  # the payload would not pickle: nothing sensible reached the worker
             self._retire(worker, "protocol", "payload could not be sent")
             log.exception("job %r: payload could not be sent", job)
-            raise ServiceError(500, "internal_error",
-                               "internal error; the request was logged") from None
+            raise ServiceError(
+                500, "internal_error", "internal error; the request was logged"
+            ) from None
         worker.tasks += 1
         reply_future = loop.run_in_executor(self._threads, worker.conn.recv)
         worker.pending = reply_future
@@ -288,7 +294,8 @@ class SolverPool:
             metrics.observe_timeout(job)
             metrics.observe_job(job, "timeout")
             raise ServiceError(
-                504, "timeout",
+                504,
+                "timeout",
                 f"the {job} computation did not finish within the {limit:g} s limit",
             ) from None
         except (EOFError, OSError):
@@ -315,7 +322,9 @@ class SolverPool:
             metrics.observe_job(job, "rejected")
             message = reply.value
             raise ServiceError(
-                422, "solver_rejected", message,
+                422,
+                "solver_rejected",
+                message,
                 [{"field": "body", "rule": "solver_rejected", "message": message}],
             )
         if reply.kind == "service":
@@ -422,8 +431,10 @@ class SolverPool:
     def _start_process(self, slot: int) -> _Worker:
         parent_conn, child_conn = self._ctx.Pipe(duplex=True)
         process = self._ctx.Process(
-            target=worker_main, args=(child_conn, self.jobs, self.warm_up),
-            name=f"loopbend-solver-{slot}", daemon=True,
+            target=worker_main,
+            args=(child_conn, self.jobs, self.warm_up),
+            name=f"loopbend-solver-{slot}",
+            daemon=True,
         )
         process.start()
         child_conn.close()  # the child holds the only other end: its death means EOF here

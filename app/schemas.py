@@ -36,7 +36,9 @@ class BeamRequest(CaseBody):
     """Beam-theory estimate request."""
 
     net_force_N: float | None = Field(
-        None, gt=0, le=10,
+        None,
+        gt=0,
+        le=10,
         description="Fix the net force F (N) instead of deriving it from P and friction.",
         examples=[None],
     )
@@ -74,21 +76,29 @@ class Health(BaseModel):
 class BendAngles(_Body):
     """Bends as angles, what a clinician bends (degrees; positive opposes tip / rotation)."""
 
-    tip_back_deg: float = Field(0.0, ge=-45, le=45, description="Tip-back bend, deg.",
-                                examples=[11.5])
-    toe_in_deg: float = Field(0.0, ge=-45, le=45, description="Toe-in bend, deg.",
-                              examples=[9.9])
+    tip_back_deg: float = Field(
+        0.0, ge=-45, le=45, description="Tip-back bend, deg.", examples=[11.5]
+    )
+    toe_in_deg: float = Field(0.0, ge=-45, le=45, description="Toe-in bend, deg.", examples=[9.9])
 
 
 class BendMoments(_Body):
     """Bends as the paper's moment pairs m1 (tip-back) and m2 (toe-in), N mm."""
 
-    m1_Nmm: float = Field(0.0, ge=-2000, le=2000,
-                          description="Tip-back moment pair m1 = beta_tb E Iy / h, N mm.",
-                          examples=[200.0])
-    m2_Nmm: float = Field(0.0, ge=-2000, le=2000,
-                          description="Toe-in moment pair m2 = beta_ti E Iz / h, N mm.",
-                          examples=[60.0])
+    m1_Nmm: float = Field(
+        0.0,
+        ge=-2000,
+        le=2000,
+        description="Tip-back moment pair m1 = beta_tb E Iy / h, N mm.",
+        examples=[200.0],
+    )
+    m2_Nmm: float = Field(
+        0.0,
+        ge=-2000,
+        le=2000,
+        description="Toe-in moment pair m2 = beta_ti E Iz / h, N mm.",
+        examples=[60.0],
+    )
 
 
 class Bends(BaseModel):
@@ -128,7 +138,9 @@ class SimulateRequest(CaseBody):
         "{m1_Nmm, m2_Nmm}; default none.",
     )
     history_every: int = Field(
-        10, ge=1, le=1_000_000,
+        10,
+        ge=1,
+        le=1_000_000,
         description="Record every k-th step (the last completed step is always recorded); "
         "1 gives every step.",
         examples=[50],
@@ -164,7 +176,9 @@ class LoopRequest(CaseBody):
     """Loop force-system request."""
 
     bracket_position_mm: float = Field(
-        0.0, ge=-5.0, le=40.0,
+        0.0,
+        ge=-5.0,
+        le=40.0,
         description="Mesial travel of the molar bracket from its start (its x), mm.",
         examples=[0.0],
     )
@@ -258,19 +272,25 @@ class PlotRequest(SimulateRequest):
     """The body of /v1/simulate plus the image format and the unbent overlay."""
 
     format: Literal["png", "svg"] = Field(
-        "png", description="Image format: 'png' (1000 x 750 px) or 'svg' (text kept as text).",
+        "png",
+        description="Image format: 'png' (1000 x 750 px) or 'svg' (text kept as text).",
         examples=["png"],
     )
     compare_without_bends: bool = Field(
-        False, description="Overlay the same case run without bends (dashed).", examples=[True],
+        False,
+        description="Overlay the same case run without bends (dashed).",
+        examples=[True],
     )
 
 
 PLOT_EXAMPLES = {
     "paper_bodily_compare": {
         "summary": "The paper's bodily bends (11.5 / 9.9 deg) against no bends, PNG",
-        "value": {"bends": {"tip_back_deg": 11.5, "toe_in_deg": 9.9}, "history_every": 10,
-                  "compare_without_bends": True},
+        "value": {
+            "bends": {"tip_back_deg": 11.5, "toe_in_deg": 9.9},
+            "history_every": 10,
+            "compare_without_bends": True,
+        },
     },
     "no_bends_svg": {
         "summary": "The paper's case without bends, SVG",

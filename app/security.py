@@ -52,7 +52,9 @@ class ApiKeyMiddleware:
             return
         rule, message = problem
         response = error_json(
-            401, "unauthorized", message,
+            401,
+            "unauthorized",
+            message,
             [{"field": "header.authorization", "rule": rule, "message": message}],
             headers={"WWW-Authenticate": 'Bearer realm="loopbend"'},
         )

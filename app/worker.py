@@ -70,8 +70,9 @@ class Reply(NamedTuple):
     seconds: float = 0.0
 
 
-def worker_main(conn: Connection, jobs: Mapping[str, Job],
-                warm_up: Callable[[], None] | None) -> None:
+def worker_main(
+    conn: Connection, jobs: Mapping[str, Job], warm_up: Callable[[], None] | None
+) -> None:
     """Entry point of a worker process: warm up once, then serve jobs until told to stop."""
     for key, value in THREAD_ENV.items():
         os.environ.setdefault(key, value)

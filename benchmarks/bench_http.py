@@ -37,8 +37,9 @@ def free_port() -> int:
 
 
 def post(url: str, body: dict) -> None:
-    req = urllib.request.Request(url, data=json.dumps(body).encode(),
-                                 headers={"content-type": "application/json"})
+    req = urllib.request.Request(
+        url, data=json.dumps(body).encode(), headers={"content-type": "application/json"}
+    )
     with urllib.request.urlopen(req, timeout=30) as r:
         r.read()
 
@@ -65,7 +66,10 @@ def main() -> None:
     env = dict(os.environ, LOOPBEND_LOG_LEVEL="warning")
     server = subprocess.Popen(
         [sys.executable, "-m", "app.cli", "serve", "--host", "127.0.0.1", "--port", str(port)],
-        cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
     )
     try:
         wait_ready(base)
@@ -80,8 +84,10 @@ def main() -> None:
                 times.append(1e3 * (time.perf_counter() - t))
             times.sort()
             p90 = times[int(0.9 * (len(times) - 1))]
-            print(f"  POST {path:<13} {json.dumps(body):<24} median {statistics.median(times):7.2f}"
-                  f" ms  p90 {p90:7.2f} ms")
+            print(
+                f"  POST {path:<13} {json.dumps(body):<24} median {statistics.median(times):7.2f}"
+                f" ms  p90 {p90:7.2f} ms"
+            )
     finally:
         server.terminate()
         server.wait(timeout=20)

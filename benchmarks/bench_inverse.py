@@ -48,8 +48,12 @@ def nelder_mead_reference(case: Case, start_deg: np.ndarray) -> tuple[np.ndarray
         return tip * tip + rot * rot
 
     try:
-        minimize(cost, start_deg, method="Nelder-Mead",
-                 options={"xatol": 1e-9, "fatol": 1e-14, "maxiter": 5000})
+        minimize(
+            cost,
+            start_deg,
+            method="Nelder-Mead",
+            options={"xatol": 1e-9, "fatol": 1e-14, "maxiter": 5000},
+        )
     except _Reached:
         return best[-1], evaluations
     raise RuntimeError("Nelder-Mead did not reach the tolerance")
@@ -81,11 +85,15 @@ def main() -> None:
     ipopt = statistics.median(totals)
     nm = statistics.median(nm_ms)
     print(f"machine: {platform.processor() or platform.machine()}, {platform.python_version()}")
-    print(f"IPOPT solve, default case, median of {args.runs}: {ipopt:.1f} ms total "
-          f"(IPOPT alone {statistics.median(solver_ms):.1f} ms, {r.iterations} iterations), "
-          f"bends {r.tip_back_deg:.3f} / {r.toe_in_deg:.3f} deg")
-    print(f"Nelder-Mead on the NumPy reference, median of {args.nm_runs}: {nm:.0f} ms "
-          f"({nm_evals} evaluations), bends {x[0]:.3f} / {x[1]:.3f} deg")
+    print(
+        f"IPOPT solve, default case, median of {args.runs}: {ipopt:.1f} ms total "
+        f"(IPOPT alone {statistics.median(solver_ms):.1f} ms, {r.iterations} iterations), "
+        f"bends {r.tip_back_deg:.3f} / {r.toe_in_deg:.3f} deg"
+    )
+    print(
+        f"Nelder-Mead on the NumPy reference, median of {args.nm_runs}: {nm:.0f} ms "
+        f"({nm_evals} evaluations), bends {x[0]:.3f} / {x[1]:.3f} deg"
+    )
     print(f"ratio Nelder-Mead / IPOPT: {nm / ipopt:.0f}x")
 
 

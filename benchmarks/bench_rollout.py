@@ -62,8 +62,14 @@ def _machine() -> dict[str, object]:
         cc = cc.splitlines()[0]
     except (OSError, IndexError):
         cc = "none"
-    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
-            "casadi": ca.__version__, "compiler": cc, "load_average": os.getloadavg()}
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "casadi": ca.__version__,
+        "compiler": cc,
+        "load_average": os.getloadavg(),
+    }
 
 
 def memory_child(steps: int) -> dict[str, float]:
@@ -142,7 +148,9 @@ def main() -> None:
 
     child = subprocess.run(
         [sys.executable, __file__, "--memory-child", "--steps", str(n)],
-        capture_output=True, text=True, check=True,
+        capture_output=True,
+        text=True,
+        check=True,
     )
     report["memory"] = json.loads(child.stdout)
 
@@ -150,31 +158,44 @@ def main() -> None:
         print(json.dumps(report, indent=2))
         return
     mach = report["machine"]
-    print(f"machine: {mach['cpu']}, {mach['cores']} cores, Python {mach['python']}, "
-          f"CasADi {mach['casadi']}, {mach['compiler']}, load {mach['load_average']}")
+    print(
+        f"machine: {mach['cpu']}, {mach['cores']} cores, Python {mach['python']}, "
+        f"CasADi {mach['casadi']}, {mach['compiler']}, load {mach['load_average']}"
+    )
     print(f"N = {n} steps; median (p10, p90) of repeated in-process calls")
     if report["compiled"]:
         med, lo, hi = report["compiled_ms"]
-        print(f"  compiled rollout : {med:8.3f} ms ({lo:.3f}, {hi:.3f})   "
-              f"build {report['build_compiled_s']:.2f} s")
+        print(
+            f"  compiled rollout : {med:8.3f} ms ({lo:.3f}, {hi:.3f})   "
+            f"build {report['build_compiled_s']:.2f} s"
+        )
     med, lo, hi = report["vm_ms"]
-    print(f"  CasADi VM rollout: {med:8.3f} ms ({lo:.3f}, {hi:.3f})   "
-          f"build {report['build_vm_s']:.2f} s")
+    print(
+        f"  CasADi VM rollout: {med:8.3f} ms ({lo:.3f}, {hi:.3f})   "
+        f"build {report['build_vm_s']:.2f} s"
+    )
     print(f"  NumPy reference  : {report['reference_ms'][0]:8.1f} ms")
-    print(f"  speed-up         : {report['speedup_vs_reference']:.0f}x (VM "
-          f"{report['speedup_vm_vs_reference']:.0f}x)")
+    print(
+        f"  speed-up         : {report['speedup_vs_reference']:.0f}x (VM "
+        f"{report['speedup_vm_vs_reference']:.0f}x)"
+    )
     if report["compiled"]:
-        print(f"  final angles + 2x2 Jacobian: compiled "
-              f"{report['angles_jacobian_compiled_ms'][0]:.2f} ms, "
-              f"VM {report['angles_jacobian_vm_ms'][0]:.2f} ms")
-    print(f"  simulate() end to end (1500 history rows): "
-          f"{report['simulate_end_to_end_ms'][0]:.2f} ms")
+        print(
+            f"  final angles + 2x2 Jacobian: compiled "
+            f"{report['angles_jacobian_compiled_ms'][0]:.2f} ms, "
+            f"VM {report['angles_jacobian_vm_ms'][0]:.2f} ms"
+        )
+    print(
+        f"  simulate() end to end (1500 history rows): {report['simulate_end_to_end_ms'][0]:.2f} ms"
+    )
     mem = report["memory"]
-    print(f"  memory: process peak RSS {mem['process_peak_rss_MB']:.1f} MB (imports included), "
-          f"RSS increase of the first call {mem['rss_increase_first_call_MB']:.2f} MB, "
-          f"peak increase during a later call {mem['peak_increase_during_call_MB']:.2f} MB, "
-          f"Python allocations {mem['python_alloc_peak_during_call_MB']:.3f} MB, "
-          f"CasADi work arrays {mem['casadi_work_MB']:.2f} MB")
+    print(
+        f"  memory: process peak RSS {mem['process_peak_rss_MB']:.1f} MB (imports included), "
+        f"RSS increase of the first call {mem['rss_increase_first_call_MB']:.2f} MB, "
+        f"peak increase during a later call {mem['peak_increase_during_call_MB']:.2f} MB, "
+        f"Python allocations {mem['python_alloc_peak_during_call_MB']:.3f} MB, "
+        f"CasADi work arrays {mem['casadi_work_MB']:.2f} MB"
+    )
 
 
 if __name__ == "__main__":

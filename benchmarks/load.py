@@ -43,8 +43,10 @@ MIX = (("beam", 0.4), ("simulate", 0.4), ("optimise", 0.2))
 def _case(rng: random.Random) -> dict:
     """A plausible case near the paper's: force, friction, loop position and span vary."""
     return {
-        "mechanics": {"protraction_force_N": round(rng.uniform(1.0, 3.0), 3),
-                      "friction_coefficient": round(rng.uniform(0.05, 0.3), 3)},
+        "mechanics": {
+            "protraction_force_N": round(rng.uniform(1.0, 3.0), 3),
+            "friction_coefficient": round(rng.uniform(0.05, 0.3), 3),
+        },
         "loop": {"distance_from_molar_bracket_mm": round(rng.uniform(9.0, 11.5), 2)},
         "brackets": {"interbracket_distance_mm": round(rng.uniform(14.0, 18.0), 2)},
     }
@@ -54,11 +56,15 @@ def make_request(route: str, rng: random.Random) -> dict:
     if route == "beam":
         return {"case": _case(rng)}
     if route == "simulate":
-        return {"case": _case(rng), "history_every": 50,
-                "bends": {"tip_back_deg": round(rng.uniform(0, 15), 2),
-                          "toe_in_deg": round(rng.uniform(0, 12), 2)}}
-    return {"case": _case(rng),
-            "objective": rng.choice(["final", "final", "trajectory"])}
+        return {
+            "case": _case(rng),
+            "history_every": 50,
+            "bends": {
+                "tip_back_deg": round(rng.uniform(0, 15), 2),
+                "toe_in_deg": round(rng.uniform(0, 12), 2),
+            },
+        }
+    return {"case": _case(rng), "objective": rng.choice(["final", "final", "trajectory"])}
 
 
 # ----------------------------------------------------------------------------- the server
@@ -70,8 +76,9 @@ def require_loopback(url: str) -> None:
         addresses = {info[4][0] for info in socket.getaddrinfo(host, None)}
     except socket.gaierror as exc:
         raise SystemExit(f"load: cannot resolve {host!r}: {exc}") from None
-    if not addresses or not all(ipaddress.ip_address(a.split("%")[0]).is_loopback
-                                for a in addresses):
+    if not addresses or not all(
+        ipaddress.ip_address(a.split("%")[0]).is_loopback for a in addresses
+    ):
         raise SystemExit(f"load: {url} is not a loopback address; refusing to run")
 
 
@@ -113,7 +120,10 @@ def start_service(port: int) -> subprocess.Popen:
     log = open(log_path, "w")  # noqa: SIM115 - the child keeps it open
     return subprocess.Popen(
         ["./dev", "serve", "--host", "127.0.0.1", "--port", str(port)],
-        cwd=ROOT, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+        cwd=ROOT,
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
     )
 
 
@@ -149,8 +159,14 @@ class Tally:
         self.sent = 0
 
 
-async def client_loop(client: httpx.AsyncClient, seed: int, stop_at: float, budget: Tally,
-                      tally: Tally, max_requests: int) -> None:
+async def client_loop(
+    client: httpx.AsyncClient,
+    seed: int,
+    stop_at: float,
+    budget: Tally,
+    tally: Tally,
+    max_requests: int,
+) -> None:
     rng = random.Random(seed)
     routes, weights = zip(*MIX, strict=True)
     while time.monotonic() < stop_at and budget.sent < max_requests:
@@ -170,12 +186,17 @@ async def client_loop(client: httpx.AsyncClient, seed: int, stop_at: float, budg
             tally.errors[route].append(problem)
 
 
-async def drive(client: httpx.AsyncClient, clients: int, seconds: float, max_requests: int,
-                seed: int) -> tuple[Tally, float]:
+async def drive(
+    client: httpx.AsyncClient, clients: int, seconds: float, max_requests: int, seed: int
+) -> tuple[Tally, float]:
     tally, started = Tally(), time.monotonic()
     stop_at = started + seconds
-    await asyncio.gather(*(client_loop(client, seed + i, stop_at, tally, tally, max_requests)
-                           for i in range(clients)))
+    await asyncio.gather(
+        *(
+            client_loop(client, seed + i, stop_at, tally, tally, max_requests)
+            for i in range(clients)
+        )
+    )
     return tally, time.monotonic() - started
 
 
@@ -188,19 +209,25 @@ def percentile(values: list[float], q: float) -> float:
 
 
 def report(tally: Tally, wall_s: float) -> tuple[str, int]:
-    lines = ["| route | requests | errors | p50 (ms) | p99 (ms) | throughput (req/s) |",
-             "|---|---|---|---|---|---|"]
+    lines = [
+        "| route | requests | errors | p50 (ms) | p99 (ms) | throughput (req/s) |",
+        "|---|---|---|---|---|---|",
+    ]
     every: list[float] = []
     errors = 0
     for route, _ in MIX:
         values = tally.latency.get(route, [])
         every.extend(values)
         errors += len(tally.errors.get(route, []))
-        lines.append(f"| POST /v1/{route} | {len(values)} | {len(tally.errors.get(route, []))} "
-                     f"| {percentile(values, 50) * 1e3:.1f} | {percentile(values, 99) * 1e3:.1f} "
-                     f"| {len(values) / wall_s:.1f} |")
-    lines.append(f"| all | {len(every)} | {errors} | {percentile(every, 50) * 1e3:.1f} "
-                 f"| {percentile(every, 99) * 1e3:.1f} | {len(every) / wall_s:.1f} |")
+        lines.append(
+            f"| POST /v1/{route} | {len(values)} | {len(tally.errors.get(route, []))} "
+            f"| {percentile(values, 50) * 1e3:.1f} | {percentile(values, 99) * 1e3:.1f} "
+            f"| {len(values) / wall_s:.1f} |"
+        )
+    lines.append(
+        f"| all | {len(every)} | {errors} | {percentile(every, 50) * 1e3:.1f} "
+        f"| {percentile(every, 99) * 1e3:.1f} | {len(every) / wall_s:.1f} |"
+    )
     return "\n".join(lines), errors
 
 
@@ -213,8 +240,10 @@ def machine() -> str:
                 break
     except OSError:
         pass
-    return f"{os.cpu_count()} CPUs (nproc {len(os.sched_getaffinity(0))}), {model}, " \
-           f"Python {platform.python_version()}, {platform.system()} {platform.release()}"
+    return (
+        f"{os.cpu_count()} CPUs (nproc {len(os.sched_getaffinity(0))}), {model}, "
+        f"Python {platform.python_version()}, {platform.system()} {platform.release()}"
+    )
 
 
 async def main_async(args: argparse.Namespace) -> int:
@@ -224,32 +253,39 @@ async def main_async(args: argparse.Namespace) -> int:
     pid = process.pid if process else args.server_pid
     limits = httpx.Limits(max_connections=args.clients, max_keepalive_connections=args.clients)
     try:
-        async with httpx.AsyncClient(base_url=url, timeout=args.request_timeout,
-                                     limits=limits, trust_env=False) as client:
+        async with httpx.AsyncClient(
+            base_url=url, timeout=args.request_timeout, limits=limits, trust_env=False
+        ) as client:
             await wait_ready(client, 300.0)
             cold = memory_mib(pid) if pid else None
-            warm_tally, _ = await drive(client, args.clients, args.warmup, args.max_requests,
-                                        seed=10_000)
+            warm_tally, _ = await drive(
+                client, args.clients, args.warmup, args.max_requests, seed=10_000
+            )
             warm_errors = sum(len(v) for v in warm_tally.errors.values())
             start_mem = memory_mib(pid) if pid else None
-            tally, wall = await drive(client, args.clients, args.duration, args.max_requests,
-                                      seed=args.seed)
+            tally, wall = await drive(
+                client, args.clients, args.duration, args.max_requests, seed=args.seed
+            )
             end_mem = memory_mib(pid) if pid else None
     finally:
         if process is not None:
             stop_service(process)
     table, errors = report(tally, wall)
     print(f"machine: {machine()}")
-    print(f"service: {url} ({'started by this script with ./dev serve' if process else 'running'})"
-          f", {args.clients} clients, {wall:.1f} s measured after {args.warmup:g} s of warm-up "
-          f"({warm_errors} errors during warm-up)\n")
+    print(
+        f"service: {url} ({'started by this script with ./dev serve' if process else 'running'})"
+        f", {args.clients} clients, {wall:.1f} s measured after {args.warmup:g} s of warm-up "
+        f"({warm_errors} errors during warm-up)\n"
+    )
     print(table)
     growth = 0.0
     if start_mem and end_mem:
         growth = (end_mem[0] - start_mem[0]) / start_mem[0] * 100.0
-        print(f"\nserver memory (RSS of {end_mem[1]} processes): ready {cold[0]:.1f} MiB, "
-              f"after warm-up {start_mem[0]:.1f} MiB, end {end_mem[0]:.1f} MiB "
-              f"({growth:+.1f} % over the run)")
+        print(
+            f"\nserver memory (RSS of {end_mem[1]} processes): ready {cold[0]:.1f} MiB, "
+            f"after warm-up {start_mem[0]:.1f} MiB, end {end_mem[0]:.1f} MiB "
+            f"({growth:+.1f} % over the run)"
+        )
     for route, problems in tally.errors.items():
         for problem in problems[:5]:
             print(f"error on {route}: {problem}", file=sys.stderr)
@@ -265,8 +301,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--clients", type=int, default=16, help="concurrent clients (16)")
     parser.add_argument("--duration", type=float, default=60.0, help="measured seconds (60)")
     parser.add_argument("--warmup", type=float, default=5.0, help="unmeasured seconds (5)")
-    parser.add_argument("--max-requests", type=int, default=200_000,
-                        help="stop after this many requests per phase (200000)")
+    parser.add_argument(
+        "--max-requests",
+        type=int,
+        default=200_000,
+        help="stop after this many requests per phase (200000)",
+    )
     parser.add_argument("--request-timeout", type=float, default=30.0, help="client timeout, s")
     parser.add_argument("--seed", type=int, default=1)
     args = parser.parse_args(argv)

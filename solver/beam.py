@@ -64,14 +64,21 @@ def net_force_ratio(
     return 1.0 / (1.0 + 2.0 * friction_coefficient * arm_sum_mm / bracket_width_mm)
 
 
-def tip_rad(net_force_N: float, arm_mm: float, span_mm: float, diameter_mm: float,
-            eiy_Nmm2: float) -> float:
+def tip_rad(
+    net_force_N: float, arm_mm: float, span_mm: float, diameter_mm: float, eiy_Nmm2: float
+) -> float:
     """Equation 3, first line: wire end rotation about y under the couple F La, rad."""
     return net_force_N * arm_mm * (span_mm + math.pi * diameter_mm) / eiy_Nmm2
 
 
-def rotation_rad(net_force_N: float, arm_mm: float, span_mm: float, diameter_mm: float,
-                 eiz_Nmm2: float, gj_Nmm2: float) -> float:
+def rotation_rad(
+    net_force_N: float,
+    arm_mm: float,
+    span_mm: float,
+    diameter_mm: float,
+    eiz_Nmm2: float,
+    gj_Nmm2: float,
+) -> float:
     """Equation 3, second line: wire end rotation about z under the couple F Ll, rad."""
     half_loop_mm = math.pi * diameter_mm / 2.0
     bending = (span_mm + half_loop_mm) / eiz_Nmm2

@@ -25,11 +25,17 @@ class Wire(_Strict):
     """Rectangular stainless-steel archwire."""
 
     height_in: float = Field(
-        0.018, gt=0.005, le=0.03, description="Wire height along z (occlusogingival), inches.",
+        0.018,
+        gt=0.005,
+        le=0.03,
+        description="Wire height along z (occlusogingival), inches.",
         examples=[0.018],
     )
     width_in: float = Field(
-        0.025, gt=0.005, le=0.03, description="Wire width along y (buccolingual), inches.",
+        0.025,
+        gt=0.005,
+        le=0.03,
+        description="Wire width along y (buccolingual), inches.",
         examples=[0.025],
     )
     youngs_modulus_GPa: float = Field(
@@ -50,11 +56,16 @@ class Loop(_Strict):
     """The running loop: one helical turn in the vertical (xz) plane, hanging gingivally."""
 
     diameter_mm: float = Field(
-        3.0, ge=0.0, le=10.0,
-        description="Loop diameter D, mm; 0 means a plain wire without a loop.", examples=[3.0],
+        3.0,
+        ge=0.0,
+        le=10.0,
+        description="Loop diameter D, mm; 0 means a plain wire without a loop.",
+        examples=[3.0],
     )
     distance_from_molar_bracket_mm: float = Field(
-        10.5, gt=0.0, le=40.0,
+        10.5,
+        gt=0.0,
+        le=40.0,
         description="Distance a from the molar bracket centre to the loop centre, mm.",
         examples=[10.5],
     )
@@ -64,13 +75,18 @@ class Brackets(_Strict):
     """Premolar clamp and molar bracket."""
 
     interbracket_distance_mm: float = Field(
-        16.1, gt=1.0, le=50.0,
+        16.1,
+        gt=1.0,
+        le=50.0,
         description="Distance from the molar bracket centre to the premolar bracket (the wire's "
         "clamp), mm; the beam-theory estimate uses it as C.",
         examples=[16.1],
     )
     molar_bracket_width_mm: float = Field(
-        4.0, gt=0.5, le=10.0, description="Mesiodistal width W of the molar bracket, mm.",
+        4.0,
+        gt=0.5,
+        le=10.0,
+        description="Mesiodistal width W of the molar bracket, mm.",
         examples=[4.0],
     )
     slot_height_in: float = Field(
@@ -85,7 +101,9 @@ class Mechanics(_Strict):
     """Loads and the bend model."""
 
     protraction_force_N: float = Field(
-        2.0, gt=0.0, le=10.0,
+        2.0,
+        gt=0.0,
+        le=10.0,
         description="Protraction force P on the molar bracket towards the premolar, N.",
         examples=[2.0],
     )
@@ -93,7 +111,9 @@ class Mechanics(_Strict):
         0.15, ge=0.0, le=1.0, description="Wire-slot friction coefficient mu.", examples=[0.15]
     )
     bend_element_length_mm: float = Field(
-        1.0, gt=0.01, le=10.0,
+        1.0,
+        gt=0.01,
+        le=10.0,
         description="Element length h that converts a bend moment pair m into an angle "
         "m h / (E I), mm.",
         examples=[1.0],
@@ -118,23 +138,38 @@ class Root(_Strict):
     """Idealised two-rooted mandibular first molar root (trunk and two elliptic paraboloids)."""
 
     mesiodistal_width_mm: float = Field(
-        9.0, gt=2.0, le=16.0, description="Mesiodistal width of the root at the cervical line, mm.",
+        9.0,
+        gt=2.0,
+        le=16.0,
+        description="Mesiodistal width of the root at the cervical line, mm.",
         examples=[9.0],
     )
     buccolingual_width_mm: float = Field(
-        8.5, gt=2.0, le=16.0, description="Buccolingual width of the trunk and each root, mm.",
+        8.5,
+        gt=2.0,
+        le=16.0,
+        description="Buccolingual width of the trunk and each root, mm.",
         examples=[8.5],
     )
     trunk_length_mm: float = Field(
-        3.0, gt=0.2, le=10.0, description="Cervical line to furcation (root trunk height), mm.",
+        3.0,
+        gt=0.2,
+        le=10.0,
+        description="Cervical line to furcation (root trunk height), mm.",
         examples=[3.0],
     )
     root_length_mm: float = Field(
-        13.5, gt=3.0, le=30.0, description="Cervical line to apex, trunk included, mm.",
+        13.5,
+        gt=3.0,
+        le=30.0,
+        description="Cervical line to apex, trunk included, mm.",
         examples=[13.5],
     )
     root_separation_mm: float = Field(
-        5.0, gt=1.0, le=16.0, description="Distance between the mesial and distal root axes, mm.",
+        5.0,
+        gt=1.0,
+        le=16.0,
+        description="Distance between the mesial and distal root axes, mm.",
         examples=[5.0],
     )
 
@@ -180,12 +215,16 @@ class Molar(_Strict):
     """The molar: centre of resistance, PDL and (optionally) a caller's own stiffness."""
 
     cr_apical_mm: float = Field(
-        7.3, gt=0.5, le=20.0,
+        7.3,
+        gt=0.5,
+        le=20.0,
         description="Centre of resistance, apical of the bracket slot centre, mm (tipping arm).",
         examples=[7.3],
     )
     cr_lingual_mm: float = Field(
-        5.3, gt=0.0, le=15.0,
+        5.3,
+        gt=0.0,
+        le=15.0,
         description="Centre of resistance, lingual of the bracket slot centre, mm (rotation arm).",
         examples=[5.3],
     )
@@ -222,7 +261,9 @@ class Case(_Strict):
     mechanics: Mechanics = Field(default_factory=Mechanics, description="Loads and bend model.")
     molar: Molar = Field(default_factory=Molar, description="The molar and its PDL.")
     steps: int = Field(
-        1500, ge=1, le=1_000_000,
+        1500,
+        ge=1,
+        le=1_000_000,
         description="Number of remodelling steps N (the paper's 1500 closes its space).",
         examples=[1500],
     )
@@ -234,13 +275,13 @@ class Case(_Strict):
             raise PydanticCustomError(
                 "wire_fits_slot",
                 f"wire.height_in ({w.height_in}) must be smaller than brackets.slot_height_in "
-                f"({b.slot_height_in}): the wire must fit the slot"
+                f"({b.slot_height_in}): the wire must fit the slot",
             )
         if not w.width_in < b.slot_depth_in:
             raise PydanticCustomError(
                 "wire_fits_slot",
                 f"wire.width_in ({w.width_in}) must be smaller than brackets.slot_depth_in "
-                f"({b.slot_depth_in}): the wire must fit the slot"
+                f"({b.slot_depth_in}): the wire must fit the slot",
             )
         a = self.loop.distance_from_molar_bracket_mm
         r = self.loop.diameter_mm / 2.0
@@ -250,14 +291,14 @@ class Case(_Strict):
                 "loop_clear_of_molar_bracket",
                 f"loop.distance_from_molar_bracket_mm ({a}) minus half of loop.diameter_mm "
                 f"({self.loop.diameter_mm}) must exceed half of brackets.molar_bracket_width_mm "
-                f"({b.molar_bracket_width_mm}): the loop must lie mesial of the molar bracket"
+                f"({b.molar_bracket_width_mm}): the loop must lie mesial of the molar bracket",
             )
         if not a < b.interbracket_distance_mm:
             raise PydanticCustomError(
                 "loop_inside_span",
                 f"loop.distance_from_molar_bracket_mm ({a}) must be smaller than "
                 f"brackets.interbracket_distance_mm ({b.interbracket_distance_mm}): the loop must "
-                "lie between the molar bracket and the premolar clamp"
+                "lie between the molar bracket and the premolar clamp",
             )
         return self
 
@@ -287,6 +328,14 @@ class Case(_Strict):
 DEFAULT_CASE = Case()
 
 __all__ = [
-    "BendBounds", "Brackets", "Case", "DEFAULT_CASE", "Loop", "Mechanics", "Molar", "Pdl", "Root",
+    "BendBounds",
+    "Brackets",
+    "Case",
+    "DEFAULT_CASE",
+    "Loop",
+    "Mechanics",
+    "Molar",
+    "Pdl",
+    "Root",
     "Wire",
 ]

@@ -40,12 +40,15 @@ M_SCALE_NMM = 100.0
 Objective = Literal["final", "trajectory"]
 Status = Literal["converged", "bound_limited", "max_iterations", "time_limit", "failed"]
 
-NLP_PARAMS = Layout("NLP parameters", [
-    Entry("params", prm.PARAMS.size, "(PARAMS)", "the rollout parameters, layout PARAMS"),
-    Entry("bend_element_length_mm", 1, "mm", "h of m = beta E I / h"),
-    Entry("weight_tip", 1, "-", "objective weight of the tip"),
-    Entry("weight_rotation", 1, "-", "objective weight of the rotation"),
-])
+NLP_PARAMS = Layout(
+    "NLP parameters",
+    [
+        Entry("params", prm.PARAMS.size, "(PARAMS)", "the rollout parameters, layout PARAMS"),
+        Entry("bend_element_length_mm", 1, "mm", "h of m = beta E I / h"),
+        Entry("weight_tip", 1, "-", "objective weight of the tip"),
+        Entry("weight_rotation", 1, "-", "objective weight of the rotation"),
+    ],
+)
 """Layout of the NLP parameter vector (the case and the objective's weights)."""
 
 __doc__ = NLP_PARAMS.document(__doc__)
@@ -143,8 +146,9 @@ def _weights(p_nlp: ca.MX) -> ca.MX:
     return ca.vertcat(ca.sqrt(n.weight_tip), ca.sqrt(n.weight_rotation))
 
 
-def _residual_expression(objective: Objective, n_steps: int,
-                         compiled: bool) -> tuple[ca.MX, ca.MX, ca.MX]:
+def _residual_expression(
+    objective: Objective, n_steps: int, compiled: bool
+) -> tuple[ca.MX, ca.MX, ca.MX]:
     """(z, P, residuals in degrees weighted by sqrt(w)) from the plain rollout."""
     z, p_nlp, params, bends, _ = _symbols()
     final, outputs = ro.rollout_function(n_steps, compiled)(params, bends)
@@ -173,8 +177,11 @@ def _gauss_newton_terms(objective: Objective, n_steps: int, compiled: bool) -> c
         j_tip = ca.horzcat(jac[0, :].T, jac[2, :].T)
         j_rot = ca.horzcat(jac[1, :].T, jac[3, :].T)
         j = scale * ca.vertcat(sw[0] * j_tip, sw[1] * j_rot) @ ca.diag(dbends_dz)
-    return ca.Function("gauss_newton_terms", [z, p_nlp],
-                       [ca.sumsqr(r), 2.0 * ca.mtimes(j.T, r), 2.0 * ca.mtimes(j.T, j)])
+    return ca.Function(
+        "gauss_newton_terms",
+        [z, p_nlp],
+        [ca.sumsqr(r), 2.0 * ca.mtimes(j.T, r), 2.0 * ca.mtimes(j.T, j)],
+    )
 
 
 class _SharedTerms:
@@ -261,8 +268,9 @@ class _HessL(ca.Callback):
 
 
 @lru_cache(maxsize=16)
-def _solver(objective: Objective, n_steps: int, max_wall_s: float,
-            max_iterations: int, compiled: bool) -> _Solver:
+def _solver(
+    objective: Objective, n_steps: int, max_wall_s: float, max_iterations: int, compiled: bool
+) -> _Solver:
     """The IPOPT solver for one objective, step count and limit pair (built once, cached)."""
     shared = _SharedTerms(_gauss_newton_terms(objective, n_steps, compiled))
     grad_f, hess = _GradF(shared), _HessL(shared)
@@ -290,16 +298,17 @@ def warm_up(n_steps: int = 1500, max_wall_s: float = 5.0) -> None:
     """Build (and compile, where possible) the default solvers."""
     ro.mark_hot(n_steps)
     for objective in ("final", "trajectory"):
-        _solver(objective, n_steps, max_wall_s, Options.max_iterations,
-                ro.should_compile(n_steps))
+        _solver(objective, n_steps, max_wall_s, Options.max_iterations, ro.should_compile(n_steps))
 
 
 def _moment_bounds(case: Case, bounds: BendBounds) -> tuple[np.ndarray, np.ndarray]:
     s, h = case.section(), case.mechanics.bend_element_length_mm
-    lo = moments_from_angles(bounds.tip_back_min_deg, bounds.toe_in_min_deg, s.eiy_Nmm2,
-                             s.eiz_Nmm2, h)
-    hi = moments_from_angles(bounds.tip_back_max_deg, bounds.toe_in_max_deg, s.eiy_Nmm2,
-                             s.eiz_Nmm2, h)
+    lo = moments_from_angles(
+        bounds.tip_back_min_deg, bounds.toe_in_min_deg, s.eiy_Nmm2, s.eiz_Nmm2, h
+    )
+    hi = moments_from_angles(
+        bounds.tip_back_max_deg, bounds.toe_in_max_deg, s.eiy_Nmm2, s.eiz_Nmm2, h
+    )
     return np.array(lo) / M_SCALE_NMM, np.array(hi) / M_SCALE_NMM
 
 
@@ -315,16 +324,16 @@ def _status(ipopt_status: str, active: list[str]) -> Status:
 
 _MESSAGES = {
     "converged": "IPOPT converged; the bends below were verified by a forward run.",
-    "bound_limited": "The best bends sit on a bound: {bounds}. Widen it to reach bodily "
-    "movement.",
+    "bound_limited": "The best bends sit on a bound: {bounds}. Widen it to reach bodily movement.",
     "max_iterations": "IPOPT stopped at its iteration limit; the best point found is returned.",
     "time_limit": "IPOPT stopped at its wall-time limit; the best point found is returned.",
     "failed": "IPOPT did not converge ({ipopt}); the best point found is returned.",
 }
 
 
-def _active_bounds(z: np.ndarray, lam_x: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-                   bounds: BendBounds) -> list[str]:
+def _active_bounds(
+    z: np.ndarray, lam_x: np.ndarray, lo: np.ndarray, hi: np.ndarray, bounds: BendBounds
+) -> list[str]:
     """Bounds the answer sits on with a non-zero multiplier (the bound holds it back)."""
     names = (("tip_back_min_deg", "tip_back_max_deg"), ("toe_in_min_deg", "toe_in_max_deg"))
     active = []
@@ -347,15 +356,22 @@ def optimise(case: Case, options: Options | None = None) -> Result:
     s, h = case.section(), case.mechanics.bend_element_length_mm
     est = beam.estimate(case)
     lo, hi = _moment_bounds(case, options.bounds)
-    guess_deg = options.initial_guess_deg or (est.suggested_tip_back_deg,
-                                              est.suggested_toe_in_deg)
+    guess_deg = options.initial_guess_deg or (est.suggested_tip_back_deg, est.suggested_toe_in_deg)
     z0 = np.array(moments_from_angles(*guess_deg, s.eiy_Nmm2, s.eiz_Nmm2, h)) / M_SCALE_NMM
     z0 = np.clip(z0, lo, hi)
-    p_nlp = NLP_PARAMS.pack(params=prm.parameter_vector(case), bend_element_length_mm=h,
-                            weight_tip=options.weight_tip,
-                            weight_rotation=options.weight_rotation)
-    solver = _solver(options.objective, case.steps, options.max_wall_s,
-                     options.max_iterations, ro.should_compile(case.steps)).nlpsol
+    p_nlp = NLP_PARAMS.pack(
+        params=prm.parameter_vector(case),
+        bend_element_length_mm=h,
+        weight_tip=options.weight_tip,
+        weight_rotation=options.weight_rotation,
+    )
+    solver = _solver(
+        options.objective,
+        case.steps,
+        options.max_wall_s,
+        options.max_iterations,
+        ro.should_compile(case.steps),
+    ).nlpsol
     start = time.perf_counter()
     sol = solver(x0=z0, p=p_nlp, lbx=lo, ubx=hi)
     wall_ms = 1e3 * (time.perf_counter() - start)
@@ -386,4 +402,3 @@ def optimise(case: Case, options: Options | None = None) -> Result:
         beam_tip_back_deg=est.suggested_tip_back_deg,
         beam_toe_in_deg=est.suggested_toe_in_deg,
     )
-

@@ -39,7 +39,7 @@ def _sweep_stale_jit_directories() -> None:
     for name in os.listdir(root):
         if not name.startswith(_JIT_PREFIX):
             continue
-        pid_text = name[len(_JIT_PREFIX):].split("-", 1)[0]
+        pid_text = name[len(_JIT_PREFIX) :].split("-", 1)[0]
         if not pid_text.isdigit():
             continue
         try:
@@ -92,8 +92,9 @@ def _jit_options() -> dict:
 _COMPILED: set[str] = set()
 
 
-def build_function(name: str, inputs: list, outputs: list, names: tuple,
-                   compiled: bool) -> ca.Function:
+def build_function(
+    name: str, inputs: list, outputs: list, names: tuple, compiled: bool
+) -> ca.Function:
     """A CasADi function, compiled with the system C compiler when asked (VM on failure)."""
     if compiled:
         try:

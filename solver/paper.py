@@ -34,10 +34,26 @@ class PaperComparison:
 # MODEL.md 3.7: the paper's FE results at N = 1500 (bend ANGLES as the paper prints them).
 PAPER_CASES = (
     ("no bends", 0.0, 0.0, 9.6, 5.4, 4.6, 0.8, "tip +9.6 deg, rotation +5.4 deg, 4.6 mm"),
-    ("tip-back 11.5 / toe-in 9.9 deg", 11.5, 9.9, None, None, 2.0, 0.8,
-     "bodily: tip and rotation under 1 deg, about 2.0 mm"),
-    ("tip-back 14.2 / toe-in 18.7 deg", 14.2, 18.7, -4.9, -1.5, None, 0.8,
-     "tip -4.9 deg (distal), rotation -1.5 deg"),
+    (
+        "tip-back 11.5 / toe-in 9.9 deg",
+        11.5,
+        9.9,
+        None,
+        None,
+        2.0,
+        0.8,
+        "bodily: tip and rotation under 1 deg, about 2.0 mm",
+    ),
+    (
+        "tip-back 14.2 / toe-in 18.7 deg",
+        14.2,
+        18.7,
+        -4.9,
+        -1.5,
+        None,
+        0.8,
+        "tip -4.9 deg (distal), rotation -1.5 deg",
+    ),
 )
 """(label, tip-back, toe-in, tip, rotation, mesial mm, net force N, note); None = not given.
 The net force is the paper's 'about 0.8 N in the translation phase whatever the bends'."""
@@ -51,10 +67,18 @@ def validate_against_paper(case: Case = DEFAULT_CASE) -> list[PaperComparison]:
         f = result.final
         rows.append(
             PaperComparison(
-                label=label, tip_back_deg=tb, toe_in_deg=ti, paper_tip_deg=tip,
-                paper_rotation_deg=rot, paper_mesial_mm=dist, paper_net_force_N=force,
-                paper_note=note, model_tip_deg=f.tip_deg, model_rotation_deg=f.rotation_deg,
-                model_mesial_mm=f.mesial_mm, model_net_force_N=f.net_force_N,
+                label=label,
+                tip_back_deg=tb,
+                toe_in_deg=ti,
+                paper_tip_deg=tip,
+                paper_rotation_deg=rot,
+                paper_mesial_mm=dist,
+                paper_net_force_N=force,
+                paper_note=note,
+                model_tip_deg=f.tip_deg,
+                model_rotation_deg=f.rotation_deg,
+                model_mesial_mm=f.mesial_mm,
+                model_net_force_N=f.net_force_N,
                 model_closed_space=result.closed_space,
             )
         )

@@ -18,31 +18,47 @@ from solver.layout import Entry, Layout
 from solver.pdl import check_user_stiffness, default_stiffness, stiffness_about
 from solver.wire import WireGeometry
 
-PARAMS = Layout("Rollout parameters", [
-    Entry("r_cr0_mm", 3, "mm", "centre of resistance before movement (x, y, z)",
-          ("r_cr0_x_mm", "r_cr0_y_mm", "r_cr0_z_mm")),
-    Entry("clamp_x_mm", 1, "mm", "premolar clamp position C0 (interbracket distance)"),
-    Entry("loop_x_mm", 1, "mm", "loop distance from the molar bracket a"),
-    Entry("loop_diameter_mm", 1, "mm", "loop diameter D (0: plain wire)"),
-    Entry("eiy_Nmm2", 1, "N mm^2", "in-plane bending rigidity E Iy"),
-    Entry("eiz_Nmm2", 1, "N mm^2", "out-of-plane bending rigidity E Iz"),
-    Entry("gj_Nmm2", 1, "N mm^2", "torsional rigidity G J"),
-    Entry("ea_N", 1, "N", "axial rigidity E A"),
-    Entry("bracket_width_mm", 1, "mm", "molar bracket width W"),
-    Entry("friction_coefficient", 1, "-", "wire-slot friction coefficient mu"),
-    Entry("protraction_force_N", 1, "N", "protraction force P"),
-    Entry("play_tip_rad", 1, "rad", "slot play about y (tip)"),
-    Entry("play_rotation_rad", 1, "rad", "slot play about z (rotation)"),
-    Entry("kinv", 36, "mm/N, rad/(N mm)", "inverse PDL stiffness about the CR, 6x6 row-major, "
-          "(Fx,Fy,Fz,Mx,My,Mz) -> (ux,uy,uz,rx,ry,rz)",
-          tuple(f"kinv_{i}{j}" for i in range(6) for j in range(6))),
-])
+PARAMS = Layout(
+    "Rollout parameters",
+    [
+        Entry(
+            "r_cr0_mm",
+            3,
+            "mm",
+            "centre of resistance before movement (x, y, z)",
+            ("r_cr0_x_mm", "r_cr0_y_mm", "r_cr0_z_mm"),
+        ),
+        Entry("clamp_x_mm", 1, "mm", "premolar clamp position C0 (interbracket distance)"),
+        Entry("loop_x_mm", 1, "mm", "loop distance from the molar bracket a"),
+        Entry("loop_diameter_mm", 1, "mm", "loop diameter D (0: plain wire)"),
+        Entry("eiy_Nmm2", 1, "N mm^2", "in-plane bending rigidity E Iy"),
+        Entry("eiz_Nmm2", 1, "N mm^2", "out-of-plane bending rigidity E Iz"),
+        Entry("gj_Nmm2", 1, "N mm^2", "torsional rigidity G J"),
+        Entry("ea_N", 1, "N", "axial rigidity E A"),
+        Entry("bracket_width_mm", 1, "mm", "molar bracket width W"),
+        Entry("friction_coefficient", 1, "-", "wire-slot friction coefficient mu"),
+        Entry("protraction_force_N", 1, "N", "protraction force P"),
+        Entry("play_tip_rad", 1, "rad", "slot play about y (tip)"),
+        Entry("play_rotation_rad", 1, "rad", "slot play about z (rotation)"),
+        Entry(
+            "kinv",
+            36,
+            "mm/N, rad/(N mm)",
+            "inverse PDL stiffness about the CR, 6x6 row-major, "
+            "(Fx,Fy,Fz,Mx,My,Mz) -> (ux,uy,uz,rx,ry,rz)",
+            tuple(f"kinv_{i}{j}" for i in range(6) for j in range(6)),
+        ),
+    ],
+)
 """Layout of the rollout parameter vector (one line per entry)."""
 
-BENDS = Layout("Bends", [
-    Entry("tip_back_rad", 1, "rad", "tip-back bend (positive opposes mesial crown tip)"),
-    Entry("toe_in_rad", 1, "rad", "toe-in bend (positive opposes mesial-in rotation)"),
-])
+BENDS = Layout(
+    "Bends",
+    [
+        Entry("tip_back_rad", 1, "rad", "tip-back bend (positive opposes mesial crown tip)"),
+        Entry("toe_in_rad", 1, "rad", "toe-in bend (positive opposes mesial-in rotation)"),
+    ],
+)
 """Layout of the bend vector."""
 
 __doc__ = BENDS.document(PARAMS.document(__doc__))
@@ -116,8 +132,9 @@ def bend_vector(tip_back_deg: float = 0.0, toe_in_deg: float = 0.0) -> np.ndarra
 def wire_geometry(p: object) -> WireGeometry:
     """The wire geometry held in a parameter vector (NumPy array or CasADi vector)."""
     v = PARAMS.unpack(p)
-    return WireGeometry(v.clamp_x_mm, v.loop_x_mm, v.loop_diameter_mm, v.eiy_Nmm2, v.eiz_Nmm2,
-                        v.gj_Nmm2, v.ea_N)
+    return WireGeometry(
+        v.clamp_x_mm, v.loop_x_mm, v.loop_diameter_mm, v.eiy_Nmm2, v.eiz_Nmm2, v.gj_Nmm2, v.ea_N
+    )
 
 
 def closure_limit_mm(p: object) -> object:

@@ -68,8 +68,10 @@ def with_origin(history: Sequence[Row]) -> list[Row]:
 
 def bends_label(tip_back_deg: float, toe_in_deg: float) -> str:
     """Legend text of a run with bends."""
-    return (f"with bends (tip-back {format_value(tip_back_deg)} deg, "
-            f"toe-in {format_value(toe_in_deg)} deg)")
+    return (
+        f"with bends (tip-back {format_value(tip_back_deg)} deg, "
+        f"toe-in {format_value(toe_in_deg)} deg)"
+    )
 
 
 def build_figure(
@@ -99,17 +101,31 @@ def build_figure(
     )
     for ax, (key, panel_title, ylabel) in zip(axes.flat, PANELS, strict=True):
         ax.axhline(0.0, color="#999999", linewidth=0.8, zorder=1)
-        unit = ylabel[ylabel.rindex("(") + 1:-1]
+        unit = ylabel[ylabel.rindex("(") + 1 : -1]
         series = [(history, label, WITH_COLOUR, "-", 3)]
         if compare_history is not None:
             series.append((compare_history, compare_label, WITHOUT_COLOUR, "--", 2))
         for rows, name, colour, style, z in series:
             ys = _column(rows, key)
-            ax.plot(_column(rows, "step"), ys, color=colour, linewidth=2.0, linestyle=style,
-                    label=name, zorder=z)
-            ax.annotate(f"{format_value(ys[-1])} {unit}", xy=(float(rows[-1]["step"]), ys[-1]),
-                        xytext=(4, 0), textcoords="offset points", va="center", ha="left",
-                        color=colour, fontsize=8.5)
+            ax.plot(
+                _column(rows, "step"),
+                ys,
+                color=colour,
+                linewidth=2.0,
+                linestyle=style,
+                label=name,
+                zorder=z,
+            )
+            ax.annotate(
+                f"{format_value(ys[-1])} {unit}",
+                xy=(float(rows[-1]["step"]), ys[-1]),
+                xytext=(4, 0),
+                textcoords="offset points",
+                va="center",
+                ha="left",
+                color=colour,
+                fontsize=8.5,
+            )
         lo, hi = min(steps), max(steps)
         ax.set_xlim(lo, hi + 0.22 * (hi - lo) if hi > lo else lo + 1.0)
         ax.set_title(panel_title, fontsize=10.5)

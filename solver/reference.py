@@ -30,8 +30,9 @@ def _deadzone(x: float, play: float) -> float:
     return e * (_softplus((x - play) / e) - _softplus((-x - play) / e))
 
 
-def _plane(cw: np.ndarray, i_d: int, i_r: int, d: float, psi: float, play: float,
-           fx: float) -> tuple[float, float]:
+def _plane(
+    cw: np.ndarray, i_d: int, i_r: int, d: float, psi: float, play: float, fx: float
+) -> tuple[float, float]:
     """(F, M) on the wire: the wire end obeys ``[d; r] = C2 [F; M] + C[[d, r], 0] Fx``."""
     c2 = cw[np.ix_([i_d, i_r], [i_d, i_r])]
     cx = cw[[i_d, i_r], 0]
@@ -45,8 +46,9 @@ def _plane(cw: np.ndarray, i_d: int, i_r: int, d: float, psi: float, play: float
     return f, m
 
 
-def simulate_reference(params: np.ndarray, bends_rad: np.ndarray,
-                       n_steps: int) -> tuple[np.ndarray, np.ndarray]:
+def simulate_reference(
+    params: np.ndarray, bends_rad: np.ndarray, n_steps: int
+) -> tuple[np.ndarray, np.ndarray]:
     """(final_state, outputs (n_steps, OUTPUTS.size)) in the layouts of ``solver.rollout``."""
     p = np.asarray(params, dtype=float)
     geom = prm.wire_geometry(p)
@@ -76,8 +78,14 @@ def simulate_reference(params: np.ndarray, bends_rad: np.ndarray,
             cw = flexibility_quadrature(rb[0], geom)
             f_z, m_y = _plane(cw, 2, 4, rb[2] - w0[2], theta[1] - beta[1], play_y, f_prev)
             f_y, m_z = _plane(cw, 1, 5, rb[1] - w0[1], theta[2] - beta[2], play_z, f_prev)
-            edges = np.array([f_z / 2 + m_y / width, f_z / 2 - m_y / width,
-                              f_y / 2 + m_z / width, f_y / 2 - m_z / width])
+            edges = np.array(
+                [
+                    f_z / 2 + m_y / width,
+                    f_z / 2 - m_y / width,
+                    f_y / 2 + m_z / width,
+                    f_y / 2 - m_z / width,
+                ]
+            )
             friction = mu * np.sum(np.sqrt(edges**2 + EPS_ABS_N**2))
             towards = premolar - rb
             f_t = force * towards / np.linalg.norm(towards) - np.array([friction, f_y, f_z])
@@ -89,7 +97,14 @@ def simulate_reference(params: np.ndarray, bends_rad: np.ndarray,
                 closed = True
             else:
                 u, theta, f_prev, rb = u_new, theta_new, friction, rb_new
-        out[k] = OUTPUTS.pack(tip_deg=_DEG * theta[1], rotation_deg=-_DEG * theta[2],
-                              mesial_mm=rb[0], buccal_mm=rb[1], extrusion_mm=rb[2],
-                              net_force_N=f_t[0], friction_N=friction, closed=float(closed))
+        out[k] = OUTPUTS.pack(
+            tip_deg=_DEG * theta[1],
+            rotation_deg=-_DEG * theta[2],
+            mesial_mm=rb[0],
+            buccal_mm=rb[1],
+            extrusion_mm=rb[2],
+            net_force_N=f_t[0],
+            friction_N=friction,
+            closed=float(closed),
+        )
     return STATE.pack(u_cr_mm=u, theta_rad=theta, friction_prev_N=f_prev), out

@@ -43,24 +43,35 @@ from solver.jit import build_function, jit_available
 from solver.layout import Entry, Layout
 from solver.wire import flexibility_entries
 
-STATE = Layout("Rollout state", [
-    Entry("u_cr_mm", 3, "mm", "displacement of the CR point", ("u_cr_x", "u_cr_y", "u_cr_z")),
-    Entry("theta_rad", 3, "rad", "accumulated small rotation vector",
-          ("theta_x", "theta_y", "theta_z")),
-    Entry("friction_prev_N", 1, "N", "friction of the previous step"),
-])
+STATE = Layout(
+    "Rollout state",
+    [
+        Entry("u_cr_mm", 3, "mm", "displacement of the CR point", ("u_cr_x", "u_cr_y", "u_cr_z")),
+        Entry(
+            "theta_rad",
+            3,
+            "rad",
+            "accumulated small rotation vector",
+            ("theta_x", "theta_y", "theta_z"),
+        ),
+        Entry("friction_prev_N", 1, "N", "friction of the previous step"),
+    ],
+)
 """Layout of the rollout state (starts from zero)."""
 
-OUTPUTS = Layout("Rollout per-step outputs", [
-    Entry("tip_deg", 1, "deg", "tip, + mesial crown"),
-    Entry("rotation_deg", 1, "deg", "rotation, + mesial-in (minus the rotation about z)"),
-    Entry("mesial_mm", 1, "mm", "bracket position x, + mesial"),
-    Entry("buccal_mm", 1, "mm", "bracket position y, + buccal"),
-    Entry("extrusion_mm", 1, "mm", "bracket position z, + occlusal"),
-    Entry("net_force_N", 1, "N", "net mesial force on the tooth"),
-    Entry("friction_N", 1, "N", "wire-slot friction"),
-    Entry("closed", 1, "0/1", "1 from the step that would close the space on"),
-])
+OUTPUTS = Layout(
+    "Rollout per-step outputs",
+    [
+        Entry("tip_deg", 1, "deg", "tip, + mesial crown"),
+        Entry("rotation_deg", 1, "deg", "rotation, + mesial-in (minus the rotation about z)"),
+        Entry("mesial_mm", 1, "mm", "bracket position x, + mesial"),
+        Entry("buccal_mm", 1, "mm", "bracket position y, + buccal"),
+        Entry("extrusion_mm", 1, "mm", "bracket position z, + occlusal"),
+        Entry("net_force_N", 1, "N", "net mesial force on the tooth"),
+        Entry("friction_N", 1, "N", "wire-slot friction"),
+        Entry("closed", 1, "0/1", "1 from the step that would close the space on"),
+    ],
+)
 """Layout of one column of the rollout outputs (after the step's update)."""
 
 STATE_NAMES = STATE.names
@@ -73,8 +84,16 @@ __doc__ = OUTPUTS.document(STATE.document(__doc__))
 # Compliance entries the contact law needs: name -> (row, column) of Cw, ordered
 # xz plane (uz/Fz, uz/My, ry/My, uz/Fx, ry/Fx), then xy plane (uy/Fy, uy/Mz, rz/Mz, uy/Fx, rz/Fx).
 COMPLIANCE = {
-    "uz_Fz": (2, 2), "uz_My": (2, 4), "ry_My": (4, 4), "uz_Fx": (2, 0), "ry_Fx": (4, 0),
-    "uy_Fy": (1, 1), "uy_Mz": (1, 5), "rz_Mz": (5, 5), "uy_Fx": (1, 0), "rz_Fx": (5, 0),
+    "uz_Fz": (2, 2),
+    "uz_My": (2, 4),
+    "ry_My": (4, 4),
+    "uz_Fx": (2, 0),
+    "ry_Fx": (4, 0),
+    "uy_Fy": (1, 1),
+    "uy_Mz": (1, 5),
+    "rz_Mz": (5, 5),
+    "uy_Fx": (1, 0),
+    "rz_Fx": (5, 0),
 }
 COMPLIANCE_ENTRIES = tuple(COMPLIANCE.values())
 
@@ -87,6 +106,7 @@ def cubic_entry_name(name: str) -> str:
 _CUBIC_NODES = np.array([0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0])
 _VANDERMONDE_INV = np.linalg.inv(np.vander(_CUBIC_NODES, 4, increasing=True))
 _DEG = 180.0 / math.pi
+
 
 def _cross(a: ca.SX, b: ca.SX) -> ca.SX:
     return ca.vertcat(
@@ -123,23 +143,33 @@ def _horner(coeffs: list[ca.SX] | None, x: ca.SX) -> ca.SX | float:
 
 def _constants_layout(kept: list[str]) -> Layout:
     """Layout of the per-evaluation constants; ``kept``: compliance entries not zero."""
-    return Layout("Rollout constants", [
-        Entry("r_cr0_mm", 3, "mm", "centre of resistance before movement"),
-        Entry("loop_x_mm", 1, "mm", "loop distance from the molar bracket a"),
-        Entry("tip_back_rad", 1, "rad", "tip-back bend"),
-        Entry("toe_in_rad", 1, "rad", "toe-in bend"),
-        Entry("play_tip_rad", 1, "rad", "slot play about y"),
-        Entry("play_rotation_rad", 1, "rad", "slot play about z"),
-        Entry("bracket_width_mm", 1, "mm", "molar bracket width W"),
-        Entry("friction_coefficient", 1, "-", "wire-slot friction coefficient mu"),
-        Entry("protraction_force_N", 1, "N", "protraction force P"),
-        Entry("clamp_x_mm", 1, "mm", "premolar clamp position C0"),
-        Entry("closure_limit_mm", 1, "mm", "largest bracket x before it meets the loop"),
-        Entry("loop_diameter_mm", 1, "mm", "loop diameter D"),
-        *[Entry(cubic_entry_name(k), 4, "mm/N, 1/N, rad/(N mm) per mm^n",
-                f"coefficients k0..k3 of Cw {k} as a cubic in xb") for k in kept],
-        Entry("kinv", 36, "mm/N, rad/(N mm)", "inverse PDL stiffness about the CR, row-major"),
-    ])
+    return Layout(
+        "Rollout constants",
+        [
+            Entry("r_cr0_mm", 3, "mm", "centre of resistance before movement"),
+            Entry("loop_x_mm", 1, "mm", "loop distance from the molar bracket a"),
+            Entry("tip_back_rad", 1, "rad", "tip-back bend"),
+            Entry("toe_in_rad", 1, "rad", "toe-in bend"),
+            Entry("play_tip_rad", 1, "rad", "slot play about y"),
+            Entry("play_rotation_rad", 1, "rad", "slot play about z"),
+            Entry("bracket_width_mm", 1, "mm", "molar bracket width W"),
+            Entry("friction_coefficient", 1, "-", "wire-slot friction coefficient mu"),
+            Entry("protraction_force_N", 1, "N", "protraction force P"),
+            Entry("clamp_x_mm", 1, "mm", "premolar clamp position C0"),
+            Entry("closure_limit_mm", 1, "mm", "largest bracket x before it meets the loop"),
+            Entry("loop_diameter_mm", 1, "mm", "loop diameter D"),
+            *[
+                Entry(
+                    cubic_entry_name(k),
+                    4,
+                    "mm/N, 1/N, rad/(N mm) per mm^n",
+                    f"coefficients k0..k3 of Cw {k} as a cubic in xb",
+                )
+                for k in kept
+            ],
+            Entry("kinv", 36, "mm/N, rad/(N mm)", "inverse PDL stiffness about the CR, row-major"),
+        ],
+    )
 
 
 @lru_cache(maxsize=1)
@@ -168,18 +198,28 @@ def _layout() -> tuple[ca.Function, ca.Function, ca.Function, Layout]:
         kinv=v.kinv,
         **{cubic_entry_name(k): ca.vertcat(*cubics[k]) for k in kept},
     )
-    derived = ca.Function("rollout_constants", [p, bends], [derived_expr], ["params", "bends_rad"],
-                          ["constants"])
+    derived = ca.Function(
+        "rollout_constants", [p, bends], [derived_expr], ["params", "bends_rad"], ["constants"]
+    )
 
     # The step works on the derived constants only.
     q = ca.SX.sym("constants", constants.size)
     x = ca.SX.sym("state", STATE.size)
     c = constants.unpack(q)
     r0 = c.r_cr0_mm
-    a, tb, ti, play_y, play_z = (c.loop_x_mm, c.tip_back_rad, c.toe_in_rad, c.play_tip_rad,
-                                 c.play_rotation_rad)
-    width, mu, force, c0 = (c.bracket_width_mm, c.friction_coefficient, c.protraction_force_N,
-                            c.clamp_x_mm)
+    a, tb, ti, play_y, play_z = (
+        c.loop_x_mm,
+        c.tip_back_rad,
+        c.toe_in_rad,
+        c.play_tip_rad,
+        c.play_rotation_rad,
+    )
+    width, mu, force, c0 = (
+        c.bracket_width_mm,
+        c.friction_coefficient,
+        c.protraction_force_N,
+        c.clamp_x_mm,
+    )
     limit, diameter = c.closure_limit_mm, c.loop_diameter_mm
     coeffs: list[list[ca.SX] | None] = []
     for k in COMPLIANCE:
@@ -218,16 +258,26 @@ def _layout() -> tuple[ca.Function, ca.Function, ca.Function, Layout]:
     x_next = STATE.join(u_cr_mm=u_kept, theta_rad=theta_kept, friction_prev_N=friction_kept)
     rb_kept = r0 + u_kept + e0 + _cross(theta_kept, e0)
     y = OUTPUTS.join(
-        tip_deg=_DEG * theta_kept[1], rotation_deg=-_DEG * theta_kept[2],
-        mesial_mm=rb_kept[0], buccal_mm=rb_kept[1], extrusion_mm=rb_kept[2],
-        net_force_N=f_t[0], friction_N=friction, closed=closed,
+        tip_deg=_DEG * theta_kept[1],
+        rotation_deg=-_DEG * theta_kept[2],
+        mesial_mm=rb_kept[0],
+        buccal_mm=rb_kept[1],
+        extrusion_mm=rb_kept[2],
+        net_force_N=f_t[0],
+        friction_N=friction,
+        closed=closed,
     )
-    step = ca.Function("rollout_step", [x, q], [x_next, y], ["state", "constants"],
-                       ["state_next", "outputs"])
-    candidate = STATE.join(u_cr_mm=u + dq[0:3], theta_rad=theta + dq[3:6],
-                           friction_prev_N=friction)
-    step_jac = ca.Function("rollout_step_jacobian", [x, q], [ca.jacobian(candidate, x)],
-                           ["state", "constants"], ["jacobian"])
+    step = ca.Function(
+        "rollout_step", [x, q], [x_next, y], ["state", "constants"], ["state_next", "outputs"]
+    )
+    candidate = STATE.join(u_cr_mm=u + dq[0:3], theta_rad=theta + dq[3:6], friction_prev_N=friction)
+    step_jac = ca.Function(
+        "rollout_step_jacobian",
+        [x, q],
+        [ca.jacobian(candidate, x)],
+        ["state", "constants"],
+        ["jacobian"],
+    )
     return derived, step, step_jac, constants
 
 
@@ -273,8 +323,13 @@ def _chunk_function(chunk: int) -> ca.Function:
     x = ca.MX.sym("state", STATE.size)
     q = ca.MX.sym("constants", step.size1_in(1))
     states, outputs = step.mapaccum("rollout_chunk_steps", chunk)(x, q)
-    return ca.Function("rollout_chunk", [x, q], [states[:, -1], ca.vec(outputs)],
-                       ["state", "constants"], ["state_end", "outputs"])
+    return ca.Function(
+        "rollout_chunk",
+        [x, q],
+        [states[:, -1], ca.vec(outputs)],
+        ["state", "constants"],
+        ["state_end", "outputs"],
+    )
 
 
 def _symbolic_rollout(n_steps: int) -> tuple[ca.MX, ca.MX, ca.MX, ca.MX]:
@@ -354,8 +409,9 @@ def final_angles_function(n_steps: int) -> ca.Function:
     p, bends, final, _ = _symbolic_rollout(int(n_steps))
     theta = final[STATE["theta_rad"]]
     angles = ca.vertcat(theta[1], -theta[2])
-    return ca.Function(f"final_angles_{n_steps}", [p, bends], [angles], ["params", "bends_rad"],
-                       ["angles"])
+    return ca.Function(
+        f"final_angles_{n_steps}", [p, bends], [angles], ["params", "bends_rad"], ["angles"]
+    )
 
 
 def final_angles_jacobian_function(n_steps: int, compiled: bool | None = None) -> ca.Function:
@@ -363,8 +419,9 @@ def final_angles_jacobian_function(n_steps: int, compiled: bool | None = None) -
 
     Compiled like :func:`rollout_function`; cached per process, step count and mode.
     """
-    return _angles_jacobian(int(n_steps),
-                            should_compile(n_steps) if compiled is None else bool(compiled))
+    return _angles_jacobian(
+        int(n_steps), should_compile(n_steps) if compiled is None else bool(compiled)
+    )
 
 
 @lru_cache(maxsize=16)

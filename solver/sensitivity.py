@@ -72,5 +72,10 @@ def _angles_and_jacobian(n_steps: int, compiled: bool) -> ca.Function:
     x0 = ca.DM.zeros(ro.STATE.size * (1 + prm.BENDS.size))
     _, outputs = steps(x0, ca.repmat(q, 1, n_steps))
     name = f"angles_jacobian_{n_steps}" + ("_c" if compiled else "")
-    return build_function(name, [p, bends], [outputs[0:2, :], outputs[2:6, :]],
-                             (["params", "bends_rad"], ["angles", "jacobian"]), compiled)
+    return build_function(
+        name,
+        [p, bends],
+        [outputs[0:2, :], outputs[2:6, :]],
+        (["params", "bends_rad"], ["angles", "jacobian"]),
+        compiled,
+    )

@@ -118,8 +118,11 @@ def resolve_bends(
     section = case.section()
     h = case.mechanics.bend_element_length_mm
     tb_m, ti_m = angles_from_moments(
-        tip_back_moment_Nmm or 0.0, toe_in_moment_Nmm or 0.0, section.eiy_Nmm2,
-        section.eiz_Nmm2, h,
+        tip_back_moment_Nmm or 0.0,
+        toe_in_moment_Nmm or 0.0,
+        section.eiy_Nmm2,
+        section.eiz_Nmm2,
+        h,
     )
     if tip_back_moment_Nmm is not None:
         if tip_back_deg != 0.0:
@@ -134,8 +137,9 @@ def resolve_bends(
 
 # Output columns in the field order of StepRecord (after ``step``).
 _RECORD_COLUMNS = [ro.OUTPUTS[f.name] for f in fields(StepRecord) if f.name != "step"]
-_KINEMATICS = [ro.OUTPUTS[n] for n in ("tip_deg", "rotation_deg", "mesial_mm", "buccal_mm",
-                                       "extrusion_mm")]
+_KINEMATICS = [
+    ro.OUTPUTS[n] for n in ("tip_deg", "rotation_deg", "mesial_mm", "buccal_mm", "extrusion_mm")
+]
 _ANGLES = [ro.OUTPUTS["tip_deg"], ro.OUTPUTS["rotation_deg"]]
 
 
@@ -191,8 +195,9 @@ def simulate(
     if history_every < 1:
         raise ValueError(f"history_every must be >= 1, got {history_every}")
     start = time.perf_counter()
-    tb_deg, ti_deg = resolve_bends(case, tip_back_deg, toe_in_deg, tip_back_moment_Nmm,
-                                   toe_in_moment_Nmm)
+    tb_deg, ti_deg = resolve_bends(
+        case, tip_back_deg, toe_in_deg, tip_back_moment_Nmm, toe_in_moment_Nmm
+    )
     params = prm.parameter_vector(case)
     bends = prm.bend_vector(tb_deg, ti_deg)
     function = ro.rollout_function(case.steps)
@@ -205,15 +210,18 @@ def simulate(
         raise ValueError(_DIVERGED + " (non-finite state)")
     turned = np.abs(outputs[:, _ANGLES]).max()
     if turned > MAX_ANGLE_DEG:
-        raise ValueError(_DIVERGED + f" (the molar would turn by {turned:.3g} deg, beyond the "
-                         f"small-rotation model's {MAX_ANGLE_DEG:g} deg)")
+        raise ValueError(
+            _DIVERGED + f" (the molar would turn by {turned:.3g} deg, beyond the "
+            f"small-rotation model's {MAX_ANGLE_DEG:g} deg)"
+        )
     overshoot = ro.overshoot_factor(params, bends, final_state)
     if overshoot > 1.0:
         raise ValueError(_DIVERGED + f" (step overshoot factor {overshoot:.3g} > 1)")
     history, final, closed_at = _sample(outputs, history_every)
     section = case.section()
-    m1, m2 = moments_from_angles(tb_deg, ti_deg, section.eiy_Nmm2, section.eiz_Nmm2,
-                                 case.mechanics.bend_element_length_mm)
+    m1, m2 = moments_from_angles(
+        tb_deg, ti_deg, section.eiy_Nmm2, section.eiz_Nmm2, case.mechanics.bend_element_length_mm
+    )
     return SimulationResult(
         tip_back_deg=tb_deg,
         toe_in_deg=ti_deg,
@@ -249,8 +257,10 @@ def loop_force_system(
             "the bracket would touch the loop"
         )
     geom = WireGeometry.from_section(
-        case.section(), case.brackets.interbracket_distance_mm,
-        case.loop.distance_from_molar_bracket_mm, case.loop.diameter_mm,
+        case.section(),
+        case.brackets.interbracket_distance_mm,
+        case.loop.distance_from_molar_bracket_mm,
+        case.loop.diameter_mm,
     )
     cw = flexibility_matrix(float(bracket_position_mm), geom)
     return LoopForceSystem(

@@ -41,8 +41,10 @@ def readyz(pool: PoolDep) -> Readiness | JSONResponse:
     stats = pool.stats()
     counts = {k: v for k, v in stats.items() if k != "ready"}
     if not stats["ready"]:
-        message = (f"solver workers not ready: {stats['starting']} starting, "
-                   f"{stats['idle'] + stats['busy']} of {stats['processes']} up")
+        message = (
+            f"solver workers not ready: {stats['starting']} starting, "
+            f"{stats['idle'] + stats['busy']} of {stats['processes']} up"
+        )
         return error_json(503, "not_ready", message, headers={"Retry-After": "1"})
     return Readiness(status="ready", **counts)
 
@@ -50,8 +52,12 @@ def readyz(pool: PoolDep) -> Readiness | JSONResponse:
 @router.get(
     "/metrics",
     response_class=Response,
-    responses={200: {"content": {"text/plain": {"schema": {"type": "string"}}},
-                     "description": "Prometheus text exposition format."}},
+    responses={
+        200: {
+            "content": {"text/plain": {"schema": {"type": "string"}}},
+            "description": "Prometheus text exposition format.",
+        }
+    },
     summary="Prometheus metrics",
     description=(
         "Requests and latency per route and status (`loopbend_http_*`), solver job outcomes "

@@ -20,8 +20,10 @@ router = APIRouter(prefix="/v1", tags=["forward model"])
         200: {
             "description": "The figure: tip, rotation, mesial and vertical movement against "
             "step (image/png or image/svg+xml, as `format` asks).",
-            "content": {"image/png": {"schema": {"type": "string", "format": "binary"}},
-                        "image/svg+xml": {"schema": {"type": "string"}}},
+            "content": {
+                "image/png": {"schema": {"type": "string", "format": "binary"}},
+                "image/svg+xml": {"schema": {"type": "string"}},
+            },
         },
         **SOLVER_RESPONSES,
     },

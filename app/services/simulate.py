@@ -13,9 +13,14 @@ def simulate_job(payload: dict) -> dict:
     req = SimulateRequest.model_validate(payload)
     rollout.note_request(req.case.steps)
     if isinstance(req.bends, BendMoments):
-        run = simulate(req.case, history_every=req.history_every,
-                       tip_back_moment_Nmm=req.bends.m1_Nmm, toe_in_moment_Nmm=req.bends.m2_Nmm)
+        run = simulate(
+            req.case,
+            history_every=req.history_every,
+            tip_back_moment_Nmm=req.bends.m1_Nmm,
+            toe_in_moment_Nmm=req.bends.m2_Nmm,
+        )
     else:
-        run = simulate(req.case, req.bends.tip_back_deg, req.bends.toe_in_deg,
-                       history_every=req.history_every)
+        run = simulate(
+            req.case, req.bends.tip_back_deg, req.bends.toe_in_deg, history_every=req.history_every
+        )
     return SimulateResponse.model_validate(run, from_attributes=True).model_dump(mode="json")

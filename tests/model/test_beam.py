@@ -72,8 +72,14 @@ def test_suggested_bends_are_tip_and_rotation_with_play():
     e_mpa, g_mpa = 200e3, 200e3 / 2.6
     force = 2.0 / (1 + 2 * 0.15 * (7.3 + 5.3) / 4.0)
     tip = force * 7.3 * (11.5 + math.pi * 3) / (e_mpa * b * w**3 / 12)
-    rot = force * 5.3 * ((11.5 + 1.5 * math.pi) / (e_mpa * w * b**3 / 12)
-                         + 1.5 * math.pi / (g_mpa * 0.181 * w * b**3))
+    rot = (
+        force
+        * 5.3
+        * (
+            (11.5 + 1.5 * math.pi) / (e_mpa * w * b**3 / 12)
+            + 1.5 * math.pi / (g_mpa * 0.181 * w * b**3)
+        )
+    )
     est = estimate(paper_case())
     assert est.suggested_tip_back_deg == pytest.approx(math.degrees(tip + 0.004 * 25.4 / 4))
     assert est.suggested_toe_in_deg == pytest.approx(math.degrees(rot + 0.003 * 25.4 / 4))

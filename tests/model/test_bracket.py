@@ -37,11 +37,13 @@ def test_softplus_is_stable_and_matches_log1p_exp():
 @pytest.mark.parametrize("play", [PLAY, 0.0191, 0.002])
 def test_deadzone_equals_piecewise_linear_away_from_corners(play):
     # ||x| - p| >= 20 eps: the smooth corner contributes eps*log(1+e^-20) < 3e-13 rad.
-    xs = np.concatenate([
-        np.linspace(-0.3, -play - 20 * EPS, 40),
-        np.linspace(-play + 20 * EPS, play - 20 * EPS, 15),
-        np.linspace(play + 20 * EPS, 0.3, 40),
-    ])
+    xs = np.concatenate(
+        [
+            np.linspace(-0.3, -play - 20 * EPS, 40),
+            np.linspace(-play + 20 * EPS, play - 20 * EPS, 15),
+            np.linspace(play + 20 * EPS, 0.3, 40),
+        ]
+    )
     for x in xs:
         assert deadzone(float(x), play) == pytest.approx(exact_deadzone(x, play), abs=1e-12)
 
@@ -68,9 +70,14 @@ def test_edge_forces_hand_formula():
     assert (n1, n2) == pytest.approx((0.2 + 1.5, 0.2 - 1.5))
 
 
-@pytest.mark.parametrize("mu, width, net_force, la, ll", [
-    (0.15, 4.0, 1.03, 7.3, 5.3), (0.3, 3.0, 0.7, 7.3, 5.3), (0.05, 5.0, 2.0, 9.0, 4.0),
-])
+@pytest.mark.parametrize(
+    "mu, width, net_force, la, ll",
+    [
+        (0.15, 4.0, 1.03, 7.3, 5.3),
+        (0.3, 3.0, 0.7, 7.3, 5.3),
+        (0.05, 5.0, 2.0, 9.0, 4.0),
+    ],
+)
 def test_friction_in_steady_translation_is_twice_mu_n1_plus_n2(mu, width, net_force, la, ll):
     # Paper equation 1: F L1 = N1 W, F L2 = N2 W, friction 2 mu (N1 + N2); no transverse force.
     m_y, m_z = net_force * la, net_force * ll

@@ -65,8 +65,9 @@ def test_nelder_mead_on_the_forward_model_finds_the_same_bends(default_answer):
         return math.degrees(final[4]) ** 2 + math.degrees(final[5]) ** 2
 
     start = np.array([default_answer.beam_tip_back_deg, default_answer.beam_toe_in_deg])
-    nm = minimize(cost, start, method="Nelder-Mead",
-                  options={"xatol": 1e-4, "fatol": 1e-10, "maxiter": 2000})
+    nm = minimize(
+        cost, start, method="Nelder-Mead", options={"xatol": 1e-4, "fatol": 1e-10, "maxiter": 2000}
+    )
     assert nm.fun < 1e-6
     assert nm.x[0] == pytest.approx(default_answer.tip_back_deg, abs=0.1)
     assert nm.x[1] == pytest.approx(default_answer.toe_in_deg, abs=0.1)
@@ -109,12 +110,16 @@ def test_iteration_limit_is_reported():
 
 
 def _random_case(rng: np.random.Generator) -> Case:
-    return Case.model_validate({
-        "mechanics": {"friction_coefficient": float(rng.uniform(0.05, 0.3)),
-                      "protraction_force_N": float(rng.uniform(1.0, 3.0))},
-        "brackets": {"molar_bracket_width_mm": float(rng.uniform(3.0, 5.0))},
-        "loop": {"diameter_mm": float(rng.uniform(2.0, 4.0))},
-    })
+    return Case.model_validate(
+        {
+            "mechanics": {
+                "friction_coefficient": float(rng.uniform(0.05, 0.3)),
+                "protraction_force_N": float(rng.uniform(1.0, 3.0)),
+            },
+            "brackets": {"molar_bracket_width_mm": float(rng.uniform(3.0, 5.0))},
+            "loop": {"diameter_mm": float(rng.uniform(2.0, 4.0))},
+        }
+    )
 
 
 @pytest.mark.slow  # a random-case sweep

@@ -12,8 +12,14 @@ from solver import rollout as ro
 from solver.case import Case
 from solver.layout import Entry, Layout
 
-DEMO = Layout("Demo", [Entry("a_mm", 3, "mm", "a vector"), Entry("b_N", 1, "N", "a scalar"),
-                       Entry("c", 2, "-", "a pair", ("c_x", "c_y"))])
+DEMO = Layout(
+    "Demo",
+    [
+        Entry("a_mm", 3, "mm", "a vector"),
+        Entry("b_N", 1, "N", "a scalar"),
+        Entry("c", 2, "-", "a pair", ("c_x", "c_y")),
+    ],
+)
 
 
 def test_indices_names_and_size_follow_the_entry_order():
@@ -50,8 +56,13 @@ def test_an_added_entry_moves_the_ones_after_it():
 
 
 def test_module_docs_carry_the_generated_tables():
-    for layout, module in ((prm.PARAMS, prm), (prm.BENDS, prm), (ro.STATE, ro),
-                           (ro.OUTPUTS, ro), (inverse.NLP_PARAMS, inverse)):
+    for layout, module in (
+        (prm.PARAMS, prm),
+        (prm.BENDS, prm),
+        (ro.STATE, ro),
+        (ro.OUTPUTS, ro),
+        (inverse.NLP_PARAMS, inverse),
+    ):
         assert layout.table() in module.__doc__
     rows = prm.PARAMS.table().splitlines()[3:-1]
     assert [r.split()[1] for r in rows] == [e.name for e in prm.PARAMS.entries]

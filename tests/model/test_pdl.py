@@ -198,7 +198,8 @@ def test_default_mesial_stiffness_in_model_range():
 def test_cr_recovered_from_matrix_about_bracket(apical, lingual):
     r_cr = np.array([0.0, -lingual, -apical])
     k_cr = default_stiffness(  # model_copy: lingual 0 lies outside the API's range
-        Molar().model_copy(update={"cr_apical_mm": apical, "cr_lingual_mm": lingual}))
+        Molar().model_copy(update={"cr_apical_mm": apical, "cr_lingual_mm": lingual})
+    )
     k_bracket = stiffness_about(k_cr, r_cr, np.zeros(3))
     np.testing.assert_allclose(centre_of_resistance(k_bracket, np.zeros(3)), r_cr, atol=0.1)
     np.testing.assert_allclose(centre_of_resistance(k_bracket, np.zeros(3)), r_cr, atol=1e-9)
@@ -234,14 +235,24 @@ def test_softer_pdl_scales_stiffness_linearly():
 
 
 def test_other_root_geometry_still_places_cr():
-    root = {"mesiodistal_width_mm": 10.0, "buccolingual_width_mm": 9.5, "trunk_length_mm": 4.0,
-            "root_length_mm": 14.0, "root_separation_mm": 5.5}
+    root = {
+        "mesiodistal_width_mm": 10.0,
+        "buccolingual_width_mm": 9.5,
+        "trunk_length_mm": 4.0,
+        "root_length_mm": 14.0,
+        "root_separation_mm": 5.5,
+    }
     r_cr = np.array([0.0, -4.5, -6.0])
-    k = default_stiffness(Molar.model_validate({"pdl": {"youngs_modulus_MPa": 0.13,
-                                                        "poisson_ratio": 0.45,
-                                                        "thickness_mm": 0.2},
-                                                "cr_apical_mm": 6.0, "cr_lingual_mm": 4.5,
-                                                "root": root}))
+    k = default_stiffness(
+        Molar.model_validate(
+            {
+                "pdl": {"youngs_modulus_MPa": 0.13, "poisson_ratio": 0.45, "thickness_mm": 0.2},
+                "cr_apical_mm": 6.0,
+                "cr_lingual_mm": 4.5,
+                "root": root,
+            }
+        )
+    )
     np.testing.assert_allclose(
         centre_of_resistance(stiffness_about(k, r_cr, np.zeros(3)), np.zeros(3)), r_cr, atol=1e-9
     )

@@ -30,14 +30,16 @@ def _history(scale: float, n: int = 151) -> list[dict[str, float]]:
     rows = []
     for i in range(n):
         s = 10 * i
-        rows.append({
-            "step": s,
-            "tip_deg": scale * 8.0 * (1 - math.exp(-s / 200)),
-            "rotation_deg": scale * 3.0 * (1 - math.exp(-s / 300)),
-            "mesial_mm": 4.6 * s / 1500,
-            "extrusion_mm": -scale * 0.1 * s / 1500,
-            "buccal_mm": 0.0,
-        })
+        rows.append(
+            {
+                "step": s,
+                "tip_deg": scale * 8.0 * (1 - math.exp(-s / 200)),
+                "rotation_deg": scale * 3.0 * (1 - math.exp(-s / 300)),
+                "mesial_mm": 4.6 * s / 1500,
+                "extrusion_mm": -scale * 0.1 * s / 1500,
+                "buccal_mm": 0.0,
+            }
+        )
     return rows
 
 
@@ -72,16 +74,23 @@ def test_png_decodes_to_the_figure_size_and_is_not_blank():
 def test_png_compare_overlays_a_second_series():
     blue, red = (0x1F, 0x5F, 0xA8), (0xC0, 0x39, 0x2B)
     alone = _png(render_simulation_plot(BENT, tip_back_deg=9.0, toe_in_deg=4.0))
-    both = _png(render_simulation_plot(BENT, tip_back_deg=9.0, toe_in_deg=4.0,
-                                       compare_history=UNBENT))
+    both = _png(
+        render_simulation_plot(BENT, tip_back_deg=9.0, toe_in_deg=4.0, compare_history=UNBENT)
+    )
     assert _colour_pixels(alone, blue) > 500
     assert _colour_pixels(alone, red) < 50
     assert _colour_pixels(both, red) > 500, "the unbent run is not drawn"
 
 
 def test_svg_parses_and_names_every_axis_with_units_and_signs():
-    data = render_simulation_plot(BENT, fmt="svg", tip_back_deg=9.0, toe_in_deg=4.0,
-                                  compare_history=UNBENT, title=case_title(Case()))
+    data = render_simulation_plot(
+        BENT,
+        fmt="svg",
+        tip_back_deg=9.0,
+        toe_in_deg=4.0,
+        compare_history=UNBENT,
+        title=case_title(Case()),
+    )
     texts = _svg_texts(data)
     assert STEP_LABEL in texts
     for _, title, ylabel in PANELS:
@@ -130,15 +139,32 @@ def test_values_that_round_to_zero_have_no_minus_sign():
     assert format_value(-0.001) == "0.00"
     assert format_value(-0.006) == "-0.01"
     assert format_value(2.345, 1) == "2.3"
-    texts = _svg_texts(render_simulation_plot(
-        [{"step": 10, "tip_deg": -1e-4, "rotation_deg": 0.0, "mesial_mm": 0.1,
-          "extrusion_mm": 0.0}], fmt="svg"))
+    texts = _svg_texts(
+        render_simulation_plot(
+            [
+                {
+                    "step": 10,
+                    "tip_deg": -1e-4,
+                    "rotation_deg": 0.0,
+                    "mesial_mm": 0.1,
+                    "extrusion_mm": 0.0,
+                }
+            ],
+            fmt="svg",
+        )
+    )
     assert "0.00 deg" in texts and "-0.00 deg" not in texts
 
 
 def test_curves_start_at_the_origin():
-    rows = with_origin([{"step": 5, "tip_deg": 1.0, "rotation_deg": 1.0, "mesial_mm": 0.1,
-                         "extrusion_mm": 0.0}])
-    assert rows[0] == {"step": 0, "tip_deg": 0.0, "rotation_deg": 0.0, "mesial_mm": 0.0,
-                       "extrusion_mm": 0.0}
+    rows = with_origin(
+        [{"step": 5, "tip_deg": 1.0, "rotation_deg": 1.0, "mesial_mm": 0.1, "extrusion_mm": 0.0}]
+    )
+    assert rows[0] == {
+        "step": 0,
+        "tip_deg": 0.0,
+        "rotation_deg": 0.0,
+        "mesial_mm": 0.0,
+        "extrusion_mm": 0.0,
+    }
     assert len(with_origin(rows)) == 2

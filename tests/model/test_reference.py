@@ -15,15 +15,17 @@ RTOL = 1e-8
 
 
 def random_case(rng: np.random.Generator, steps: int) -> tuple[Case, np.ndarray]:
-    case = Case.model_validate({
-        "mechanics": {
-            "friction_coefficient": float(rng.uniform(0.05, 0.3)),
-            "protraction_force_N": float(rng.uniform(1.0, 3.0)),
-        },
-        "brackets": {"molar_bracket_width_mm": float(rng.uniform(3.0, 5.0))},
-        "loop": {"diameter_mm": float(rng.uniform(2.0, 4.0))},
-        "steps": steps,
-    })
+    case = Case.model_validate(
+        {
+            "mechanics": {
+                "friction_coefficient": float(rng.uniform(0.05, 0.3)),
+                "protraction_force_N": float(rng.uniform(1.0, 3.0)),
+            },
+            "brackets": {"molar_bracket_width_mm": float(rng.uniform(3.0, 5.0))},
+            "loop": {"diameter_mm": float(rng.uniform(2.0, 4.0))},
+            "steps": steps,
+        }
+    )
     bends = np.radians(rng.uniform(0.0, 20.0, size=2))
     return case, bends
 
@@ -63,8 +65,9 @@ def test_rollout_matches_reference_default_case_1500_steps():
 
 def test_rollout_matches_reference_through_space_closure():
     # Loop close to the bracket: limit a - D/2 - W/2 = 6 - 1 - 2 = 3 mm, reached in ~1100 steps.
-    case = Case.model_validate({"loop": {"distance_from_molar_bracket_mm": 6.0,
-                                         "diameter_mm": 2.0}, "steps": 1500})
+    case = Case.model_validate(
+        {"loop": {"distance_from_molar_bracket_mm": 6.0, "diameter_mm": 2.0}, "steps": 1500}
+    )
     p = prm.parameter_vector(case)
     bends = np.zeros(2)
     final, out = ro.run(p, bends, 1500)

@@ -47,8 +47,11 @@ def test_compliance_cubics_reproduce_the_closed_form():
     derived = ro.derived_function()
     p = prm.parameter_vector(Case.model_validate({"loop": {"diameter_mm": 2.5}}))
     q = np.asarray(derived(p, np.zeros(2))).ravel()
-    kept = [k for k, (i, j) in ro.COMPLIANCE.items()
-            if flexibility_entries(0.3, prm.wire_geometry(p))[i][j] != 0.0]
+    kept = [
+        k
+        for k, (i, j) in ro.COMPLIANCE.items()
+        if flexibility_entries(0.3, prm.wire_geometry(p))[i][j] != 0.0
+    ]
     layout = ro.constants_layout()
     assert [k for k in ro.COMPLIANCE if ro.cubic_entry_name(k) in layout] == kept
     coeffs = [q[layout[ro.cubic_entry_name(k)]] for k in kept]
@@ -112,8 +115,9 @@ def test_ad_gradient_matches_central_differences(bends_deg):
 
 
 def test_space_closure_freezes_the_state_and_stays_finite():
-    case = Case.model_validate({"loop": {"distance_from_molar_bracket_mm": 6.0,
-                                         "diameter_mm": 2.0}, "steps": 1500})
+    case = Case.model_validate(
+        {"loop": {"distance_from_molar_bracket_mm": 6.0, "diameter_mm": 2.0}, "steps": 1500}
+    )
     p = prm.parameter_vector(case)
     f = ro.rollout_function(1500, False)
     final, out = f(p, np.zeros(2))

@@ -35,7 +35,7 @@ def test_jacobian_matches_central_differences(bends_deg):
         step = np.zeros(2)
         step[k] = h
         fd = (outputs(bends + step) - outputs(bends - step)) / (2 * h)  # deg per rad
-        got = jac[2 * k:2 * k + 2, :]
+        got = jac[2 * k : 2 * k + 2, :]
         scale = np.max(np.abs(fd))
         np.testing.assert_allclose(got, fd, rtol=0, atol=1e-5 * scale)
 

@@ -57,8 +57,9 @@ def test_bends_as_moment_pairs_convert_with_the_element_length():
 
 
 def test_space_closure_is_reported_and_the_history_truncated():
-    case = Case.model_validate({"loop": {"distance_from_molar_bracket_mm": 6.0,
-                                         "diameter_mm": 2.0}})
+    case = Case.model_validate(
+        {"loop": {"distance_from_molar_bracket_mm": 6.0, "diameter_mm": 2.0}}
+    )
     result = simulate(case, history_every=10)
     limit = 6.0 - 1.0 - 2.0  # a - D/2 - W/2
     assert result.closed_space and 1 < result.closed_at_step <= 1500
@@ -99,8 +100,9 @@ def test_tip_back_moves_the_tip_distally_monotonically():
 
 
 def test_toe_in_moves_the_rotation_negative_monotonically():
-    rots = [simulate(DEFAULT, 0.0, ti).final.rotation_deg
-            for ti in (0.0, 4.0, 8.0, 12.0, 16.0, 20.0)]
+    rots = [
+        simulate(DEFAULT, 0.0, ti).final.rotation_deg for ti in (0.0, 4.0, 8.0, 12.0, 16.0, 20.0)
+    ]
     assert all(b < a for a, b in zip(rots, rots[1:], strict=False))
     assert rots[-1] < 0
 

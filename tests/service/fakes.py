@@ -28,8 +28,11 @@ def spin(payload: dict) -> dict:
 
 
 def pid(payload: dict) -> dict:
-    return {"pid": os.getpid(), "omp": os.environ.get("OMP_NUM_THREADS"),
-            "casadi_loaded": "casadi" in __import__("sys").modules}
+    return {
+        "pid": os.getpid(),
+        "omp": os.environ.get("OMP_NUM_THREADS"),
+        "casadi_loaded": "casadi" in __import__("sys").modules,
+    }
 
 
 def reject(payload: dict) -> dict:
@@ -49,10 +52,20 @@ def big(payload: dict) -> dict:
 
 
 def service(payload: dict) -> dict:
-    raise ServiceError(409, "conflict", "a job's own error",
-                       [{"field": "x", "rule": "r", "message": "m"}])
+    raise ServiceError(
+        409, "conflict", "a job's own error", [{"field": "x", "rule": "r", "message": "m"}]
+    )
 
 
-FAKE_JOBS = {"sleep": sleep, "spin": spin, "pid": pid, "reject": reject, "boom": boom,
-             "die": die, "big": big, "service": service, "beam": beam_job}
+FAKE_JOBS = {
+    "sleep": sleep,
+    "spin": spin,
+    "pid": pid,
+    "reject": reject,
+    "boom": boom,
+    "die": die,
+    "big": big,
+    "service": service,
+    "beam": beam_job,
+}
 """The fakes plus the closed-form beam job (NumPy only, no CasADi)."""

@@ -34,25 +34,61 @@ def test_healthz(client):
 
 
 BAD = [
-    ("wire larger than slot", {"case": {"wire": {"height_in": 0.024}}},
-     "case.wire.height_in", "wire_fits_slot"),
-    ("wire wider than slot depth", {"case": {"wire": {"width_in": 0.029}}},
-     "case.wire.width_in", "wire_fits_slot"),
-    ("negative force", {"case": {"mechanics": {"protraction_force_N": -1.0}}},
-     "case.mechanics.protraction_force_N", "greater_than"),
-    ("loop beyond the clamp", {"case": {"loop": {"distance_from_molar_bracket_mm": 17.0}}},
-     "case.loop.distance_from_molar_bracket_mm", "loop_inside_span"),
-    ("loop on the bracket", {"case": {"loop": {"distance_from_molar_bracket_mm": 2.0}}},
-     "case.loop.distance_from_molar_bracket_mm", "loop_clear_of_molar_bracket"),
-    ("unknown field", {"case": {"wire": {"hieght_in": 0.018}}},
-     "case.wire.hieght_in", "extra_forbidden"),
+    (
+        "wire larger than slot",
+        {"case": {"wire": {"height_in": 0.024}}},
+        "case.wire.height_in",
+        "wire_fits_slot",
+    ),
+    (
+        "wire wider than slot depth",
+        {"case": {"wire": {"width_in": 0.029}}},
+        "case.wire.width_in",
+        "wire_fits_slot",
+    ),
+    (
+        "negative force",
+        {"case": {"mechanics": {"protraction_force_N": -1.0}}},
+        "case.mechanics.protraction_force_N",
+        "greater_than",
+    ),
+    (
+        "loop beyond the clamp",
+        {"case": {"loop": {"distance_from_molar_bracket_mm": 17.0}}},
+        "case.loop.distance_from_molar_bracket_mm",
+        "loop_inside_span",
+    ),
+    (
+        "loop on the bracket",
+        {"case": {"loop": {"distance_from_molar_bracket_mm": 2.0}}},
+        "case.loop.distance_from_molar_bracket_mm",
+        "loop_clear_of_molar_bracket",
+    ),
+    (
+        "unknown field",
+        {"case": {"wire": {"hieght_in": 0.018}}},
+        "case.wire.hieght_in",
+        "extra_forbidden",
+    ),
     ("unknown top-level field", {"cse": {}}, "cse", "extra_forbidden"),
-    ("string for a number", {"case": {"mechanics": {"friction_coefficient": "0.15"}}},
-     "case.mechanics.friction_coefficient", "float_type"),
-    ("friction above 1", {"case": {"mechanics": {"friction_coefficient": 1.5}}},
-     "case.mechanics.friction_coefficient", "less_than_equal"),
-    ("zero width bracket", {"case": {"brackets": {"molar_bracket_width_mm": 0}}},
-     "case.brackets.molar_bracket_width_mm", "greater_than"),
+    (
+        "string for a number",
+        {"case": {"mechanics": {"friction_coefficient": "0.15"}}},
+        "case.mechanics.friction_coefficient",
+        "float_type",
+    ),
+    (
+        "friction above 1",
+        {"case": {"mechanics": {"friction_coefficient": 1.5}}},
+        "case.mechanics.friction_coefficient",
+        "less_than_equal",
+    ),
+    (
+        "zero width bracket",
+        {"case": {"brackets": {"molar_bracket_width_mm": 0}}},
+        "case.brackets.molar_bracket_width_mm",
+        "greater_than",
+    ),
 ]
 
 

@@ -24,18 +24,20 @@ def test_simulate_default_moves_the_molar_mesially_and_tips_it(client):
     assert steps == list(range(100, 1501, 100))
     last = body["history"][-1]
     assert all(last[k] == pytest.approx(v) for k, v in final.items())
-    assert body["bends"] == {"tip_back_deg": 0.0, "toe_in_deg": 0.0, "m1_Nmm": 0.0,
-                             "m2_Nmm": 0.0}
+    assert body["bends"] == {"tip_back_deg": 0.0, "toe_in_deg": 0.0, "m1_Nmm": 0.0, "m2_Nmm": 0.0}
 
 
 def test_bends_as_moments_equal_bends_as_angles(client):
     """m1 = beta E Iy / h (h = 1 mm): the two request forms are the same wire."""
     m1, m2 = 200.0, 60.0
     tb, ti = math.degrees(m1 / EIY), math.degrees(m2 / EIZ)
-    a = client.post("/v1/simulate", json={"bends": {"m1_Nmm": m1, "m2_Nmm": m2},
-                                          "history_every": 1500}).json()
-    b = client.post("/v1/simulate", json={"bends": {"tip_back_deg": tb, "toe_in_deg": ti},
-                                          "history_every": 1500}).json()
+    a = client.post(
+        "/v1/simulate", json={"bends": {"m1_Nmm": m1, "m2_Nmm": m2}, "history_every": 1500}
+    ).json()
+    b = client.post(
+        "/v1/simulate",
+        json={"bends": {"tip_back_deg": tb, "toe_in_deg": ti}, "history_every": 1500},
+    ).json()
     assert a["bends"]["tip_back_deg"] == pytest.approx(tb, rel=1e-3)
     assert a["bends"]["toe_in_deg"] == pytest.approx(ti, rel=1e-3)
     for key in ("tip_deg", "rotation_deg", "mesial_mm"):
@@ -47,8 +49,7 @@ def test_loop_flexibility_diagonal_is_beam_theory(client):
     cw = np.array(body["flexibility_matrix"])
     span = 16.1 - 2.0
     assert cw[4, 4] == pytest.approx((span + math.pi * 3.0) / EIY, rel=1e-9)
-    assert cw[5, 5] == pytest.approx((span + math.pi * 1.5) / EIZ + math.pi * 1.5 / GJ,
-                                     rel=1e-9)
+    assert cw[5, 5] == pytest.approx((span + math.pi * 1.5) / EIZ + math.pi * 1.5 / GJ, rel=1e-9)
     held = ["ux", "uy", "uz", "rx", "ry", "rz"]
     idx = [held.index(d) for d in body["stiffness_dofs"]]
     k = np.array(body["stiffness_matrix"])
@@ -73,9 +74,13 @@ def test_optimise_default_is_bodily_and_verified(client):
     assert bends["m2_Nmm"] == pytest.approx(math.radians(bends["toe_in_deg"]) * EIZ, rel=1e-3)
     beam = client.post("/v1/beam", json={}).json()["suggested_bends"]
     assert body["beam_theory"] == pytest.approx(beam)
-    again = client.post("/v1/simulate", json={
-        "bends": {"tip_back_deg": bends["tip_back_deg"], "toe_in_deg": bends["toe_in_deg"]},
-        "history_every": 1500}).json()
+    again = client.post(
+        "/v1/simulate",
+        json={
+            "bends": {"tip_back_deg": bends["tip_back_deg"], "toe_in_deg": bends["toe_in_deg"]},
+            "history_every": 1500,
+        },
+    ).json()
     assert abs(again["final"]["tip_deg"]) < 0.05 and abs(again["final"]["rotation_deg"]) < 0.05
 
 
@@ -88,17 +93,21 @@ def test_optimise_bound_limited_is_200_with_the_bound(client):
 
 
 def test_optimise_rejects_inverted_bounds(client):
-    r = client.post("/v1/optimise", json={"bounds": {"tip_back_min_deg": 20,
-                                                     "tip_back_max_deg": 10}})
+    r = client.post(
+        "/v1/optimise", json={"bounds": {"tip_back_min_deg": 20, "tip_back_max_deg": 10}}
+    )
     assert r.status_code == 422
     assert "tip_back_min_deg" in r.json()["message"]
 
 
-@pytest.mark.parametrize("label,matrix,words", [
-    ("non-symmetric", (np.eye(6) * 500 + np.triu(np.ones((6, 6)), 1)).tolist(), "symmetric"),
-    ("indefinite", np.diag([600, 300, 150, -10, 8000, 3000]).tolist(), "positive definite"),
-    ("wrong shape", np.eye(5).tolist(), "6x6"),
-])
+@pytest.mark.parametrize(
+    "label,matrix,words",
+    [
+        ("non-symmetric", (np.eye(6) * 500 + np.triu(np.ones((6, 6)), 1)).tolist(), "symmetric"),
+        ("indefinite", np.diag([600, 300, 150, -10, 8000, 3000]).tolist(), "positive definite"),
+        ("wrong shape", np.eye(5).tolist(), "6x6"),
+    ],
+)
 def test_own_stiffness_must_be_symmetric_positive_definite(client, label, matrix, words):
     r = client.post("/v1/simulate", json={"case": {"molar": {"substructure_stiffness": matrix}}})
     assert r.status_code == 422, label
@@ -114,10 +123,13 @@ def test_own_stiffness_is_used_as_given(client):
     from solver.pdl import stiffness_about
 
     case = Case()
-    k_bracket = stiffness_about(stiffness_about_cr(case), np.array(case.cr_position_mm()),
-                                np.zeros(3))
-    own = {"case": {"steps": 1, "molar": {"substructure_stiffness": (4 * k_bracket).tolist()}},
-           "history_every": 1}
+    k_bracket = stiffness_about(
+        stiffness_about_cr(case), np.array(case.cr_position_mm()), np.zeros(3)
+    )
+    own = {
+        "case": {"steps": 1, "molar": {"substructure_stiffness": (4 * k_bracket).tolist()}},
+        "history_every": 1,
+    }
     film = {"case": {"steps": 1}, "history_every": 1}
     a = client.post("/v1/simulate", json=own).json()["final"]
     b = client.post("/v1/simulate", json=film).json()["final"]

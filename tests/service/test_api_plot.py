@@ -62,8 +62,7 @@ def test_png_compare_overlays_the_unbent_run(client):
 
 
 def test_svg_carries_axis_labels_signs_legend_and_the_simulated_values(client):
-    body = {"bends": BODILY, "history_every": 10, "compare_without_bends": True,
-            "format": "svg"}
+    body = {"bends": BODILY, "history_every": 10, "compare_without_bends": True, "format": "svg"}
     r = client.post("/v1/simulate/plot", json=body)
     assert r.status_code == 200, r.text
     assert r.headers["content-type"].startswith("image/svg+xml")
@@ -95,8 +94,11 @@ def test_bends_as_moment_pairs_are_labelled_as_angles(client):
 
 
 def test_case_is_named_in_the_title(client):
-    body = {"case": {"mechanics": {"protraction_force_N": 1.5}}, "format": "svg",
-            "history_every": 50}
+    body = {
+        "case": {"mechanics": {"protraction_force_N": 1.5}},
+        "format": "svg",
+        "history_every": 50,
+    }
     texts = _svg_texts(client.post("/v1/simulate/plot", json=body).content)
     assert any("P = 1.5 N" in t for t in texts)
 
@@ -104,8 +106,10 @@ def test_case_is_named_in_the_title(client):
 @pytest.mark.parametrize(
     ("body", "field"),
     [
-        ({"case": {"mechanics": {"protraction_force_N": -1}}},
-         "case.mechanics.protraction_force_N"),
+        (
+            {"case": {"mechanics": {"protraction_force_N": -1}}},
+            "case.mechanics.protraction_force_N",
+        ),
         ({"format": "gif"}, "format"),
         ({"compare_without_bends": "yes"}, "compare_without_bends"),
     ],
@@ -129,8 +133,22 @@ def test_plot_route_is_documented(client):
 
 def test_cli_plot_writes_png(tmp_path, capsys):
     out = tmp_path / "plot.png"
-    assert main(["plot", "--out", str(out), "--bends", "11.5", "9.9",
-                 "--compare-without-bends", "--steps", "300"]) == 0
+    assert (
+        main(
+            [
+                "plot",
+                "--out",
+                str(out),
+                "--bends",
+                "11.5",
+                "9.9",
+                "--compare-without-bends",
+                "--steps",
+                "300",
+            ]
+        )
+        == 0
+    )
     assert "wrote" in capsys.readouterr().out
     assert _red_pixels(_png_pixels(out.read_bytes())) > 500
 

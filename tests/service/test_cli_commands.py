@@ -65,10 +65,16 @@ def test_optimise_against_a_bound_exits_1_and_says_so(capsys):
 def test_validate_json_and_table(capsys):
     rows = _json(capsys, ["validate", "--json"])
     assert [(r["tip_back_deg"], r["toe_in_deg"]) for r in rows] == [
-        (0.0, 0.0), (11.5, 9.9), (14.2, 18.7)]
+        (0.0, 0.0),
+        (11.5, 9.9),
+        (14.2, 18.7),
+    ]
     none = rows[0]
     assert (none["paper_tip_deg"], none["paper_rotation_deg"], none["paper_mesial_mm"]) == (
-        9.6, 5.4, 4.6)
+        9.6,
+        5.4,
+        4.6,
+    )
     assert round(none["model_tip_deg"], 2) == 10.38 and round(none["model_mesial_mm"], 2) == 4.17
     assert main(["validate"]) == 0
     table = capsys.readouterr().out

@@ -38,8 +38,11 @@ BEAM_TABLE = [
 ]
 
 
-@pytest.mark.parametrize("case,net_force_N,ratio,tip,rotation", [row[1:] for row in BEAM_TABLE],
-                         ids=[row[0] for row in BEAM_TABLE])
+@pytest.mark.parametrize(
+    "case,net_force_N,ratio,tip,rotation",
+    [row[1:] for row in BEAM_TABLE],
+    ids=[row[0] for row in BEAM_TABLE],
+)
 def test_beam_table(case, net_force_N, ratio, tip, rotation):
     out = beam_job({"case": case, "net_force_N": net_force_N})
     if ratio is not None:
@@ -62,8 +65,9 @@ FE_CASES = [
 ]
 
 
-@pytest.mark.parametrize("bends,tip,rotation,mesial", FE_CASES,
-                         ids=["no-bends", "11.5-9.9", "14.2-18.7"])
+@pytest.mark.parametrize(
+    "bends,tip,rotation,mesial", FE_CASES, ids=["no-bends", "11.5-9.9", "14.2-18.7"]
+)
 def test_the_fe_cases(bends, tip, rotation, mesial):
     body = {"bends": {"tip_back_deg": bends[0], "toe_in_deg": bends[1]}, "history_every": 1500}
     final = simulate_job(body)["final"]
@@ -97,13 +101,19 @@ def test_optimal_bends_trajectory():
 
 def test_readme_prints_these_digits():
     text = README.read_text()
-    for row in ("| 0.514 (paper 0.515) | 8.90 (8.9) | 3.50 (3.5) |",
-                "| 0.613 (0.61) | 10.62 (10.6) |", "| 0.346 (0.35) | 5.99 (6.0) |",
-                "| 0.442 (0.44) | 7.66 (7.7) | 3.01 (3.0) |", "| 4.89 (4.9) | 1.84 (1.8) |",
-                "| 8.65 (8.7) | 3.40 (3.4) |",
-                "tip +10.38 deg, rotation +4.52 deg, 4.17 mm", "1.02 N",
-                "tip +1.60 deg, rotation -4.73 deg, 2.09 mm",
-                "tip +0.78 deg, rotation -13.12 deg, 1.18 mm",
-                "12.70 (m1 = 224 N mm) | 5.05 (m2 = 172 N mm)", "| 13.64 | 5.42 | -0.72 / -0.32",
-                "| 12.31 | 5.33 |"):
+    for row in (
+        "| 0.514 (paper 0.515) | 8.90 (8.9) | 3.50 (3.5) |",
+        "| 0.613 (0.61) | 10.62 (10.6) |",
+        "| 0.346 (0.35) | 5.99 (6.0) |",
+        "| 0.442 (0.44) | 7.66 (7.7) | 3.01 (3.0) |",
+        "| 4.89 (4.9) | 1.84 (1.8) |",
+        "| 8.65 (8.7) | 3.40 (3.4) |",
+        "tip +10.38 deg, rotation +4.52 deg, 4.17 mm",
+        "1.02 N",
+        "tip +1.60 deg, rotation -4.73 deg, 2.09 mm",
+        "tip +0.78 deg, rotation -13.12 deg, 1.18 mm",
+        "12.70 (m1 = 224 N mm) | 5.05 (m2 = 172 N mm)",
+        "| 13.64 | 5.42 | -0.72 / -0.32",
+        "| 12.31 | 5.33 |",
+    ):
         assert row in text, row

@@ -59,7 +59,7 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
         path.append(node)
         for nxt in sorted(graph.get(node, ())):
             if state.get(nxt) == 1:
-                return path[path.index(nxt):] + [nxt]
+                return path[path.index(nxt) :] + [nxt]
             if nxt not in state and (cycle := visit(nxt)):
                 return cycle
         path.pop()
@@ -103,6 +103,9 @@ def test_no_router_imports_a_router_and_services_import_none():
 def test_the_checks_catch_what_they_are_for():
     graph = {"app.a": {"app.b"}, "app.b": {"app.c"}, "app.c": {"app.a"}, "app.d": set()}
     assert find_cycle(graph) == ["app.a", "app.b", "app.c", "app.a"]
-    graph = {"app.routers.plot": {"app.routers.simulate"}, "app.routers.simulate": set(),
-             "app.services.plot": {"app.routers.plot"}}
+    graph = {
+        "app.routers.plot": {"app.routers.simulate"},
+        "app.routers.simulate": set(),
+        "app.services.plot": {"app.routers.plot"},
+    }
     assert len(layer_violations(graph)) == 2

@@ -16,8 +16,15 @@ from app.services.jobs import JOBS
 from app.settings import Settings
 from tests.service.fakes import FAKE_JOBS
 
-SMALL = Settings(max_steps=20_000, max_history_rows=50, max_body_bytes=4096, solver_processes=2,
-                 request_timeout_s=0.5, max_inflight=2, retry_after_s=2)
+SMALL = Settings(
+    max_steps=20_000,
+    max_history_rows=50,
+    max_body_bytes=4096,
+    solver_processes=2,
+    request_timeout_s=0.5,
+    max_inflight=2,
+    retry_after_s=2,
+)
 
 
 # ----------------------------------------------------------------------------- the checks
@@ -29,8 +36,13 @@ def test_check_steps_names_the_field_and_the_limit():
         limits.check_steps(20_001, Settings())
     err = info.value
     assert (err.status, err.code) == (422, "limit_exceeded")
-    assert err.details == [{"field": "case.steps", "rule": "max_steps",
-                            "message": "20001 steps is above the limit of 20000 steps"}]
+    assert err.details == [
+        {
+            "field": "case.steps",
+            "rule": "max_steps",
+            "message": "20001 steps is above the limit of 20000 steps",
+        }
+    ]
     assert err.message.startswith("case.steps: ")
 
 
@@ -56,8 +68,11 @@ def test_the_serving_apps_settings_apply(route):
     client = TestClient(create_app(Settings(max_steps=10)))  # no lifespan: no pool at all
     r = client.post(route, json={"case": {"steps": 20}})
     assert r.status_code == 422, r.text  # the limit is checked before the pool is asked for
-    assert r.json()["details"][0] == {"field": "case.steps", "rule": "max_steps",
-                                      "message": "20 steps is above the limit of 10 steps"}
+    assert r.json()["details"][0] == {
+        "field": "case.steps",
+        "rule": "max_steps",
+        "message": "20 steps is above the limit of 10 steps",
+    }
     r = client.post(route, json={"case": {"steps": 10}})
     assert (r.status_code, r.json()["error"]) == (503, "unavailable")  # within it: to the pool
 
@@ -82,8 +97,9 @@ class Service:
         async def handler(request: Request) -> dict:
             return await request.app.state.pool.run(job, await request.json())
 
-        self.app.add_api_route(f"/v1/test-{job}", handler, methods=["POST"],
-                               include_in_schema=False)
+        self.app.add_api_route(
+            f"/v1/test-{job}", handler, methods=["POST"], include_in_schema=False
+        )
 
     def run(self, scenario):
         """Run ``scenario(client)`` once every worker is up."""
@@ -120,8 +136,9 @@ def test_steps_above_the_limit_answer_422_naming_case_steps(service):
 
 def test_history_rows_stay_within_the_limit(service):
     async def scenario(client):
-        too_many = await client.post("/v1/simulate",
-                                     json={"case": {"steps": 300}, "history_every": 6})
+        too_many = await client.post(
+            "/v1/simulate", json={"case": {"steps": 300}, "history_every": 6}
+        )
         fits = await client.post("/v1/simulate", json={"case": {"steps": 300}, "history_every": 7})
         return too_many, fits
 
@@ -140,13 +157,15 @@ def test_body_over_the_limit_is_413_with_or_without_content_length(service):
 
     async def chunks():
         for i in range(0, len(big), 1000):
-            yield big[i:i + 1000]
+            yield big[i : i + 1000]
 
     async def scenario(client):
-        sized = await client.post("/v1/beam", content=big,
-                                  headers={"content-type": "application/json"})
-        chunked = await client.post("/v1/beam", content=chunks(),
-                                    headers={"content-type": "application/json"})
+        sized = await client.post(
+            "/v1/beam", content=big, headers={"content-type": "application/json"}
+        )
+        chunked = await client.post(
+            "/v1/beam", content=chunks(), headers={"content-type": "application/json"}
+        )
         small = await client.post("/v1/beam", json={})
         return sized, chunked, small
 
@@ -163,8 +182,9 @@ def test_body_over_the_limit_is_413_with_or_without_content_length(service):
 
 def test_in_flight_bound_answers_503_with_retry_after(service):
     async def scenario(client):
-        slow = [asyncio.create_task(client.post("/v1/test-sleep", json={"s": 0.3}))
-                for _ in range(2)]
+        slow = [
+            asyncio.create_task(client.post("/v1/test-sleep", json={"s": 0.3})) for _ in range(2)
+        ]
         await asyncio.sleep(0.1)
         refused = await client.post("/v1/test-sleep", json={"s": 0.0})
         done = await asyncio.gather(*slow)
@@ -179,11 +199,15 @@ def test_in_flight_bound_answers_503_with_retry_after(service):
     assert after.status_code == 200
 
 
-@pytest.mark.parametrize("route,body", [
-    ("/v1/test-spin", {"s": 60}),  # a stuck numerical loop
-    # slow for a real reason: IPOPT through a 20000-step rollout, its solver built first
-    ("/v1/optimise", {"case": {"steps": 20_000}}),
-], ids=["stuck-job", "optimise-20000-steps"])
+@pytest.mark.parametrize(
+    "route,body",
+    [
+        ("/v1/test-spin", {"s": 60}),  # a stuck numerical loop
+        # slow for a real reason: IPOPT through a 20000-step rollout, its solver built first
+        ("/v1/optimise", {"case": {"steps": 20_000}}),
+    ],
+    ids=["stuck-job", "optimise-20000-steps"],
+)
 def test_a_request_past_its_limit_answers_504_and_the_next_one_succeeds(service, route, body):
     async def scenario(client):
         restarts = service.app.state.pool.restarts

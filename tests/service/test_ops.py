@@ -65,8 +65,12 @@ def test_metrics_count_requests_per_route_and_status(ready):
     assert _sample(text, "loopbend_http_requests_total", route="/v1/beam", status="200") >= 1
     assert _sample(text, "loopbend_http_requests_total", route="/v1/beam", status="422") >= 1
     assert _sample(text, "loopbend_http_requests_total", route="<unmatched>", status="404") >= 1
-    assert _sample(text, "loopbend_http_request_duration_seconds_count", route="/v1/beam",
-                   status="200") >= 1
+    assert (
+        _sample(
+            text, "loopbend_http_request_duration_seconds_count", route="/v1/beam", status="200"
+        )
+        >= 1
+    )
     assert _sample(text, "loopbend_pool_ready") == 1.0
     assert _sample(text, "loopbend_pool_workers", state="idle") is not None
     assert _sample(text, "process_resident_memory_bytes") > 0
@@ -95,8 +99,10 @@ def test_timeouts_and_rejections_are_counted():
 
 
 def test_request_id_is_echoed_or_generated(client):
-    assert client.get("/healthz", headers={"X-Request-ID": "abc-123"}).headers[
-        "x-request-id"] == "abc-123"
+    assert (
+        client.get("/healthz", headers={"X-Request-ID": "abc-123"}).headers["x-request-id"]
+        == "abc-123"
+    )
     generated = client.get("/healthz", headers={"X-Request-ID": "bad id!" * 30})
     assert re.fullmatch(r"[0-9a-f]{32}", generated.headers["x-request-id"])
     assert re.fullmatch(r"[0-9a-f]{32}", client.get("/healthz").headers["x-request-id"])
@@ -123,10 +129,14 @@ def test_no_stack_trace_reaches_the_client(caplog):
 
     with caplog.at_level(logging.ERROR, logger="loopbend"):
         r = TestClient(app, raise_server_exceptions=False).get(
-            "/v1/explode", headers={"X-Request-ID": "boom-1"})
+            "/v1/explode", headers={"X-Request-ID": "boom-1"}
+        )
     assert r.status_code == 500
-    assert r.json() == {"error": "internal_error",
-                        "message": "internal error; the request was logged", "details": []}
+    assert r.json() == {
+        "error": "internal_error",
+        "message": "internal error; the request was logged",
+        "details": [],
+    }
     assert "secret" not in r.text and "Traceback" not in r.text
     assert r.headers["x-request-id"] == "boom-1"
     logged = [rec for rec in caplog.records if rec.exc_info]

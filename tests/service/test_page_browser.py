@@ -30,8 +30,14 @@ SCREENSHOT_ENV = "LOOPBEND_SCREENSHOT"
 """Set to a path (e.g. docs/page.png) to keep the page screenshot the test takes."""
 EXTERNAL = re.compile(r"""(?:src|href|url)\s*[=(]\s*["']?(?:https?:)?//""", re.I)
 CHROMIUM_ARGS = [
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
 ]
 SOLVE_TIMEOUT_MS = 180_000
 
@@ -127,9 +133,20 @@ def live_server():
     env.update({"LOOPBEND_SOLVER_PROCESSES": "1", "LOOPBEND_REQUEST_TIMEOUT_S": "120"})
     env.pop("LOOPBEND_API_KEY", None)  # the page is tested without authentication
     proc = subprocess.Popen(
-        [sys.executable, "-m", "uvicorn", "app.main:app", "--host", "127.0.0.1",
-         "--port", str(port), "--log-level", "warning"],
-        cwd=ROOT, env=env,
+        [
+            sys.executable,
+            "-m",
+            "uvicorn",
+            "app.main:app",
+            "--host",
+            "127.0.0.1",
+            "--port",
+            str(port),
+            "--log-level",
+            "warning",
+        ],
+        cwd=ROOT,
+        env=env,
     )
     try:
         _wait_until_ready(base, proc)
@@ -179,8 +196,7 @@ def page(browser_context, live_server):
 
 
 def _wait_done(pg) -> str:
-    pg.wait_for_selector("body[data-state=done], body[data-state=error]",
-                         timeout=SOLVE_TIMEOUT_MS)
+    pg.wait_for_selector("body[data-state=done], body[data-state=error]", timeout=SOLVE_TIMEOUT_MS)
     return pg.get_attribute("body", "data-state")
 
 
@@ -201,7 +217,8 @@ def test_browser_negative_force_is_reported_beside_the_force_field(page):
     assert 0 <= error_box["y"] - (field_box["y"] + field_box["height"]) < 30
     # no other field is blamed
     others = page.eval_on_selector_all(
-        ".field-error", "els => els.filter(e => e.textContent.trim()).map(e => e.id)")
+        ".field-error", "els => els.filter(e => e.textContent.trim()).map(e => e.id)"
+    )
     assert others == ["force-error"]
     # fixing the entry clears the message
     page.fill("#force", "2")
@@ -228,7 +245,9 @@ def test_browser_find_optimal_bends_matches_the_api(page, live_server, tmp_path)
     assert _wait_done(page) == "done", page.text_content("#form-error")
     page.wait_for_function(
         "() => { const i = document.getElementById('plot'); "
-        "return i.complete && i.naturalWidth > 0; }", timeout=SOLVE_TIMEOUT_MS)
+        "return i.complete && i.naturalWidth > 0; }",
+        timeout=SOLVE_TIMEOUT_MS,
+    )
 
     api = httpx.post(f"{live_server}/v1/optimise", json=body, timeout=SOLVE_TIMEOUT_MS / 1000)
     assert api.status_code == 200, api.text
@@ -257,8 +276,9 @@ def test_browser_estimate_shows_beam_theory_numbers(page, live_server):
     page.click("#btn-estimate")
     assert _wait_done(page) == "done"
     table = page.text_content("#estimate-table")
-    api = httpx.post(f"{live_server}/v1/beam",
-                     json={"case": {"brackets": {"interbracket_distance_mm": 11.5}}}).json()
+    api = httpx.post(
+        f"{live_server}/v1/beam", json={"case": {"brackets": {"interbracket_distance_mm": 11.5}}}
+    ).json()
     assert f"{format_value(api['tip_deg'])} deg" in table  # 8.90 deg, the paper's figure
     assert f"{format_value(api['rotation_deg'])} deg" in table
 
@@ -279,7 +299,9 @@ def test_browser_simulate_shows_final_values_and_plot(page, live_server):
     assert f"{format_value(api['final']['mesial_mm'])} mm" in table
     page.wait_for_function(
         "() => { const i = document.getElementById('plot'); "
-        "return i.complete && i.naturalWidth === 1000; }", timeout=SOLVE_TIMEOUT_MS)
+        "return i.complete && i.naturalWidth === 1000; }",
+        timeout=SOLVE_TIMEOUT_MS,
+    )
 
 
 @pytest.mark.slow
@@ -292,5 +314,6 @@ def test_browser_errors_land_beside_bend_and_cross_field_inputs(page):
     assert page.text_content("#toe-in-error").strip() == ""
     assert "molar bracket" in page.text_content("#loop-distance-error")
     blamed = page.eval_on_selector_all(
-        ".field-error", "els => els.filter(e => e.textContent.trim()).map(e => e.id)")
+        ".field-error", "els => els.filter(e => e.textContent.trim()).map(e => e.id)"
+    )
     assert sorted(blamed) == ["loop-distance-error", "tip-back-error"]

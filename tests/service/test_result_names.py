@@ -18,8 +18,11 @@ SHORT = Case.model_validate({"steps": 200})
 
 
 def _drop_timing(d: dict) -> dict:
-    return {k: (_drop_timing(v) if isinstance(v, dict) else v) for k, v in d.items()
-            if k not in ("timing_ms", "wall_ms")}
+    return {
+        k: (_drop_timing(v) if isinstance(v, dict) else v)
+        for k, v in d.items()
+        if k not in ("timing_ms", "wall_ms")
+    }
 
 
 def test_beam_response_from_the_estimate():
@@ -30,8 +33,13 @@ def test_beam_response_from_the_estimate():
 def test_simulate_response_from_the_result():
     run = simulate(SHORT, 6.0, 4.0, history_every=50)
     by_names = SimulateResponse.model_validate(run, from_attributes=True).model_dump(mode="json")
-    by_job = simulate_job({"case": SHORT.model_dump(), "history_every": 50,
-                                "bends": {"tip_back_deg": 6.0, "toe_in_deg": 4.0}})
+    by_job = simulate_job(
+        {
+            "case": SHORT.model_dump(),
+            "history_every": 50,
+            "bends": {"tip_back_deg": 6.0, "toe_in_deg": 4.0},
+        }
+    )
     assert _drop_timing(by_names) == _drop_timing(by_job)
     assert by_names["bends"]["m1_Nmm"] == pytest.approx(run.m1_Nmm)
 

@@ -67,8 +67,13 @@ def _excluded_checks() -> list:
 
 
 @schema.parametrize()
-@settings(max_examples=EXAMPLES_PER_OPERATION, deadline=None, derandomize=True,
-          suppress_health_check=list(HealthCheck), database=None)
+@settings(
+    max_examples=EXAMPLES_PER_OPERATION,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=list(HealthCheck),
+    database=None,
+)
 def test_every_operation_holds_its_contract(case):
     label = f"{case.method} {case.operation.path}"
     # an operation that is slow per request (a rendered plot, say) stops at its time budget
@@ -83,8 +88,10 @@ def test_every_operation_holds_its_contract(case):
 
 
 def test_enough_requests_across_all_routes(api_schema):
-    operations = {f"{op.method.upper()} {op.path}"
-                  for op in (result.ok() for result in api_schema.get_all_operations())}
+    operations = {
+        f"{op.method.upper()} {op.path}"
+        for op in (result.ok() for result in api_schema.get_all_operations())
+    }
     if not SENT:
         pytest.fail("the property-based test did not run before this one")
     assert set(SENT) >= operations, sorted(operations - set(SENT))

@@ -50,8 +50,9 @@ def test_unauthorised_requests_are_refused_before_the_body_is_read(keyed):
     assert r.status_code == 401  # not 400: nothing is parsed for a stranger
 
 
-@pytest.mark.parametrize("path", ["/healthz", "/readyz", "/metrics", "/docs", "/redoc",
-                                  "/openapi.json"])
+@pytest.mark.parametrize(
+    "path", ["/healthz", "/readyz", "/metrics", "/docs", "/redoc", "/openapi.json"]
+)
 def test_health_metrics_and_docs_stay_open(keyed, path):
     assert keyed.get(path).status_code != 401
 
@@ -86,8 +87,9 @@ def test_the_key_comes_from_the_environment_and_is_never_printed(monkeypatch):
 def test_cors_is_off_by_default():
     r = _client().get("/healthz", headers={"Origin": ORIGIN})
     assert "access-control-allow-origin" not in r.headers
-    pre = _client().options("/v1/beam", headers={"Origin": ORIGIN,
-                                                 "Access-Control-Request-Method": "POST"})
+    pre = _client().options(
+        "/v1/beam", headers={"Origin": ORIGIN, "Access-Control-Request-Method": "POST"}
+    )
     assert "access-control-allow-origin" not in pre.headers
 
 
@@ -95,15 +97,21 @@ def test_cors_answers_only_listed_origins(monkeypatch):
     monkeypatch.setenv("LOOPBEND_CORS_ORIGINS", f'["{ORIGIN}"]')
     monkeypatch.setenv("LOOPBEND_API_KEY", KEY)
     client = TestClient(create_app(Settings()))
-    r = client.post("/v1/beam", json={}, headers={"Origin": ORIGIN,
-                                                  "Authorization": f"Bearer {KEY}"})
+    r = client.post(
+        "/v1/beam", json={}, headers={"Origin": ORIGIN, "Authorization": f"Bearer {KEY}"}
+    )
     assert r.status_code == 200
     assert r.headers["access-control-allow-origin"] == ORIGIN
     assert "x-request-id" in r.headers["access-control-expose-headers"].lower()
     # a browser's preflight carries no key; it is answered by CORS, not refused with 401
-    pre = client.options("/v1/beam", headers={
-        "Origin": ORIGIN, "Access-Control-Request-Method": "POST",
-        "Access-Control-Request-Headers": "authorization,content-type"})
+    pre = client.options(
+        "/v1/beam",
+        headers={
+            "Origin": ORIGIN,
+            "Access-Control-Request-Method": "POST",
+            "Access-Control-Request-Headers": "authorization,content-type",
+        },
+    )
     assert pre.status_code == 200
     assert "authorization" in pre.headers["access-control-allow-headers"].lower()
     # a 401 still carries the CORS header, so the page can read the error
