@@ -15,6 +15,7 @@ from solver.bends import moments_from_angles
 from solver.case import BendBounds, Case
 from solver.inverse import Options, optimise
 from solver.simulate import simulate
+from tests.model.cases import random_case_fields
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -110,16 +111,7 @@ def test_iteration_limit_is_reported():
 
 
 def _random_case(rng: np.random.Generator) -> Case:
-    return Case.model_validate(
-        {
-            "mechanics": {
-                "friction_coefficient": float(rng.uniform(0.05, 0.3)),
-                "protraction_force_N": float(rng.uniform(1.0, 3.0)),
-            },
-            "brackets": {"molar_bracket_width_mm": float(rng.uniform(3.0, 5.0))},
-            "loop": {"diameter_mm": float(rng.uniform(2.0, 4.0))},
-        }
-    )
+    return Case.model_validate(random_case_fields(rng))
 
 
 @pytest.mark.slow  # a random-case sweep

@@ -10,22 +10,13 @@ from solver import rollout as ro
 from solver.case import Case
 from solver.jit import jit_available
 from solver.reference import simulate_reference
+from tests.model.cases import random_case_fields
 
 RTOL = 1e-8
 
 
 def random_case(rng: np.random.Generator, steps: int) -> tuple[Case, np.ndarray]:
-    case = Case.model_validate(
-        {
-            "mechanics": {
-                "friction_coefficient": float(rng.uniform(0.05, 0.3)),
-                "protraction_force_N": float(rng.uniform(1.0, 3.0)),
-            },
-            "brackets": {"molar_bracket_width_mm": float(rng.uniform(3.0, 5.0))},
-            "loop": {"diameter_mm": float(rng.uniform(2.0, 4.0))},
-            "steps": steps,
-        }
-    )
+    case = Case.model_validate({**random_case_fields(rng), "steps": steps})
     bends = np.radians(rng.uniform(0.0, 20.0, size=2))
     return case, bends
 

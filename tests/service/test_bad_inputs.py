@@ -29,6 +29,18 @@ def case(**sections) -> dict:
     return {"case": sections}
 
 
+# the headers and the expected (status, error, field, rule, message part) shared by rows
+STEPS_OVER_LIMIT = (
+    {},
+    422,
+    "limit_exceeded",
+    "case.steps",
+    "max_steps",
+    "above the limit of 20000 steps",
+)
+MALFORMED = ({}, 400, "malformed_json", "body", "json_invalid", "malformed JSON")
+
+
 # label, route, body (dict = JSON, str/bytes = raw), extra headers,
 # status, error code, field, rule, words the message must contain
 ROWS = [
@@ -146,23 +158,13 @@ ROWS = [
         "steps above the limit (simulate)",
         "/v1/simulate",
         {"case": {"steps": 20_001}},
-        {},
-        422,
-        "limit_exceeded",
-        "case.steps",
-        "max_steps",
-        "above the limit of 20000 steps",
+        *STEPS_OVER_LIMIT,
     ),
     (
         "steps above the limit (optimise)",
         "/v1/optimise",
         {"case": {"steps": 50_000}},
-        {},
-        422,
-        "limit_exceeded",
-        "case.steps",
-        "max_steps",
-        "above the limit of 20000 steps",
+        *STEPS_OVER_LIMIT,
     ),
     (
         "history over 10000 rows",
@@ -268,23 +270,13 @@ ROWS = [
         "malformed JSON",
         "/v1/simulate",
         '{"case": {',
-        {},
-        400,
-        "malformed_json",
-        "body",
-        "json_invalid",
-        "malformed JSON",
+        *MALFORMED,
     ),
     (
         "body not UTF-8",
         "/v1/beam",
         b'{"case": "\xff"}',
-        {},
-        400,
-        "malformed_json",
-        "body",
-        "json_invalid",
-        "malformed JSON",
+        *MALFORMED,
     ),
     (
         "not sent as JSON",
