@@ -69,7 +69,8 @@ def validation_details(errors: list[dict[str, Any]]) -> list[dict[str, str]]:
         msg = str(err.get("msg", "invalid value"))
         if msg.startswith("Value error, "):
             msg = msg[len("Value error, ") :]
-        # drop "body" and union-member tags (class names such as BendAngles)
+        # drop "body" and union-member tags (class names such as BendAngles, the tags of
+        # schemas.BendInput)
         loc = [str(p) for p in err.get("loc", ()) if p != "body" and not str(p)[:1].isupper()]
         field = ".".join(loc) or "body"
         named = _NAMED_FIELD.match(msg)

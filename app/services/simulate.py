@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from app.schemas import BendMoments, SimulateRequest, SimulateResponse
+from app.schemas import BendMoments, SimulateRequest, SimulateResponse, bends_note
 
 
 def simulate_job(payload: dict) -> dict:
@@ -23,4 +23,9 @@ def simulate_job(payload: dict) -> dict:
         run = simulate(
             req.case, req.bends.tip_back_deg, req.bends.toe_in_deg, history_every=req.history_every
         )
-    return SimulateResponse.model_validate(run, from_attributes=True).model_dump(mode="json")
+    response = SimulateResponse.model_validate(run, from_attributes=True)
+    response.bends.taken_as_zero = req.bends.taken_as_zero()
+    note = bends_note(response.bends.taken_as_zero)
+    if note:
+        response.warnings.append(note)
+    return response.model_dump(mode="json")

@@ -112,11 +112,7 @@
 
   // Place each detail beside its field; anything without a field goes in the summary.
   function showApiError(status, body) {
-    let details = (body && Array.isArray(body.details)) ? body.details : [];
-    // Bends are a choice of angles or moment pairs: an out-of-range angle is also reported
-    // as "extra input" against the moment-pair form. The page sends only the angle form's
-    // own keys, so those reports are noise here.
-    details = details.filter((d) => !(d.rule === "extra_forbidden" && /^bends\./.test(d.field)));
+    const details = (body && Array.isArray(body.details)) ? body.details : [];
     const unplaced = [];
     let placed = 0;
     for (const d of details) {

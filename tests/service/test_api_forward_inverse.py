@@ -24,7 +24,13 @@ def test_simulate_default_moves_the_molar_mesially_and_tips_it(client):
     assert steps == list(range(100, 1501, 100))
     last = body["history"][-1]
     assert all(last[k] == pytest.approx(v) for k, v in final.items())
-    assert body["bends"] == {"tip_back_deg": 0.0, "toe_in_deg": 0.0, "m1_Nmm": 0.0, "m2_Nmm": 0.0}
+    assert body["bends"] == {
+        "tip_back_deg": 0.0,
+        "toe_in_deg": 0.0,
+        "m1_Nmm": 0.0,
+        "m2_Nmm": 0.0,
+        "taken_as_zero": ["tip_back_deg", "toe_in_deg"],  # no bends given
+    }
 
 
 def test_bends_as_moments_equal_bends_as_angles(client):
