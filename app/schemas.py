@@ -203,6 +203,21 @@ class ToothState(BaseModel):
     buccal_mm: float = Field(description="Bracket displacement along y, mm; + = buccal.")
     net_force_N: float = Field(description="Mesial net force on the molar, P minus friction, N.")
     friction_N: float = Field(description="Friction between wire and slot, N.")
+    anchorage_mesial_mm: float = Field(
+        description="Anchorage unit's movement at the premolar bracket along x, mm; negative = "
+        "distal = anchorage loss (0 with case.anchorage.mode 'fixed')."
+    )
+    anchorage_extrusion_mm: float = Field(
+        description="Anchorage unit's movement at the premolar bracket along z, mm; + occlusal."
+    )
+    anchorage_tip_deg: float = Field(
+        description="Anchorage unit's tip, deg; + mesial crown (towards the midline), "
+        "- distal (into the space)."
+    )
+    molar_to_anchorage_ratio: float | None = Field(
+        description="Molar's mesial movement over the anchorage's distal movement, both at "
+        "their brackets; null while the anchorage has not moved distally (the fixed clamp)."
+    )
 
 
 class HistoryRow(ToothState):

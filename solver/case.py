@@ -69,6 +69,16 @@ class Loop(_Strict):
         description="Distance a from the molar bracket centre to the loop centre, mm.",
         examples=[10.5],
     )
+    helix_offset_mm: float = Field(
+        0.0,
+        ge=-2.0,
+        le=2.0,
+        description="Buccolingual offset of the loop's two legs, mm: the turn is a helix and the "
+        "mesial leg (with the premolar bracket) lies this far lingual of the distal leg "
+        "(negative: buccal). 0 = a planar turn (the paper's beam model); one wire width "
+        "(0.635 mm for 0.025 in) for a helix wound from a straight wire.",
+        examples=[0.0],
+    )
 
 
 class Brackets(_Strict):
@@ -117,6 +127,12 @@ class Mechanics(_Strict):
         description="Element length h that converts a bend moment pair m into an angle "
         "m h / (E I), mm.",
         examples=[1.0],
+    )
+    bent_rest_shape: bool = Field(
+        False,
+        description="Compute the wire's flexibility on the bent centerline (the half turn and "
+        "the distal leg turned by the bends) instead of the straight one.",
+        examples=[False],
     )
 
 
@@ -237,6 +253,12 @@ class Molar(_Strict):
         "N mm/mm and N mm/rad; symmetric positive definite. Replaces the PDL film model.",
         examples=[None],
     )
+    pdl_turns_with_tooth: bool = Field(
+        False,
+        description="Turn the tooth's 6x6 PDL stiffness with its accumulated rotation at every "
+        "step (K = T K0 T^T, T the small rotation) instead of keeping it in the initial axes.",
+        examples=[False],
+    )
 
     @field_validator("substructure_stiffness")
     @classmethod
@@ -252,6 +274,79 @@ class Molar(_Strict):
         return value
 
 
+class AnchorageTooth(_Strict):
+    """One tooth of the anchorage unit: a single root (a circular paraboloid)."""
+
+    name: str = Field(
+        description="Label, e.g. 'P1' (first premolar).", max_length=16, examples=["P1"]
+    )
+    root_surface_area_mm2: float = Field(
+        gt=10.0, le=1000.0, description="Root surface area carrying PDL, mm^2.", examples=[180.0]
+    )
+    root_length_mm: float = Field(
+        gt=3.0, le=30.0, description="Cervical line to apex, mm.", examples=[14.0]
+    )
+    crown_length_mm: float = Field(
+        gt=3.0,
+        le=20.0,
+        description="Crown length (the bracket sits at mid-crown), mm.",
+        examples=[8.5],
+    )
+    crown_width_mm: float = Field(
+        gt=2.0,
+        le=15.0,
+        description="Mesiodistal crown width (spacing along the wire), mm.",
+        examples=[7.0],
+    )
+
+
+def _default_anchorage_teeth() -> list[AnchorageTooth]:
+    """Mandibular P1, C, I2, I1: root surface areas after Jepsen (Acta Odontol Scand 1963;
+    21:35-46), lengths and crown widths after Wheeler's Dental Anatomy (solver.anchorage)."""
+    rows = (
+        ("P1", 180.0, 14.0, 8.5, 7.0),
+        ("C", 268.0, 16.0, 11.0, 7.0),
+        ("I2", 168.0, 14.0, 9.5, 5.5),
+        ("I1", 154.0, 12.5, 9.0, 5.0),
+    )
+    return [
+        AnchorageTooth(
+            name=n, root_surface_area_mm2=a, root_length_mm=r, crown_length_mm=c, crown_width_mm=w
+        )
+        for n, a, r, c, w in rows
+    ]
+
+
+class Anchorage(_Strict):
+    """The teeth the wire is clamped to (MODEL.md 5.2)."""
+
+    mode: Literal["fixed", "reciprocal"] = Field(
+        "fixed",
+        description="'fixed': the wire is clamped at an immovable premolar bracket (the beam "
+        "theory's assumption). 'reciprocal': the first premolar and the anterior teeth of the "
+        "modelled side form one unit on their own PDL that carries the clamp and moves by the "
+        "same step rule under the reactions (sagittal motion only: the midline symmetry holds "
+        "its buccolingual translation and its rotations about x and z).",
+        examples=["fixed"],
+    )
+    teeth: list[AnchorageTooth] = Field(
+        default_factory=_default_anchorage_teeth,
+        min_length=1,
+        max_length=8,
+        description="The unit's teeth from the premolar towards the midline (used when mode is "
+        "'reciprocal'); the PDL film is molar.pdl's.",
+    )
+    spread: float = Field(
+        1.0,
+        ge=0.0,
+        le=1.0,
+        description="Scale of the teeth's spacing along the wire (1: unrolled arch, each tooth "
+        "half the sum of neighbouring crown widths from the last; 0: every root under the "
+        "premolar bracket).",
+        examples=[1.0],
+    )
+
+
 class Case(_Strict):
     """One protraction case. ``{}`` is the paper's case."""
 
@@ -260,6 +355,9 @@ class Case(_Strict):
     brackets: Brackets = Field(default_factory=Brackets, description="Brackets and slot.")
     mechanics: Mechanics = Field(default_factory=Mechanics, description="Loads and bend model.")
     molar: Molar = Field(default_factory=Molar, description="The molar and its PDL.")
+    anchorage: Anchorage = Field(
+        default_factory=Anchorage, description="The anchorage teeth that carry the wire's clamp."
+    )
     steps: int = Field(
         1500,
         ge=1,
@@ -328,6 +426,8 @@ class Case(_Strict):
 DEFAULT_CASE = Case()
 
 __all__ = [
+    "Anchorage",
+    "AnchorageTooth",
     "BendBounds",
     "Brackets",
     "Case",

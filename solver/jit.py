@@ -107,6 +107,11 @@ def build_function(
     return ca.Function(name, inputs, outputs, *names)
 
 
+def mark_compiled(function: ca.Function) -> None:
+    """Record ``function`` (a wrapper whose work runs in compiled code) as compiled."""
+    _COMPILED.add(function.name())
+
+
 def is_compiled(function: ca.Function) -> bool:
     """True when ``function`` was built here as compiled code."""
     return function.name() in _COMPILED

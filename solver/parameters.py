@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from solver import anchorage
 from solver.case import Case
 from solver.layout import Entry, Layout
 from solver.pdl import check_user_stiffness, default_stiffness, stiffness_about
@@ -47,6 +48,25 @@ PARAMS = Layout(
             "inverse PDL stiffness about the CR, 6x6 row-major, "
             "(Fx,Fy,Fz,Mx,My,Mz) -> (ux,uy,uz,rx,ry,rz)",
             tuple(f"kinv_{i}{j}" for i in range(6) for j in range(6)),
+        ),
+        Entry(
+            "helix_offset_mm",
+            1,
+            "mm",
+            "lingual offset of the mesial leg and clamp from the distal leg (0: planar turn)",
+        ),
+        Entry("bent_rest_shape", 1, "0/1", "1: wire flexibility on the bent centerline"),
+        Entry(
+            "pdl_turns_with_tooth", 1, "0/1", "1: PDL stiffness turned with the tooth's rotation"
+        ),
+        Entry(
+            "anchorage_compliance",
+            9,
+            "mm/N, rad/(N mm)",
+            "anchorage unit's sagittal inverse "
+            "PDL stiffness (Fx, Fz, My) -> (ux, uz, ry) about the clamp, row-major (zero: the "
+            "fixed clamp)",
+            tuple(f"anchorage_compliance_{i}{j}" for i in "xzr" for j in "xzr"),
         ),
     ],
 )
@@ -100,6 +120,26 @@ def inverse_stiffness(case: Case) -> np.ndarray:
     return kinv
 
 
+def anchorage_compliance(case: Case) -> np.ndarray:
+    """3x3 sagittal compliance of the anchorage unit about the clamp, (Fx, Fz, My) -> (ux, uz,
+    ry) in mm/N, rad/(N mm); zeros for the fixed clamp."""
+    unit = case.anchorage
+    if unit.mode == "fixed":
+        return np.zeros((3, 3))
+    teeth = [
+        anchorage.ToothRoot(
+            t.name, t.root_surface_area_mm2, t.root_length_mm, t.crown_length_mm, t.crown_width_mm
+        )
+        for t in unit.teeth
+    ]
+    pdl = case.molar.pdl
+    clamp = np.array([case.brackets.interbracket_distance_mm, -case.loop.helix_offset_mm, 0.0])
+    k = anchorage.unit_stiffness(
+        teeth, clamp, pdl.youngs_modulus_MPa, pdl.poisson_ratio, pdl.thickness_mm, unit.spread
+    )
+    return anchorage.sagittal_compliance(k)
+
+
 def parameter_vector(case: Case) -> np.ndarray:
     """The case as the flat vector of ``PARAMS``, shape (PARAMS.size,).
 
@@ -121,6 +161,10 @@ def parameter_vector(case: Case) -> np.ndarray:
         play_tip_rad=case.play_tip_rad(),
         play_rotation_rad=case.play_rotation_rad(),
         kinv=inverse_stiffness(case),
+        helix_offset_mm=case.loop.helix_offset_mm,
+        bent_rest_shape=float(case.mechanics.bent_rest_shape),
+        pdl_turns_with_tooth=float(case.molar.pdl_turns_with_tooth),
+        anchorage_compliance=anchorage_compliance(case),
     )
 
 

@@ -39,7 +39,8 @@ import numpy as np
 from solver import parameters as prm
 from solver.bends import bend_rotation_rad, unloaded_offset_mm
 from solver.bracket import friction_force, plane_loads
-from solver.jit import build_function, jit_available
+from solver.centerline import flexibility_entries_general
+from solver.jit import build_function, is_compiled, jit_available, mark_compiled
 from solver.layout import Entry, Layout
 from solver.wire import flexibility_entries
 
@@ -55,6 +56,14 @@ STATE = Layout(
             ("theta_x", "theta_y", "theta_z"),
         ),
         Entry("friction_prev_N", 1, "N", "friction of the previous step"),
+        Entry(
+            "anchorage_mm_rad",
+            3,
+            "mm, mm, rad",
+            "anchorage unit's sagittal motion at the clamp "
+            "point: x and z displacement, rotation about y (the midline symmetry holds the rest)",
+            ("anchorage_x_mm", "anchorage_z_mm", "anchorage_theta_y_rad"),
+        ),
     ],
 )
 """Layout of the rollout state (starts from zero)."""
@@ -69,6 +78,26 @@ OUTPUTS = Layout(
         Entry("extrusion_mm", 1, "mm", "bracket position z, + occlusal"),
         Entry("net_force_N", 1, "N", "net mesial force on the tooth"),
         Entry("friction_N", 1, "N", "wire-slot friction"),
+        Entry(
+            "anchorage_mesial_mm",
+            1,
+            "mm",
+            "anchorage unit's movement at the premolar bracket "
+            "along x, + mesial, - distal (anchorage loss)",
+        ),
+        Entry(
+            "anchorage_extrusion_mm",
+            1,
+            "mm",
+            "anchorage unit's movement at the premolar bracket along z, + occlusal",
+        ),
+        Entry(
+            "anchorage_tip_deg",
+            1,
+            "deg",
+            "anchorage unit's rotation about y, + mesial crown "
+            "(towards the midline), - distal (into the space)",
+        ),
         Entry("closed", 1, "0/1", "1 from the step that would close the space on"),
     ],
 )
@@ -114,19 +143,59 @@ def _cross(a: ca.SX, b: ca.SX) -> ca.SX:
     )
 
 
-def _cubic_coefficients(p: ca.SX) -> tuple[list[ca.SX | None], ...]:
+@lru_cache(maxsize=1)
+def _general_entries_function() -> ca.Function:
+    """``(xb, shape, offset, beta) -> the COMPLIANCE entries`` of ``solver.centerline`` as one
+    SX function (built once; calling it inlines it, which is much faster than re-tracing the
+    quadrature in Python). ``shape`` = (C0, a, D, EIy, EIz, GJ, EA)."""
+    xb = ca.SX.sym("xb")
+    shape = ca.SX.sym("shape", 7)
+    offset = ca.SX.sym("offset")
+    beta = ca.SX.sym("beta", 3)
+    values = flexibility_entries_general(
+        xb,
+        *[shape[k] for k in range(7)],
+        offset,
+        [beta[k] for k in range(3)],
+        tuple(COMPLIANCE.values()),
+    )
+    out = ca.vertcat(*[values[e] for e in COMPLIANCE.values()])
+    return ca.Function("centerline_entries", [xb, shape, offset, beta], [out])
+
+
+def _cubic_coefficients(p: ca.SX, bends: ca.SX) -> tuple[list[ca.SX | None], ...]:
     """Per needed entry: coefficients ``(k0..k3)`` of ``Cw_ij(xb) = sum k_n xb^n``, or None.
 
     ``Cw`` is exactly cubic in ``xb`` (lever arms linear in ``xb``, straight length linear in
-    ``xb``); interpolating the closed form at ``xb = a * (0, 1/3, 2/3, 1)`` recovers it.
+    ``xb``); interpolating at ``xb = a * (0, 1/3, 2/3, 1)`` recovers it. The planar closed form
+    (``solver.wire``) plus the helix and bent-centerline correction: the Gauss quadrature of
+    ``solver.centerline`` on the actual centerline minus the same quadrature on the planar
+    one, which is exactly zero for a zero offset with the bent rest shape off (or no bends).
     ``None`` marks an entry that is structurally zero (symmetry), dropped from the step.
     """
     geom = prm.wire_geometry(p)
-    a = prm.PARAMS.unpack(p).loop_x_mm
-    samples = [flexibility_entries(a * float(t), geom) for t in _CUBIC_NODES]
+    v = prm.PARAMS.unpack(p)
+    a = v.loop_x_mm
+    b = prm.BENDS.unpack(bends)
+    beta = bend_rotation_rad(b.tip_back_rad, b.toe_in_rad)
+    beta_g = [v.bent_rest_shape * beta[k] for k in range(3)]
+    entries = tuple(COMPLIANCE.values())
+    shape = ca.vertcat(
+        v.clamp_x_mm, a, v.loop_diameter_mm, v.eiy_Nmm2, v.eiz_Nmm2, v.gj_Nmm2, v.ea_N
+    )
+    general = _general_entries_function()
+    samples = []
+    for t in _CUBIC_NODES:
+        xb = a * float(t)
+        closed = flexibility_entries(xb, geom)
+        actual = general(xb, shape, v.helix_offset_mm, ca.vertcat(*beta_g))
+        planar = general(xb, shape, 0.0, ca.DM.zeros(3))
+        samples.append(
+            {(i, j): closed[i][j] + (actual[k] - planar[k]) for k, (i, j) in enumerate(entries)}
+        )
     out = []
     for i, j in COMPLIANCE.values():
-        values = ca.vertcat(*[ca.SX(s[i][j]) for s in samples])
+        values = ca.vertcat(*[ca.SX(s[(i, j)]) for s in samples])
         if all(values[k].is_zero() for k in range(4)):
             out.append(None)
             continue
@@ -168,6 +237,15 @@ def _constants_layout(kept: list[str]) -> Layout:
                 for k in kept
             ],
             Entry("kinv", 36, "mm/N, rad/(N mm)", "inverse PDL stiffness about the CR, row-major"),
+            Entry("helix_offset_mm", 1, "mm", "lingual offset of the clamp from the distal leg"),
+            Entry("pdl_turns_with_tooth", 1, "0/1", "1: PDL stiffness turned with the tooth"),
+            Entry(
+                "anchorage_compliance",
+                9,
+                "mm/N, rad/(N mm)",
+                "anchorage unit's sagittal compliance (Fx, Fz, My) -> (ux, uz, ry) about the "
+                "clamp, row-major",
+            ),
         ],
     )
 
@@ -178,7 +256,7 @@ def _layout() -> tuple[ca.Function, ca.Function, ca.Function, Layout]:
     step on them, the Jacobian of the (unfrozen) step map with respect to the state."""
     p = ca.SX.sym("params", prm.PARAMS.size)
     bends = ca.SX.sym("bends_rad", prm.BENDS.size)
-    cubics = dict(zip(COMPLIANCE, _cubic_coefficients(p), strict=True))
+    cubics = dict(zip(COMPLIANCE, _cubic_coefficients(p, bends), strict=True))
     kept = [k for k, c in cubics.items() if c is not None]
     constants = _constants_layout(kept)
     v, b = prm.PARAMS.unpack(p), prm.BENDS.unpack(bends)
@@ -196,6 +274,9 @@ def _layout() -> tuple[ca.Function, ca.Function, ca.Function, Layout]:
         closure_limit_mm=prm.closure_limit_mm(p),
         loop_diameter_mm=v.loop_diameter_mm,
         kinv=v.kinv,
+        helix_offset_mm=v.helix_offset_mm,
+        pdl_turns_with_tooth=v.pdl_turns_with_tooth,
+        anchorage_compliance=v.anchorage_compliance,
         **{cubic_entry_name(k): ca.vertcat(*cubics[k]) for k in kept},
     )
     derived = ca.Function(
@@ -226,36 +307,75 @@ def _layout() -> tuple[ca.Function, ca.Function, ca.Function, Layout]:
         piece = getattr(c, cubic_entry_name(k), None)
         coeffs.append(None if piece is None else [piece[m] for m in range(4)])
     kinv = ca.reshape(c.kinv, 6, 6).T  # row-major in the vector
+    kinv_a = ca.reshape(c.anchorage_compliance, 3, 3).T
+    turns = c.pdl_turns_with_tooth
 
     s = STATE.unpack(x)
     u, theta, f_prev = s.u_cr_mm, s.theta_rad, s.friction_prev_N
+    sag = s.anchorage_mm_rad
+    u_a = ca.vertcat(sag[0], 0.0, sag[1])
+    th_a = ca.vertcat(0.0, sag[2], 0.0)
     e0 = -r0
     e = e0 + _cross(theta, e0)
     rb = r0 + u + e
-    xb = rb[0]
+    # The bracket in the anchorage unit's frame (the wire's frame), first order in th_a.
+    clamp0 = ca.vertcat(c0, -c.helix_offset_mm, 0.0)
+    rel = rb - u_a - _cross(th_a, rb - clamp0)
+    xb = rel[0]
     czz, czr, crr, czx, crx, cyy, cyr, crr_z, cyx, crzx = (_horner(c, xb) for c in coeffs)
     beta = bend_rotation_rad(tb, ti)
     w0 = unloaded_offset_mm(xb, a, diameter, beta)  # + (xb, 0, 0); only y and z are used
-    d_y, d_z = rb[1] - w0[1], rb[2] - w0[2]
-    psi_y, psi_z = theta[1] - beta[1], theta[2] - beta[2]
+    d_y, d_z = rel[1] - w0[1], rel[2] - w0[2]
+    psi_y, psi_z = theta[1] - th_a[1] - beta[1], theta[2] - th_a[2] - beta[2]
     f_z, m_y = plane_loads(d_z, psi_y, play_y, f_prev, czz, czr, crr, czx, crx)
     f_y, m_z = plane_loads(d_y, psi_z, play_z, f_prev, cyy, cyr, crr_z, cyx, crzx)
     friction = friction_force(f_y, m_z, f_z, m_y, width, mu)
 
-    towards = ca.vertcat(c0 - xb, -rb[1], -rb[2])
-    pull = force / ca.sqrt(ca.sumsqr(towards))
-    f_t = pull * towards + ca.vertcat(-friction, -f_y, -f_z)
-    m_cr = ca.vertcat(0.0, -m_y, -m_z) + _cross(e, f_t)
-    dq = ca.mtimes(kinv, ca.vertcat(f_t, m_cr))
-    # Closure check on the candidate bracket x; a closing step is not taken (blend by 0/1).
+    # Loads the bracket applies to the wire, turned from the unit's frame to the global one.
+    f_w_local = ca.vertcat(friction, f_y, f_z)
+    m_w_local = ca.vertcat(0.0, m_y, m_z)
+    f_w = f_w_local + _cross(th_a, f_w_local)
+    m_w = m_w_local + _cross(th_a, m_w_local)
+    clamp = clamp0 + u_a
+    towards = clamp - rb
+    pull = force / ca.sqrt(ca.sumsqr(towards)) * towards
+    f_t = pull - f_w
+    m_cr = -m_w + _cross(e, f_t)
+    # PDL turned with the tooth: dq = T Kinv T^T g, T = diag(R, R), R = I + turns skew(theta).
+    turn = turns * theta
+    g_f = f_t - _cross(turn, f_t)  # R^T v = v - turn x v
+    g_m = m_cr - _cross(turn, m_cr)
+    dq_body = ca.mtimes(kinv, ca.vertcat(g_f, g_m))
+    dq = ca.vertcat(
+        dq_body[0:3] + _cross(turn, dq_body[0:3]), dq_body[3:6] + _cross(turn, dq_body[3:6])
+    )
+    # The anchorage unit: minus the protraction force, plus the wire's loads carried to the
+    # clamp (momentum balance with the molar); fixed clamp: zero compliance.
+    f_a = f_w - pull
+    m_a = m_w + _cross(rb - clamp, f_w)
+    dq_a = ca.mtimes(kinv_a, ca.vertcat(f_a[0], f_a[2], m_a[1]))
+    # Closure check on the candidate bracket x in the unit's frame; a closing step is not
+    # taken (blend by 0/1).
     th_y, th_z = theta[1] + dq[4], theta[2] + dq[5]
-    xb_new = r0[0] + u[0] + dq[0] + e0[0] + th_y * e0[2] - th_z * e0[1]
+    rb_new = r0 + u + dq[0:3] + e0 + _cross(theta + dq[3:6], e0)
+    sag_new = sag + dq_a
+    xb_new = (
+        (r0[0] + u[0] + dq[0] + e0[0] + th_y * e0[2] - th_z * e0[1])
+        - sag_new[0]
+        - (sag_new[2] * (rb_new[2] - clamp0[2]))
+    )
     closed = xb_new >= limit
     taken = 1.0 - closed
     u_kept = u + taken * dq[0:3]
     theta_kept = theta + taken * dq[3:6]
     friction_kept = f_prev + taken * (friction - f_prev)
-    x_next = STATE.join(u_cr_mm=u_kept, theta_rad=theta_kept, friction_prev_N=friction_kept)
+    sag_kept = sag + taken * dq_a
+    x_next = STATE.join(
+        u_cr_mm=u_kept,
+        theta_rad=theta_kept,
+        friction_prev_N=friction_kept,
+        anchorage_mm_rad=sag_kept,
+    )
     rb_kept = r0 + u_kept + e0 + _cross(theta_kept, e0)
     y = OUTPUTS.join(
         tip_deg=_DEG * theta_kept[1],
@@ -266,11 +386,19 @@ def _layout() -> tuple[ca.Function, ca.Function, ca.Function, Layout]:
         net_force_N=f_t[0],
         friction_N=friction,
         closed=closed,
+        anchorage_mesial_mm=sag_kept[0],
+        anchorage_extrusion_mm=sag_kept[1],
+        anchorage_tip_deg=_DEG * sag_kept[2],
     )
     step = ca.Function(
         "rollout_step", [x, q], [x_next, y], ["state", "constants"], ["state_next", "outputs"]
     )
-    candidate = STATE.join(u_cr_mm=u + dq[0:3], theta_rad=theta + dq[3:6], friction_prev_N=friction)
+    candidate = STATE.join(
+        u_cr_mm=u + dq[0:3],
+        theta_rad=theta + dq[3:6],
+        friction_prev_N=friction,
+        anchorage_mm_rad=sag_new,
+    )
     step_jac = ca.Function(
         "rollout_step_jacobian",
         [x, q],
@@ -332,14 +460,11 @@ def _chunk_function(chunk: int) -> ca.Function:
     )
 
 
-def _symbolic_rollout(n_steps: int) -> tuple[ca.MX, ca.MX, ca.MX, ca.MX]:
-    """Symbols (params, bends) and expressions (final state, outputs 8 x n_steps)."""
+def _symbolic_steps(n_steps: int, q: ca.MX) -> tuple[ca.MX, ca.MX]:
+    """Expressions (final state, outputs n_out x n_steps) of ``n_steps`` steps on ``q``."""
     if n_steps < 1:
         raise ValueError(f"n_steps must be >= 1, got {n_steps}")
-    derived, step, _, _ = _layout()
-    p = ca.MX.sym("params", prm.PARAMS.size)
-    bends = ca.MX.sym("bends_rad", prm.BENDS.size)
-    q = derived(p, bends)
+    _, step, _, _ = _layout()
     chunk = min(n_steps, CHUNK_STEPS)
     n_chunks, rest = divmod(n_steps, chunk)
     x = ca.MX(ca.DM.zeros(STATE.size))
@@ -352,7 +477,16 @@ def _symbolic_rollout(n_steps: int) -> tuple[ca.MX, ca.MX, ca.MX, ca.MX]:
         states, outs = step.mapaccum("rollout_tail", rest)(x, q)
         x = states[:, -1]
         pieces.append(outs)
-    return p, bends, x, ca.horzcat(*pieces)
+    return x, ca.horzcat(*pieces)
+
+
+def _symbolic_rollout(n_steps: int) -> tuple[ca.MX, ca.MX, ca.MX, ca.MX]:
+    """Symbols (params, bends) and expressions (final state, outputs n_out x n_steps)."""
+    derived = _layout()[0]
+    p = ca.MX.sym("params", prm.PARAMS.size)
+    bends = ca.MX.sym("bends_rad", prm.BENDS.size)
+    x, outputs = _symbolic_steps(n_steps, derived(p, bends))
+    return p, bends, x, outputs
 
 
 _HOT_STEP_COUNTS: set[int] = set()
@@ -393,10 +527,30 @@ def rollout_function(n_steps: int, compiled: bool | None = None) -> ca.Function:
 
 @lru_cache(maxsize=16)
 def _rollout(n_steps: int, compiled: bool) -> ca.Function:
-    p, bends, final, outputs = _symbolic_rollout(n_steps)
     name = f"rollout_{n_steps}" + ("_c" if compiled else "")
     names = (["params", "bends_rad"], ["final_state", "outputs"])
-    return build_function(name, [p, bends], [final, outputs], names, compiled)
+    if not compiled:
+        p, bends, final, outputs = _symbolic_rollout(n_steps)
+        return build_function(name, [p, bends], [final, outputs], names, False)
+    # Compiled: the steps only. The per-evaluation constants (among them the wire's
+    # centerline quadrature, a large expression evaluated once per call) stay on the
+    # virtual machine, which keeps the C code and its compile time small.
+    q = ca.MX.sym("constants", constants_layout().size)
+    final_q, outputs_q = _symbolic_steps(n_steps, q)
+    core = build_function(
+        f"rollout_steps_{n_steps}_c",
+        [q],
+        [final_q, outputs_q],
+        (["constants"], ["final_state", "outputs"]),
+        True,
+    )
+    p = ca.MX.sym("params", prm.PARAMS.size)
+    bends = ca.MX.sym("bends_rad", prm.BENDS.size)
+    final, outputs = core(derived_function()(p, bends))
+    function = ca.Function(name, [p, bends], [final, outputs], *names)
+    if is_compiled(core):
+        mark_compiled(function)
+    return function
 
 
 @lru_cache(maxsize=16)

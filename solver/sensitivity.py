@@ -1,8 +1,10 @@
 """Forward sensitivities of the rollout with respect to the two bends.
 
-The step ``x+ = f(x, q)`` is augmented with the tangent ``S = dx/d(bends)`` (7x2):
+The step ``x+ = f(x, q)`` is augmented with the tangent ``S = dx/d(bends)``:
 ``S+ = f_x S + f_q dq/d(bends)``, and the per-step tip and rotation (degrees) with their
-derivatives ``dy/d(bends) = y_x S + y_q dq/d(bends)``. One compiled N-step pass then
+derivatives ``dy/d(bends) = y_x S + y_q dq/d(bends)``. ``dq/d(bends)`` is evaluated once per
+call outside the steps (it is constant but for the wire's cubic coefficients, which depend on
+the bends through the bent rest shape). One compiled N-step pass then
 gives the residuals and their exact Jacobian, which is what the inverse solve needs at
 every IPOPT iteration (CasADi's generic forward mode through ``mapaccum`` costs several
 times more).
@@ -16,38 +18,47 @@ import casadi as ca
 
 from solver import parameters as prm
 from solver import rollout as ro
-from solver.jit import build_function
+from solver.jit import build_function, is_compiled, mark_compiled
 
 _ANGLES = [ro.OUTPUTS["tip_deg"], ro.OUTPUTS["rotation_deg"]]
 
 
 @lru_cache(maxsize=1)
-def _augmented_step() -> ca.Function:
-    """The step augmented with its tangent (the bends enter the constants linearly)."""
+def _augmented_step() -> tuple[ca.Function, ca.Function]:
+    """(the step augmented with its tangent, ``(params, bends) -> dq/d(bends)`` non-zeros)."""
     derived, step = ro.derived_function(), ro.step_function()
     p = ca.SX.sym("params", prm.PARAMS.size)
     bends = ca.SX.sym("bends_rad", prm.BENDS.size)
-    dq_db = ca.jacobian(derived(p, bends), bends)
-    if not dq_db.is_constant():
-        raise RuntimeError("rollout constants are expected to be linear in the bends")
-    dq_db = ca.DM(ca.evalf(dq_db))
+    dq_db_expr = ca.jacobian(derived(p, bends), bends)
+    pattern = dq_db_expr.sparsity()
+    dq_db_nz = ca.Function(
+        "constants_bends_jacobian",
+        [p, bends],
+        [dq_db_expr.nz[:]],
+        ["params", "bends_rad"],
+        ["nonzeros"],
+    )
 
     n_q = derived.size1_out(0)
     x = ca.SX.sym("x", ro.STATE.size)
     s = ca.SX.sym("s", ro.STATE.size, prm.BENDS.size)
     q = ca.SX.sym("q", n_q)
+    nz = ca.SX.sym("dq_db", pattern.nnz())
+    dq_db = ca.SX(pattern, nz)
     x_next, y = step(x, q)
     y_angles = y[_ANGLES]
-    s_next = ca.mtimes(ca.jacobian(x_next, x), s) + ca.mtimes(ca.jacobian(x_next, q), dq_db)
-    dy = ca.mtimes(ca.jacobian(y_angles, x), s) + ca.mtimes(ca.jacobian(y_angles, q), dq_db)
+    # Forward-mode directional derivatives along (S, dq/db), one per bend.
+    args, seeds = ca.vertcat(x, q), ca.vertcat(s, dq_db)
+    s_next = ca.jtimes(x_next, args, seeds)
+    dy = ca.jtimes(y_angles, args, seeds)
     aug = ca.Function(
         "sensitivity_step",
-        [ca.vertcat(x, ca.vec(s)), q],
+        [ca.vertcat(x, ca.vec(s)), ca.vertcat(q, nz)],
         [ca.vertcat(x_next, ca.vec(s_next)), ca.vertcat(y_angles, ca.vec(dy))],
         ["state", "constants"],
         ["state_next", "outputs"],
     )
-    return aug
+    return aug, dq_db_nz
 
 
 def angles_and_jacobian_function(n_steps: int, compiled: bool | None = None) -> ca.Function:
@@ -64,18 +75,27 @@ def angles_and_jacobian_function(n_steps: int, compiled: bool | None = None) -> 
 
 @lru_cache(maxsize=16)
 def _angles_and_jacobian(n_steps: int, compiled: bool) -> ca.Function:
-    aug = _augmented_step()
-    p = ca.MX.sym("params", prm.PARAMS.size)
-    bends = ca.MX.sym("bends_rad", prm.BENDS.size)
-    q = ro.derived_function()(p, bends)
+    aug, dq_db_nz = _augmented_step()
     steps = aug.mapaccum("sensitivity_steps", n_steps)
     x0 = ca.DM.zeros(ro.STATE.size * (1 + prm.BENDS.size))
+    # The steps compiled on their own; the constants and their bend derivatives (large
+    # expressions, once per call) on the virtual machine.
+    q = ca.MX.sym("constants", aug.size1_in(1))
     _, outputs = steps(x0, ca.repmat(q, 1, n_steps))
     name = f"angles_jacobian_{n_steps}" + ("_c" if compiled else "")
-    return build_function(
-        name,
-        [p, bends],
+    core = build_function(
+        name + "_steps",
+        [q],
         [outputs[0:2, :], outputs[2:6, :]],
-        (["params", "bends_rad"], ["angles", "jacobian"]),
+        (["constants"], ["angles", "jacobian"]),
         compiled,
     )
+    p = ca.MX.sym("params", prm.PARAMS.size)
+    bends = ca.MX.sym("bends_rad", prm.BENDS.size)
+    angles, jac = core(ca.vertcat(ro.derived_function()(p, bends), dq_db_nz(p, bends)))
+    function = ca.Function(
+        name, [p, bends], [angles, jac], ["params", "bends_rad"], ["angles", "jacobian"]
+    )
+    if is_compiled(core):
+        mark_compiled(function)
+    return function

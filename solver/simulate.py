@@ -42,6 +42,19 @@ class StepRecord:
     buccal_mm: float
     net_force_N: float
     friction_N: float
+    anchorage_mesial_mm: float = 0.0
+    """Anchorage unit's movement at the premolar bracket, mm; negative = distal = anchorage
+    loss (always 0 with the fixed clamp)."""
+    anchorage_extrusion_mm: float = 0.0
+    """Anchorage unit's vertical movement at the premolar bracket, mm; + occlusal."""
+    anchorage_tip_deg: float = 0.0
+    """Anchorage unit's tip, deg; + mesial crown (towards the midline), - distal."""
+
+    @property
+    def molar_to_anchorage_ratio(self) -> float | None:
+        """Molar's mesial movement over the anchorage's distal movement (both at their
+        brackets); None while the anchorage has not moved distally (the fixed clamp)."""
+        return movement_ratio(self.mesial_mm, self.anchorage_mesial_mm)
 
     def as_dict(self) -> dict[str, float]:
         """Plain dict (JSON-able; the row format of ``solver.plot``)."""
@@ -136,17 +149,41 @@ def resolve_bends(
 
 
 # Output columns in the field order of StepRecord (after ``step``).
-_RECORD_COLUMNS = [ro.OUTPUTS[f.name] for f in fields(StepRecord) if f.name != "step"]
+_RECORD_COLUMNS = [ro.OUTPUTS[f.name] for f in fields(StepRecord) if f.name in ro.OUTPUTS]
 _KINEMATICS = [
-    ro.OUTPUTS[n] for n in ("tip_deg", "rotation_deg", "mesial_mm", "buccal_mm", "extrusion_mm")
+    ro.OUTPUTS[n]
+    for n in (
+        "tip_deg",
+        "rotation_deg",
+        "mesial_mm",
+        "buccal_mm",
+        "extrusion_mm",
+        "anchorage_mesial_mm",
+        "anchorage_extrusion_mm",
+        "anchorage_tip_deg",
+    )
 ]
+_MIN_ANCHORAGE_MOVEMENT_MM = 1e-9
+
+
+def movement_ratio(mesial_mm: float, anchorage_mesial_mm: float) -> float | None:
+    """Molar movement over anchorage loss (both mm at their brackets); None without loss."""
+    if anchorage_mesial_mm < -_MIN_ANCHORAGE_MOVEMENT_MM:
+        return mesial_mm / -anchorage_mesial_mm
+    return None
+
+
+def _record(step: int, row: list[float]) -> StepRecord:
+    return StepRecord(step, *row)
+
+
 _ANGLES = [ro.OUTPUTS["tip_deg"], ro.OUTPUTS["rotation_deg"]]
 
 
 def _records(steps: list[int], outputs: np.ndarray) -> list[StepRecord]:
     """StepRecords of the 1-based ``steps`` (output row ``k - 1`` after step ``k``)."""
     rows = outputs[np.asarray(steps, dtype=int) - 1][:, _RECORD_COLUMNS].tolist()
-    return [StepRecord(k, *row) for k, row in zip(steps, rows, strict=True)]
+    return [_record(k, row) for k, row in zip(steps, rows, strict=True)]
 
 
 def _sample(outputs: np.ndarray, every: int) -> tuple[list[StepRecord], StepRecord, int | None]:
@@ -157,7 +194,7 @@ def _sample(outputs: np.ndarray, every: int) -> tuple[list[StepRecord], StepReco
     if done == 0:  # closed before the first step: report the start with the first forces
         start = outputs[:1].copy()
         start[0, _KINEMATICS] = 0.0
-        record = StepRecord(0, *start[0, _RECORD_COLUMNS].tolist())
+        record = _record(0, start[0, _RECORD_COLUMNS].tolist())
         return [record], record, closed_at
     steps = list(range(every, done + 1, every))
     if not steps or steps[-1] != done:

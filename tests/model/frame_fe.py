@@ -125,3 +125,135 @@ def frame_flexibility(
     rhs[6 * i_b - 6 : 6 * i_b, :] = np.eye(6)
     u = spla.splu(k_ff).solve(rhs)
     return u[6 * i_b - 6 : 6 * i_b, :]
+
+
+# ----------------------------------------------------------------------------- general centerline
+
+
+def _assemble(
+    nodes: np.ndarray, e2_hints: list[np.ndarray], ea: float, gj: float, eiy: float, eiz: float
+) -> sp.csc_matrix:
+    """Global stiffness of a polyline of frame elements; ``e2_hints[i]`` is the section's
+    ``e2`` axis of element ``i`` before it is made normal to the element."""
+    n_dof = 6 * len(nodes)
+    rows, cols, vals = [], [], []
+    for i in range(len(nodes) - 1):
+        e1 = nodes[i + 1] - nodes[i]
+        length = float(np.linalg.norm(e1))
+        e1 = e1 / length
+        e2 = e2_hints[i] - np.dot(e2_hints[i], e1) * e1
+        e2 = e2 / np.linalg.norm(e2)
+        lam = np.vstack([e1, e2, np.cross(e1, e2)])
+        t = np.kron(np.eye(4), lam)
+        kg = t.T @ element_stiffness_local(length, ea, gj, eiy, eiz) @ t
+        idx = np.r_[6 * i : 6 * i + 12]
+        rows.append(np.repeat(idx, 12))
+        cols.append(np.tile(idx, 12))
+        vals.append(kg.ravel())
+    return sp.csc_matrix(
+        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), (n_dof, n_dof)
+    )
+
+
+def helix_centerline_nodes(
+    xb: float,
+    clamp_x: float,
+    loop_x: float,
+    diameter: float,
+    offset: float,
+    rotation: np.ndarray,
+    n_turn: int = 400,
+    leg_element_mm: float = 0.25,
+    free_end_mm: float = 2.0,
+) -> tuple[np.ndarray, list[np.ndarray], int, tuple[int, int, int]]:
+    """Helix and bent rest shape, built independently of ``solver.centerline``.
+
+    Mesial leg on ``y = -offset`` from the clamp, one turn advancing ``offset`` in ``y``, distal
+    leg on ``y = 0``; the part after the apex ``(a, -offset/2, -D)`` turned rigidly by
+    ``rotation`` (3x3). Returns nodes, per-element ``e2`` hints (global ``y``, turned with the
+    bent part), the bracket node, and (last mesial-leg node, apex node, first distal node).
+    """
+    r = 0.5 * diameter
+    apex = np.array([loop_x, -0.5 * offset, -diameter])
+
+    def bend(p: np.ndarray) -> np.ndarray:
+        return apex + rotation @ (p - apex)
+
+    ey = np.array([0.0, 1.0, 0.0])
+    nodes = [np.array([clamp_x, -offset, 0.0])]
+    hints: list[np.ndarray] = []
+    for p in _segment(nodes[-1], np.array([loop_x, -offset, 0.0]), leg_element_mm):
+        nodes.append(p)
+        hints.append(ey)
+    i_mesial = len(nodes) - 1
+    i_apex = i_mesial + n_turn // 2
+    for k in range(1, n_turn + 1):
+        phi = 2.0 * np.pi * k / n_turn
+        p = np.array(
+            [
+                loop_x + r * np.sin(phi),
+                -offset + offset * phi / (2.0 * np.pi),
+                r * (np.cos(phi) - 1.0),
+            ]
+        )
+        after = k > n_turn // 2
+        nodes.append(bend(p) if after else p)
+        hints.append(rotation @ ey if after else ey)
+    i_distal = len(nodes) - 1
+    for p in _segment(nodes[-1], bend(np.array([xb, 0.0, 0.0])), leg_element_mm):
+        nodes.append(p)
+        hints.append(rotation @ ey)
+    i_bracket = len(nodes) - 1
+    if free_end_mm > 0.0:
+        end = bend(np.array([xb - free_end_mm, 0.0, 0.0]))
+        for p in _segment(nodes[-1], end, leg_element_mm):
+            nodes.append(p)
+            hints.append(rotation @ ey)
+    return np.array(nodes), hints, i_bracket, (i_mesial, i_apex, i_distal)
+
+
+def polyline_flexibility(
+    nodes: np.ndarray,
+    e2_hints: list[np.ndarray],
+    i_bracket: int,
+    ea: float,
+    gj: float,
+    eiy: float,
+    eiz: float,
+) -> np.ndarray:
+    """6x6 flexibility at node ``i_bracket`` of the polyline clamped at node 0."""
+    k = _assemble(nodes, e2_hints, ea, gj, eiy, eiz)
+    free = np.arange(6, k.shape[0])
+    rhs = np.zeros((free.size, 6))
+    rhs[6 * i_bracket - 6 : 6 * i_bracket, :] = np.eye(6)
+    u = spla.splu(k[free][:, free].tocsc()).solve(rhs)
+    return u[6 * i_bracket - 6 : 6 * i_bracket, :]
+
+
+def moment_pair_leg_rotation(
+    nodes: np.ndarray,
+    e2_hints: list[np.ndarray],
+    i_bracket: int,
+    legs: tuple[int, int, int],
+    moment: np.ndarray,
+    ea: float,
+    gj: float,
+    eiy: float,
+    eiz: float,
+) -> tuple[np.ndarray, float]:
+    """The paper's bend: equal and opposite moments ``+-moment`` on the two nodes of the
+    element that ends at the apex, the wire clamped at node 0 and held at the bracket node in
+    uy, uz, ry, rz (a slot without play; ux and rx free). Returns the rotation of the first
+    distal-leg node relative to the last mesial-leg node (rad, global axes) and the length of
+    the loaded element (mm)."""
+    k = _assemble(nodes, e2_hints, ea, gj, eiy, eiz)
+    held = {0, 1, 2, 3, 4, 5} | {6 * i_bracket + d for d in (1, 2, 4, 5)}
+    free = np.array([i for i in range(k.shape[0]) if i not in held])
+    i_mesial, i_apex, i_distal = legs
+    f = np.zeros(k.shape[0])
+    f[6 * i_apex + 3 : 6 * i_apex + 6] += moment
+    f[6 * (i_apex - 1) + 3 : 6 * (i_apex - 1) + 6] -= moment
+    u = np.zeros(k.shape[0])
+    u[free] = spla.splu(k[free][:, free].tocsc()).solve(f[free])
+    rotation = u[6 * i_distal + 3 : 6 * i_distal + 6] - u[6 * i_mesial + 3 : 6 * i_mesial + 6]
+    return rotation, float(np.linalg.norm(nodes[i_apex] - nodes[i_apex - 1]))

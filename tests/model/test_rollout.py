@@ -10,18 +10,18 @@ from solver import parameters as prm
 from solver import rollout as ro
 from solver.case import Case
 from solver.pdl import default_stiffness, stiffness_about
-from solver.wire import flexibility_entries, flexibility_matrix
+from solver.wire import flexibility_matrix
 
 N_SHORT = 300
 
 
 def test_parameter_layout_is_complete_and_named():
-    assert len(prm.NAMES) == prm.N_PARAMS == 51
+    assert len(prm.NAMES) == prm.N_PARAMS == sum(e.size for e in prm.PARAMS.entries)
     taken = []
     for entry in prm.PARAMS.entries:
         index = prm.PARAMS[entry.name]
-        taken += [index] if isinstance(index, int) else list(range(51))[index]
-    assert sorted(taken) == list(range(51))
+        taken += [index] if isinstance(index, int) else list(range(prm.N_PARAMS))[index]
+    assert sorted(taken) == list(range(prm.N_PARAMS))
     p = prm.parameter_vector(Case())
     named = prm.as_dict(p)
     assert named["clamp_x_mm"] == 16.1 and named["loop_x_mm"] == 10.5
@@ -47,11 +47,9 @@ def test_compliance_cubics_reproduce_the_closed_form():
     derived = ro.derived_function()
     p = prm.parameter_vector(Case.model_validate({"loop": {"diameter_mm": 2.5}}))
     q = np.asarray(derived(p, np.zeros(2))).ravel()
-    kept = [
-        k
-        for k, (i, j) in ro.COMPLIANCE.items()
-        if flexibility_entries(0.3, prm.wire_geometry(p))[i][j] != 0.0
-    ]
+    # Every needed entry is kept: the helix's offset makes the planar zeros (uy/Fx, rz/Fx)
+    # non-zero; for the planar wire they evaluate to zero.
+    kept = list(ro.COMPLIANCE)
     layout = ro.constants_layout()
     assert [k for k in ro.COMPLIANCE if ro.cubic_entry_name(k) in layout] == kept
     coeffs = [q[layout[ro.cubic_entry_name(k)]] for k in kept]

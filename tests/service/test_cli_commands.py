@@ -32,6 +32,9 @@ def test_simulate_moments_equal_the_same_bends_as_angles(capsys):
     tb, ti = moments["bends"]["tip_back_deg"], moments["bends"]["toe_in_deg"]
     angles = _json(capsys, ["simulate", "--bends", str(tb), str(ti), "--steps", "300", "--json"])
     for key, value in moments["final"].items():
+        if value is None:  # molar_to_anchorage_ratio with the fixed clamp
+            assert angles["final"][key] is None, key
+            continue
         assert abs(angles["final"][key] - value) <= 1e-9 * max(1.0, abs(value)), key
 
 
@@ -80,3 +83,39 @@ def test_validate_json_and_table(capsys):
     table = capsys.readouterr().out
     assert "| no bends | tip (deg) | +9.60 | +10.38 |" in table
     assert "| tip-back 14.2 / toe-in 18.7 deg | rotation (deg) | -1.50 | -13.12 |" in table
+
+
+def test_validate_moment_driven_columns_match_direct_runs(capsys):
+    from solver.case import Case
+    from solver.simulate import simulate
+
+    columns = _json(capsys, ["validate", "--json", "--moments"])
+    names = [c["name"] for c in columns]
+    assert names[0] == "today" and "moving anchorage" in names and names[-1] == "all five"
+    assert [(r["m1_Nmm"], r["m2_Nmm"]) for r in columns[0]["rows"]] == [
+        (0.0, 0.0),
+        (200.0, 60.0),
+        (320.0, 50.0),
+    ]
+    assert (columns[0]["rows"][2]["fe_tip_deg"], columns[0]["rows"][2]["fe_rotation_deg"]) == (
+        -4.9,
+        -1.5,
+    )
+    # Each column is the forward model with that column's overrides (another path: angles).
+    anchorage = next(c for c in columns if c["name"] == "moving anchorage")
+    case = Case.model_validate(anchorage["overrides"])
+    section = case.section()
+    direct = simulate(
+        case,
+        320 / section.eiy_Nmm2 * 57.29577951308232,
+        50 / section.eiz_Nmm2 * 57.29577951308232,
+        history_every=1500,
+    ).final
+    row = anchorage["rows"][2]
+    assert row["tip_deg"] == direct.tip_deg and row["rotation_deg"] == direct.rotation_deg
+    assert row["anchorage_mesial_mm"] == direct.anchorage_mesial_mm < 0.0
+    assert all(c["optimal_status"] == "converged" for c in columns)
+    assert main(["validate"]) == 0
+    text = capsys.readouterr().out
+    assert "| 320 / 50 | rotation (deg) | -1.50 |" in text
+    assert "| 200 / 60 | leg angles TB / TI (deg) | 11.5 / 9.9 |" in text
