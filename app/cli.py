@@ -138,14 +138,82 @@ def cmd_optimise(args: argparse.Namespace) -> int:
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
-    from solver.paper import validate_against_paper
+    from solver.paper import moment_driven_table, validate_against_paper
 
+    if args.json and args.moments:
+        columns = moment_driven_table(progress=_progress("moment-driven columns"))
+        print(json.dumps([c.as_dict() for c in columns], indent=2))
+        return 0
     rows = [row.as_dict() for row in validate_against_paper()]
     if args.json:
         print(json.dumps(rows, indent=2))
         return 0
+    print("The paper's FE cases with the bend angles it prints:\n")
     print(_paper_table(rows))
+    columns = moment_driven_table(progress=_progress("moment-driven columns"))
+    print(
+        "\nThe FE's own controls, the moment pairs m1 / m2 (N mm, h = "
+        "case.mechanics.bend_element_length_mm), one column per mechanism of MODEL.md 5.2:\n"
+    )
+    print(_moment_table(columns))
     return 0
+
+
+def _progress(what: str):
+    """A one-line progress counter on stderr, ``what k/n``."""
+
+    def report(done: int, total: int) -> None:
+        end = "\n" if done == total else ""
+        print(f"\r{what}: {done}/{total}", end=end, file=sys.stderr, flush=True)
+
+    return report
+
+
+def _moment_table(columns: list) -> str:
+    """Markdown: FE case x quantity rows, FE then one column per model variant."""
+    from solver.paper import FE_BODILY_LIMIT_DEG, FE_LEG_ANGLES_DEG, FE_OPTIMUM_NMM
+
+    def cell(value: object, fmt: str) -> str:
+        return "-" if value is None else fmt.format(value)
+
+    names = [c.name for c in columns]
+    lines = [
+        "| FE case (m1 / m2, N mm) | quantity | FE | " + " | ".join(names) + " |",
+        "|---|---|---|" + "---|" * len(names),
+    ]
+    quantities = (
+        ("tip (deg)", "tip_deg", "fe_tip_deg", "{:+.2f}"),
+        ("rotation (deg)", "rotation_deg", "fe_rotation_deg", "{:+.2f}"),
+        ("mesial (mm)", "mesial_mm", "fe_mesial_mm", "{:.2f}"),
+        ("net force (N)", "net_force_N", "fe_net_force_N", "{:.2f}"),
+        ("anchorage mesial (mm)", "anchorage_mesial_mm", None, "{:+.2f}"),
+        ("anchorage tip (deg)", "anchorage_tip_deg", None, "{:+.2f}"),
+    )
+    for i, first in enumerate(columns[0].rows):
+        for label, key, fe_key, fmt in quantities:
+            fe = cell(getattr(first, fe_key), fmt) if fe_key else "-"
+            if first.fe_tip_deg is None and key in ("tip_deg", "rotation_deg"):
+                fe = f"under {FE_BODILY_LIMIT_DEG:g}"
+            model = [cell(getattr(c.rows[i], key), fmt) for c in columns]
+            lines.append(f"| {first.label} | {label} | {fe} | " + " | ".join(model) + " |")
+    for k, name in enumerate(("m1", "m2")):
+        model = [cell(c.optimal_m1_Nmm if k == 0 else c.optimal_m2_Nmm, "{:.0f}") for c in columns]
+        lines.append(
+            f"| optimum (bodily) | {name} (N mm) | {FE_OPTIMUM_NMM[k]:.0f} | "
+            + " | ".join(model)
+            + " |"
+        )
+    for j, (pair, fe) in enumerate(FE_LEG_ANGLES_DEG.items()):
+        model = [
+            f"{c.leg_angles[j]['tip_back_deg']:.1f} / {c.leg_angles[j]['toe_in_deg']:.2f}"
+            for c in columns
+        ]
+        lines.append(
+            f"| {pair[0]:.0f} / {pair[1]:.0f} | leg angles TB / TI (deg) | {fe[0]} / {fe[1]} | "
+            + " | ".join(model)
+            + " |"
+        )
+    return "\n".join(lines)
 
 
 def _paper_table(rows: list[dict]) -> str:
@@ -246,8 +314,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-toe-in-deg", type=float, help="upper bound on toe-in, deg")
     p.set_defaults(func=cmd_optimise)
 
-    p = sub.add_parser("validate", help="the paper's three FE cases, paper against model")
+    p = sub.add_parser(
+        "validate",
+        help="the paper's three FE cases, paper against model: with its bend angles, and "
+        "driven by its moment pairs for each mechanism of MODEL.md 5.2",
+    )
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.add_argument(
+        "--moments",
+        action="store_true",
+        help="with --json: the moment-driven columns instead of the angle table",
+    )
     p.set_defaults(func=cmd_validate)
 
     p = sub.add_parser("serve", help="run the HTTP service")

@@ -83,3 +83,149 @@ def validate_against_paper(case: Case = DEFAULT_CASE) -> list[PaperComparison]:
             )
         )
     return rows
+
+
+# ----------------------------------------------------------------------------- moment-driven
+
+MOMENT_CASES = (
+    ("none", 0.0, 0.0, 9.6, 5.4, 4.6, 0.8),
+    ("200 / 60", 200.0, 60.0, None, None, 2.0, 0.8),
+    ("320 / 50", 320.0, 50.0, -4.9, -1.5, None, 0.8),
+)
+"""The FE's own controls (m1, m2 in N mm, MODEL.md 5.1) and its results at N = 1500: (label,
+m1, m2, tip deg, rotation deg, mesial mm, net force N); None = not given. At 200 / 60 the FE
+reports tip and rotation 'under 1 deg'."""
+
+FE_BODILY_LIMIT_DEG = 1.0
+FE_OPTIMUM_NMM = (200.0, 60.0)
+"""The FE's bodily moment pair."""
+FE_LEG_ANGLES_DEG = {(200.0, 60.0): (11.5, 9.9), (320.0, 50.0): (14.2, 18.7)}
+"""The FE's reported 'tip-back and toe-in angles' for its two moment pairs."""
+
+MECHANISMS: dict[str, dict] = {
+    "today": {},
+    "moving anchorage": {"anchorage": {"mode": "reciprocal"}},
+    "helix": {"loop": {"helix_offset_mm": 0.635}},
+    "bent rest shape": {"mechanics": {"bent_rest_shape": True}},
+    "PDL turned with tooth": {"molar": {"pdl_turns_with_tooth": True}},
+}
+"""Each mechanism of MODEL.md 5.2 alone, as case overrides (the helix offset is one 0.025 in
+wire width)."""
+KEPT: tuple[str, ...] = ()
+"""Mechanisms switched on by default (none: see docs/VALIDATION.md for the verdicts)."""
+
+
+def _merge(base: dict, extra: dict) -> dict:
+    out = {k: dict(v) if isinstance(v, dict) else v for k, v in base.items()}
+    for key, value in extra.items():
+        if isinstance(value, dict):
+            out[key] = {**out.get(key, {}), **value}
+        else:
+            out[key] = value
+    return out
+
+
+def mechanism_columns() -> dict[str, dict]:
+    """Column name -> case overrides: each mechanism alone, all kept, all together."""
+    columns = dict(MECHANISMS)
+    kept: dict = {}
+    for name in KEPT:
+        kept = _merge(kept, MECHANISMS[name])
+    columns["all kept (default)"] = kept
+    together: dict = {}
+    for name, overrides in MECHANISMS.items():
+        if name != "today":
+            together = _merge(together, overrides)
+    columns["all five"] = together
+    return columns
+
+
+@dataclass(frozen=True)
+class MomentRow:
+    """One FE case driven by its moment pair, one model column (deg, mm, N)."""
+
+    label: str
+    m1_Nmm: float
+    m2_Nmm: float
+    fe_tip_deg: float | None
+    fe_rotation_deg: float | None
+    fe_mesial_mm: float | None
+    fe_net_force_N: float | None
+    tip_deg: float
+    rotation_deg: float
+    mesial_mm: float
+    net_force_N: float
+    anchorage_mesial_mm: float
+    anchorage_tip_deg: float
+    closed_space: bool
+
+
+@dataclass(frozen=True)
+class MechanismColumn:
+    """A model variant on the three moment-driven FE cases, its optimum and angle readings."""
+
+    name: str
+    overrides: dict
+    rows: list[MomentRow]
+    optimal_m1_Nmm: float | None
+    optimal_m2_Nmm: float | None
+    optimal_status: str
+    leg_angles: list[dict]
+
+    def as_dict(self) -> dict[str, object]:
+        """Plain dict (JSON-able)."""
+        return asdict(self)
+
+
+def moment_driven_column(
+    name: str, overrides: dict, base: Case = DEFAULT_CASE, optimum: bool = True
+) -> MechanismColumn:
+    """Run the three FE moment pairs (h = the case's element length) with ``overrides``."""
+    from solver import inverse
+    from solver.reading import leg_angles
+
+    case = Case.model_validate(_merge(base.model_dump(), overrides))
+    rows = []
+    for label, m1, m2, tip, rot, dist, force in MOMENT_CASES:
+        result = simulate(
+            case, history_every=max(case.steps, 1), tip_back_moment_Nmm=m1, toe_in_moment_Nmm=m2
+        )
+        f = result.final
+        rows.append(
+            MomentRow(
+                label,
+                m1,
+                m2,
+                tip,
+                rot,
+                dist,
+                force,
+                f.tip_deg,
+                f.rotation_deg,
+                f.mesial_mm,
+                f.net_force_N,
+                f.anchorage_mesial_mm,
+                f.anchorage_tip_deg,
+                result.closed_space,
+            )
+        )
+    m1_opt = m2_opt = None
+    status = "not run"
+    if optimum:
+        best = inverse.optimise(case)
+        m1_opt, m2_opt, status = best.m1_Nmm, best.m2_Nmm, str(best.status)
+    readings = [leg_angles(case, m1, m2).as_dict() for (m1, m2) in FE_LEG_ANGLES_DEG]
+    return MechanismColumn(name, overrides, rows, m1_opt, m2_opt, status, readings)
+
+
+def moment_driven_table(
+    base: Case = DEFAULT_CASE, optimum: bool = True, progress=None
+) -> list[MechanismColumn]:
+    """Every column of :func:`mechanism_columns` (``progress(done, total)`` after each)."""
+    columns = mechanism_columns()
+    out = []
+    for k, (name, overrides) in enumerate(columns.items()):
+        out.append(moment_driven_column(name, overrides, base, optimum))
+        if progress is not None:
+            progress(k + 1, len(columns))
+    return out
