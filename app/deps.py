@@ -15,6 +15,7 @@ from fastapi import Body, Depends, Request
 from pydantic import BaseModel
 
 from app import limits
+from app.map_schemas import MAP_EXAMPLES, MAP_PLOT_EXAMPLES, MapPlotRequest, MapRequest
 from app.pool import SolverPool
 from app.schemas import (
     OPTIMISE_EXAMPLES,
@@ -64,3 +65,22 @@ def limited_body(model: type[BaseModel], examples: dict[str, Any], *, history: b
 SimulateBody = limited_body(SimulateRequest, SIMULATE_EXAMPLES, history=True)
 PlotBody = limited_body(PlotRequest, PLOT_EXAMPLES, history=True)
 OptimiseBody = limited_body(OptimiseRequest, OPTIMISE_EXAMPLES, history=False)
+
+
+def map_body(model: type[MapRequest], examples: dict[str, Any]) -> Any:
+    """``Annotated[model, Depends(...)]``: a bend-map body with ``case.steps``, the grid's
+    points and points times steps within the app's limits (422 ``limit_exceeded``)."""
+
+    def within_limits(
+        body: Annotated[model, Body(openapi_examples=examples)],  # type: ignore[valid-type]
+        settings: SettingsDep,
+    ) -> MapRequest:
+        limits.check_steps(body.case, settings)
+        limits.check_map_points(body.point_count(), body.case.steps, settings)
+        return body
+
+    return Annotated[model, Depends(within_limits)]
+
+
+MapBody = map_body(MapRequest, MAP_EXAMPLES)
+MapPlotBody = map_body(MapPlotRequest, MAP_PLOT_EXAMPLES)

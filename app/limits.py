@@ -62,3 +62,25 @@ def check_history(
             f"limit of {limit} rows; use history_every >= {smallest}",
         )
     return rows
+
+
+def check_map_points(points: int, steps: int, settings: Settings, field: str = "grid") -> int:
+    """Reject a map of more than LOOPBEND_MAX_MAP_POINTS points, or whose points times steps
+    exceed LOOPBEND_MAX_BATCH_STEPS; return the points. The message gives the largest map
+    allowed."""
+    limit = settings.max_map_points
+    if points > limit:
+        raise _limit_error(
+            field, "max_map_points", f"{points} points is above the limit of {limit} points per map"
+        )
+    budget = settings.max_batch_steps
+    if points * steps > budget:
+        largest = min(limit, max(1, budget // max(steps, 1)))
+        raise _limit_error(
+            field,
+            "max_batch_steps",
+            f"{points} points of {steps} steps ({points * steps} steps in all) is above the "
+            f"limit of {budget} steps per request: at {steps} steps a map may have at most "
+            f"{largest} points",
+        )
+    return points

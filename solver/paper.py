@@ -58,6 +58,16 @@ PAPER_CASES = (
 """(label, tip-back, toe-in, tip, rotation, mesial mm, net force N, note); None = not given.
 The net force is the paper's 'about 0.8 N in the translation phase whatever the bends'."""
 
+PAPER_FE_POINTS = (
+    ("paper FE, no bends", 0.0, 0.0, 0.0, 0.0),
+    ("paper FE, bodily", 11.5, 9.9, 200.0, 60.0),
+    ("paper FE, distal tip", 14.2, 18.7, 320.0, 50.0),
+)
+"""The FE runs as points on a bend map (MODEL.md 3.7): (label, tip-back deg, toe-in deg,
+m1 N mm, m2 N mm). The FE applied the moment pairs and printed the angles that resulted;
+the two are not related by one element length h, so a map in angles marks the printed
+angles and a map in moments the applied moments."""
+
 
 def validate_against_paper(case: Case = DEFAULT_CASE) -> list[PaperComparison]:
     """The three FE cases of the paper beside this model's final values (default case)."""

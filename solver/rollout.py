@@ -424,6 +424,12 @@ def step_function() -> ca.Function:
     return _layout()[1]
 
 
+def step_jacobian_function() -> ca.Function:
+    """``(state, constants) -> jacobian (7x7)`` of the untaken step map with respect to the
+    state; its eigenvalues give :func:`overshoot_factor` (``solver.batch`` maps it)."""
+    return _layout()[2]
+
+
 def overshoot_factor(params: np.ndarray, bends_rad: np.ndarray, state: np.ndarray) -> float:
     """Largest ``|lambda|`` over the eigenvalues with negative real part of the step map's
     Jacobian at ``state`` (0 if none).

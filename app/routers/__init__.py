@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from app.routers import beam, cases, health, ops, optimise, page, plot, simulate
+from app.routers import beam, bendmap, cases, health, ops, optimise, page, plot, simulate
 
 ALL_ROUTERS = [
     health.router,
@@ -12,5 +12,6 @@ ALL_ROUTERS = [
     simulate.router,
     optimise.router,
     plot.router,  # POST /v1/simulate/plot
+    bendmap.router,  # POST /v1/map, /v1/map/plot
     page.router,  # GET /, the planning page
 ]

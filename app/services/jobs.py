@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from app.services.beam import beam_job
+from app.services.bendmap import map_job, map_plot_job
 from app.services.loop import loop_job
 from app.services.optimise import optimise_job
 from app.services.plot import plot_job
@@ -16,13 +17,16 @@ JOBS: dict[str, Callable[[dict], dict]] = {
     "loop": loop_job,
     "optimise": optimise_job,
     "plot": plot_job,
+    "map": map_job,
+    "map_plot": map_plot_job,
 }
 
 
 def warm_up() -> None:
     """Build (and compile) the default solver functions once, at worker start."""
     from app.settings import get_settings
-    from solver import inverse, simulate
+    from solver import bendmap, inverse, simulate
 
     simulate.warm_up()
     inverse.warm_up(max_wall_s=get_settings().ipopt_max_wall_s)
+    bendmap.warm_up()

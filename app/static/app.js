@@ -23,6 +23,7 @@
 
   let busy = false;
   let plotUrl = null;
+  let mapUrl = null;
 
   // ---------- formatting ----------
   function fmt(value, digits, unit) {
@@ -216,9 +217,24 @@
   // ---------- result panels ----------
   function show(id) {
     $("placeholder").hidden = true;
-    for (const r of ["result-estimate", "result-optimise", "result-simulate", "plot-figure"]) {
+    for (const r of ["result-estimate", "result-optimise", "result-simulate", "map-figure",
+      "plot-figure"]) {
       $(r).hidden = !id.includes(r);
     }
+  }
+
+  function showMap(blob) {
+    if (mapUrl) URL.revokeObjectURL(mapUrl);
+    mapUrl = URL.createObjectURL(blob);
+    const img = $("map-plot");
+    const loaded = new Promise((resolve) => {
+      img.onload = resolve;
+      img.onerror = resolve;
+    });
+    img.src = mapUrl;
+    $("map-download").href = mapUrl;
+    $("map-figure").hidden = false;
+    return loaded;
   }
 
   function showPlot(blob) {
@@ -322,9 +338,12 @@
     $("optimise-solver").classList.toggle("warn", !s.success);
     show(["result-optimise"]);
     const bends = { tip_back_deg: b.tip_back_deg, toe_in_deg: b.toe_in_deg };
-    const png = await post("/v1/simulate/plot", plotBody(c, bends), true);
-    show(["result-optimise", "plot-figure"]);
-    await showPlot(png);
+    const [png, map] = await Promise.all([
+      post("/v1/simulate/plot", plotBody(c, bends), true),
+      post("/v1/map/plot", { case: c, format: "png" }, true),
+    ]);
+    show(["result-optimise", "map-figure", "plot-figure"]);
+    await Promise.all([showMap(map), showPlot(png)]);
     return "Optimal bends found.";
   }
 

@@ -263,6 +263,15 @@ def test_browser_find_optimal_bends_matches_the_api(page, live_server, tmp_path)
     # the plot is the server's PNG, decoded by the browser at its full size
     natural = page.eval_on_selector("#plot", "i => [i.naturalWidth, i.naturalHeight]")
     assert natural == [1000, 750]
+    # under "Find optimal bends": the bend map, the server's /v1/map/plot PNG
+    page.wait_for_function(
+        "() => { const i = document.getElementById('map-plot'); "
+        "return i.complete && i.naturalWidth > 0; }",
+        timeout=SOLVE_TIMEOUT_MS,
+    )
+    natural = page.eval_on_selector("#map-plot", "i => [i.naturalWidth, i.naturalHeight]")
+    assert natural == [900, 750]
+    assert page.locator("#map-figure").is_visible()
     tip_row = page.locator("#optimise-table tr", has_text="Tip").first.text_content()
     assert "deg" in tip_row
     shot = os.environ.get(SCREENSHOT_ENV) or str(tmp_path / "page.png")

@@ -1,0 +1,68 @@
+"""POST /v1/map and POST /v1/map/plot: the final state over a grid of bends."""
+
+from __future__ import annotations
+
+import base64
+
+from fastapi import APIRouter
+from fastapi.responses import Response
+
+from app.deps import MapBody, MapPlotBody, PoolDep
+from app.errors import SOLVER_RESPONSES
+from app.map_schemas import MapResponse
+
+router = APIRouter(prefix="/v1", tags=["bend map"])
+
+
+@router.post(
+    "/map",
+    response_model=MapResponse,
+    responses=SOLVER_RESPONSES,
+    summary="The final tip, rotation, movement and force over a grid of bends",
+    description=(
+        "Every point of the grid (tip-back by toe-in in deg, or the moment pairs m1 by m2 in "
+        "N mm; default 0 to 25 deg every 1 deg, 676 points) is a forward run of `case.steps` "
+        "steps, exactly as `/v1/simulate` runs it; all of them are computed in one "
+        "vectorised evaluation on both cores. Arrays are indexed [i][j], i along tip-back "
+        "(m1), j along toe-in (m2). Tip positive = mesial crown tip, rotation positive = "
+        "mesial-in, mesial positive = towards the premolar. `assumptions`, "
+        "`steps_completed` and `closed_space` say what each point assumed; a point whose "
+        "step rule diverges is null and listed in `rejected`. Points per map and points "
+        "times steps are limited (422 `limit_exceeded` says the largest allowed)."
+    ),
+)
+async def post_map(body: MapBody, pool: PoolDep) -> dict:
+    return await pool.run("map", body.model_dump(mode="json"))
+
+
+@router.post(
+    "/map/plot",
+    response_class=Response,
+    responses={
+        200: {
+            "description": "The map figure (image/png or image/svg+xml, as `format` asks).",
+            "content": {
+                "image/png": {"schema": {"type": "string", "format": "binary"}},
+                "image/svg+xml": {"schema": {"type": "string"}},
+            },
+        },
+        **SOLVER_RESPONSES,
+    },
+    summary="Plot the bend map (PNG or SVG)",
+    description=(
+        "The map of `/v1/map` (same body) as a figure: the larger of |final tip| and "
+        "|final rotation| in grey, the final tip = 0 and final rotation = 0 contours, the "
+        "region within 1 deg of upright shaded, and marked: the optimum (`/v1/optimise`, "
+        "objective 'final', unless `mark_optimum` is false), the beam-theory suggestion "
+        "and the paper's FE runs (printed angles on an angle grid, applied moment pairs on "
+        "a moment grid). Axes titled with their sign conventions (positive tip-back opposes "
+        "mesial crown tip, positive toe-in opposes mesial-in rotation)."
+    ),
+)
+async def post_map_plot(body: MapPlotBody, pool: PoolDep) -> Response:
+    result = await pool.run("map_plot", body.model_dump(mode="json"))
+    return Response(
+        content=base64.b64decode(result["data_b64"]),
+        media_type=result["content_type"],
+        headers={"cache-control": "no-store"},
+    )

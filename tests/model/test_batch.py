@@ -1,0 +1,108 @@
+"""The vectorised final records (solver.batch) against single forward runs (solver.simulate)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from solver import batch
+from solver import parameters as prm
+from solver import rollout as ro
+from solver.bendmap import bend_map
+from solver.case import Case
+from solver.simulate import simulate
+
+TOL = 1e-9
+
+
+def _check_against_simulate(
+    case: Case, tb_deg: np.ndarray, ti_deg: np.ndarray, rec: batch.Records
+) -> None:
+    for k, (tb, ti) in enumerate(zip(tb_deg, ti_deg, strict=True)):
+        run = simulate(case, float(tb), float(ti), history_every=case.steps)
+        assert rec.error[k] is None
+        for name in batch.FIELDS:
+            assert abs(getattr(rec, name)[k] - getattr(run.final, name)) <= TOL, (k, name)
+        assert rec.steps_completed[k] == run.steps_completed
+        assert bool(rec.closed_space[k]) == run.closed_space
+
+
+def test_every_point_of_the_default_map_equals_a_single_run():
+    case = Case()
+    result = bend_map(case, (0.0, 25.0, 1.0), (0.0, 25.0, 1.0))
+    assert result.tip_deg.shape == (26, 26)
+    for i, tb in enumerate(result.tip_back_deg):
+        for j, ti in enumerate(result.toe_in_deg):
+            run = simulate(case, float(tb), float(ti), history_every=case.steps)
+            assert abs(result.tip_deg[i, j] - run.final.tip_deg) <= TOL
+            assert abs(result.rotation_deg[i, j] - run.final.rotation_deg) <= TOL
+            assert abs(result.mesial_mm[i, j] - run.final.mesial_mm) <= TOL
+            assert abs(result.net_force_N[i, j] - run.final.net_force_N) <= TOL
+            assert result.steps_completed[i, j] == run.steps_completed
+
+
+def test_closed_space_points_report_the_last_completed_step():
+    # a loop close to the bracket and a long run: every point closes, at different steps
+    case = Case.model_validate({"steps": 3000, "loop": {"distance_from_molar_bracket_mm": 6.0}})
+    tb = np.array([0.0, 5.0, 12.0, 15.0, 25.0])
+    ti = np.array([0.0, 10.0, 3.0, 20.0, 0.0])
+    rec = batch.final_records(
+        prm.parameter_vector(case), np.radians(np.vstack([tb, ti])), case.steps, chunk=2
+    )
+    assert rec.closed_space.sum() >= 3
+    assert len(set(rec.steps_completed.tolist())) > 1
+    _check_against_simulate(case, tb, ti, rec)
+
+
+def test_one_step_and_the_virtual_machine_agree_with_simulate():
+    case = Case.model_validate({"steps": 1})
+    tb, ti = np.array([0.0, 11.5]), np.array([0.0, 9.9])
+    rec = batch.final_records(
+        prm.parameter_vector(case), np.radians(np.vstack([tb, ti])), 1, compiled=False, threads=1
+    )
+    _check_against_simulate(case, tb, ti, rec)
+
+
+def test_a_diverging_case_gets_the_verdict_simulate_gives():
+    case = Case.model_validate({"molar": {"pdl": {"youngs_modulus_MPa": 0.01}}})
+    rec = batch.final_records(prm.parameter_vector(case), np.radians([[0.0], [0.0]]), case.steps)
+    with pytest.raises(ValueError) as info:
+        simulate(case, history_every=case.steps)
+    assert rec.error[0] == str(info.value)
+    assert np.isnan(rec.tip_deg[0])
+
+
+def test_overshoot_factors_equal_the_single_point_function():
+    rng = np.random.default_rng(7)
+    case = Case.model_validate({"molar": {"pdl": {"youngs_modulus_MPa": 0.02}}})
+    p = prm.parameter_vector(case)
+    bends = np.radians(rng.uniform(0.0, 20.0, (2, 6)))
+    states = rng.normal(0.0, 0.05, (ro.N_STATE, 6))
+    jac = (
+        ro.step_jacobian_function()
+        .map(6)(states, ro.derived_function().map(6)(np.repeat(p[:, None], 6, axis=1), bends))
+        .full()
+    )
+    jacobians = jac.reshape(ro.N_STATE, 6, ro.N_STATE).transpose(1, 0, 2)
+    expected = [ro.overshoot_factor(p, bends[:, k], states[:, k]) for k in range(6)]
+    assert np.allclose(batch.overshoot_factors(jacobians), expected, rtol=1e-12, atol=0.0)
+    assert max(expected) > 0.0
+
+
+def test_progress_is_reported_per_chunk():
+    seen = []
+    batch.final_records(
+        prm.parameter_vector(Case()),
+        np.zeros((2, 5)),
+        10,
+        chunk=2,
+        progress=lambda done, total: seen.append((done, total)),
+    )
+    assert seen == [(2, 5), (4, 5), (5, 5)]
+
+
+def test_bad_shapes_are_rejected():
+    with pytest.raises(ValueError, match="bends_rad"):
+        batch.final_records(prm.parameter_vector(Case()), np.zeros((3, 2)), 10)
+    with pytest.raises(ValueError, match="params"):
+        batch.final_records(np.zeros((5, 2)), np.zeros((2, 2)), 10)
