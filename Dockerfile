@@ -29,7 +29,11 @@ ENV PATH=/opt/venv/bin:$PATH \
     LOOPBEND_HOST=0.0.0.0 \
     LOOPBEND_PORT=8000 \
     LOOPBEND_WORKERS=1 \
-    LOOPBEND_SOLVER_PROCESSES=2
+    LOOPBEND_SOLVER_PROCESSES=2 \
+    LOOPBEND_DATA_DIR=/home/loopbend/data
+# Plans, jobs and API-key hashes (SQLite); mount a volume here, or set LOOPBEND_DATABASE_URL.
+RUN mkdir -p /home/loopbend/data
+VOLUME ["/home/loopbend/data"]
 EXPOSE 8000
 # Liveness only; route traffic on GET /readyz (solver workers built and accepting).
 HEALTHCHECK --interval=30s --timeout=5s --start-period=30s --retries=3 \

@@ -242,6 +242,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
     from app.settings import get_settings
 
     settings = get_settings()
+    _storage().close()  # migrate once here, before several HTTP workers would race to
     uvicorn.run(
         "app.main:app",
         host=args.host or settings.host,
@@ -290,6 +291,46 @@ def cmd_plot(args: argparse.Namespace) -> int:
         fh.write(data)
     print(f"wrote {args.out} ({fmt}, {len(data)} bytes)")
     return 0
+
+
+# ---- database and API keys
+
+
+def _storage():
+    from app.settings import get_settings
+    from app.storage import Storage
+
+    storage = Storage.from_settings(get_settings())
+    storage.upgrade()
+    return storage
+
+
+def cmd_db(args: argparse.Namespace) -> int:
+    from app.db import migrate
+    from app.settings import get_settings
+    from app.storage import Storage
+
+    storage = Storage.from_settings(get_settings())
+    if args.action == "upgrade":
+        revision = storage.upgrade()
+        print(f"database {storage.description} is at revision {revision} (newest)")
+    else:
+        current = migrate.current_revision(storage.engine)
+        head = migrate.head_revision()
+        state = "newest" if current == head else f"newest is {head}: run loopbend db upgrade"
+        print(f"database {storage.description} is at revision {current} ({state})")
+    storage.close()
+    return 0
+
+
+def add_storage_commands(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("db", help="database migrations (run at start too)")
+    p.add_argument(
+        "action",
+        choices=["upgrade", "current"],
+        help="upgrade: migrate to the newest revision; current: show the revision",
+    )
+    p.set_defaults(func=cmd_db)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -356,6 +397,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("openapi", help="write the OpenAPI document (default: openapi.json)")
     p.add_argument("-o", "--output", default="openapi.json", help="file, or - for stdout")
     p.set_defaults(func=cmd_openapi)
+
+    add_storage_commands(sub)
     return parser
 
 

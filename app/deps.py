@@ -11,10 +11,11 @@ signature from the model it is given, which FastAPI reads at import time.)
 
 from typing import Annotated, Any
 
-from fastapi import Body, Depends, Request
+from fastapi import Body, Depends, Header, Request
 from pydantic import BaseModel
 
 from app import limits
+from app.errors import ServiceError
 from app.map_schemas import MAP_EXAMPLES, MAP_PLOT_EXAMPLES, MapPlotRequest, MapRequest
 from app.pool import SolverPool
 from app.schemas import (
@@ -25,7 +26,9 @@ from app.schemas import (
     PlotRequest,
     SimulateRequest,
 )
+from app.security import OPEN_CLIENT
 from app.settings import Settings
+from app.storage import Storage
 
 
 def get_app_settings(request: Request) -> Settings:
@@ -84,3 +87,43 @@ def map_body(model: type[MapRequest], examples: dict[str, Any]) -> Any:
 
 MapBody = map_body(MapRequest, MAP_EXAMPLES)
 MapPlotBody = map_body(MapPlotRequest, MAP_PLOT_EXAMPLES)
+
+
+# ---- storage, the calling client, Idempotency-Key
+
+
+def get_storage(request: Request, settings: SettingsDep) -> Storage:
+    """The app's database; 503 ``unavailable`` before it is opened (no lifespan)."""
+    storage = getattr(request.app.state, "storage", None)
+    if storage is None:
+        raise ServiceError(
+            503,
+            "unavailable",
+            "the database is not open",
+            headers={"Retry-After": str(settings.retry_after_s)},
+        )
+    return storage
+
+
+StorageDep = Annotated[Storage, Depends(get_storage)]
+
+
+def get_client(request: Request) -> str:
+    """The client that sent the request (its API key's name; 'anonymous' without keys)."""
+    return getattr(request.state, "client", None) or OPEN_CLIENT
+
+
+ClientDep = Annotated[str, Depends(get_client)]
+
+IdempotencyKeyDep = Annotated[
+    str | None,
+    Header(
+        alias="idempotency-key",
+        min_length=1,
+        max_length=200,
+        pattern=r"^[\x21-\x7e]+$",
+        description="Any string of 1 to 200 printable ASCII characters, chosen by the "
+        "client per logical request: a repeat with the same body answers the first record, "
+        "one with another body 409.",
+    ),
+]

@@ -11,6 +11,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from pydantic import BaseModel, Field
 from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.routing import Match
 
 log = logging.getLogger("loopbend")
 _NAMED_FIELD = re.compile(r"^([a-z_]+(?:\.[a-z_]+)+) \(")
@@ -137,9 +138,21 @@ async def _on_http(request: Request, exc: StarletteHTTPException) -> JSONRespons
         code = "malformed_json"
         message = "malformed JSON body: it could not be decoded (send UTF-8 JSON)"
         details = [{"field": "body", "rule": "json_invalid", "message": message}]
-    return error_json(
-        exc.status_code, code, message, details, headers=getattr(exc, "headers", None)
-    )
+    headers = getattr(exc, "headers", None)
+    if exc.status_code == 405:
+        headers = {**(headers or {}), "Allow": _allowed_methods(request)}
+    return error_json(exc.status_code, code, message, details, headers=headers)
+
+
+def _allowed_methods(request: Request) -> str:
+    """Every method some route of this path answers (Starlette names only the first
+    route's when several share a path, e.g. GET and POST /v1/plans)."""
+    allowed = []
+    for method in ("GET", "HEAD", "POST", "PUT", "PATCH", "DELETE"):
+        scope = {**request.scope, "method": method}
+        if any(route.matches(scope)[0] == Match.FULL for route in request.app.router.routes):
+            allowed.append(method)
+    return ", ".join(allowed)
 
 
 async def _on_service(_: Request, exc: ServiceError) -> JSONResponse:

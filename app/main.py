@@ -15,6 +15,8 @@ from app.middleware import BodyLimitMiddleware, RequestContextMiddleware
 from app.pool import SolverPool
 from app.routers import ALL_ROUTERS
 from app.services import jobs as service_jobs
+from app.services.idempotency import KeyLocks
+from app.services.lifespan import storage_lifespan
 from app.settings import Settings, get_settings
 from app.worker import Job
 
@@ -69,7 +71,8 @@ def create_app(
         app.state.pool = pool
         await pool.start()
         try:
-            yield
+            async with storage_lifespan(app, settings, pool):
+                yield
         finally:
             await pool.close()
 
@@ -82,6 +85,8 @@ def create_app(
     )
     app.state.settings = settings
     app.state.pool = new_pool()  # not started: 503 until the lifespan starts a fresh one
+    app.state.storage = None  # opened by the lifespan
+    app.state.key_locks = KeyLocks()
     errors.install(app)
     for router in ALL_ROUTERS:
         app.include_router(router)

@@ -105,6 +105,7 @@ class SolverPool:
         self._ctx = multiprocessing.get_context(start_method)
         self._idle: collections.deque[_Worker] = collections.deque()
         self._waiters: collections.deque[asyncio.Future[_Worker]] = collections.deque()
+        self._warmed_slots: set[int] = set()
         self._busy: set[_Worker] = set()
         self._starting = 0
         self._inflight = 0
@@ -119,8 +120,15 @@ class SolverPool:
 
     @property
     def ready(self) -> bool:
-        """True when the pool accepts work and at least one worker has warmed up."""
-        return self._started and not self._closed and (len(self._idle) + len(self._busy)) > 0
+        """True when the pool accepts work, every worker has warmed up once (so the first
+        requests are as fast as the later ones) and at least one is up now (a replaced
+        worker takes no request before its own warm-up)."""
+        return (
+            self._started
+            and not self._closed
+            and len(self._warmed_slots) >= self.processes
+            and (len(self._idle) + len(self._busy)) > 0
+        )
 
     def stats(self) -> dict[str, int | bool]:
         """Counts for /readyz and /metrics."""
@@ -417,6 +425,7 @@ class SolverPool:
             hello = Hello(*hello)
             if hello.status == "ready" and worker is not None and not self._closed:
                 log.info("solver worker %s ready (slot %d)", worker.pid, slot)
+                self._warmed_slots.add(slot)
                 self._release(worker)
                 return
             if worker is not None:

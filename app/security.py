@@ -19,6 +19,8 @@ from app.errors import error_json
 from app.settings import Settings
 
 PROTECTED_PREFIX = "/v1"
+OPEN_CLIENT = "anonymous"
+"""The owner of every record while per-client keys are not configured."""
 BEARER_SCHEME = "bearerAuth"
 
 
@@ -83,8 +85,8 @@ def install(app: FastAPI, settings: Settings) -> None:
         app.add_middleware(
             CORSMiddleware,
             allow_origins=settings.cors_origins,
-            allow_methods=["GET", "POST", "OPTIONS"],
-            allow_headers=["Authorization", "Content-Type", "X-Request-ID"],
-            expose_headers=["X-Request-ID", "Retry-After"],
+            allow_methods=["GET", "POST", "DELETE", "OPTIONS"],
+            allow_headers=["Authorization", "Content-Type", "X-Request-ID", "Idempotency-Key"],
+            expose_headers=["X-Request-ID", "Retry-After", "Location"],
             max_age=600,
         )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from functools import lru_cache
+from pathlib import Path
 from typing import Literal
 
 from pydantic import Field, SecretStr, field_validator
@@ -48,6 +49,21 @@ class Settings(BaseSettings):
         default_factory=list, description="CORS allow-list (JSON list); empty = CORS off."
     )
     log_level: str = Field("info", description="Log level.")
+
+    # ---- storage
+    data_dir: Path = Field(
+        Path("data"), description="Directory of the SQLite database, created on first start."
+    )
+    database_url: SecretStr | None = Field(
+        None, description="postgresql+psycopg://USER:PASSWORD@HOST:PORT/DB to use PostgreSQL."
+    )
+
+    @field_validator("database_url", mode="before")
+    @classmethod
+    def _blank_url_is_none(cls, value: object) -> object:
+        if isinstance(value, str) and not value.strip():
+            return None
+        return value
 
     @field_validator("api_key", mode="before")
     @classmethod

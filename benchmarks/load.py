@@ -1,4 +1,4 @@
-"""Load test: concurrent clients mixing beam, simulate and optimise calls on 127.0.0.1.
+"""Load test: concurrent clients mixing beam, simulate, optimise and plan-write calls on 127.0.0.1.
 
     .venv/bin/python benchmarks/load.py --start            # starts `./dev serve`, then stops it
     .venv/bin/python benchmarks/load.py --server-pid PID   # against a service already running
@@ -9,7 +9,9 @@ the service itself on 127.0.0.1 as the README's Quick start does. It prints one 
 route (requests, errors, p50 / p99 latency, throughput) as a Markdown table, and the
 server's memory (resident set of the server process and its solver workers) after
 warm-up and at the end. The exit status is 1 when any request failed or memory grew by
-10 % or more.
+10 % or more. By default 10 % of the requests are plan writes (``POST /v1/plans`` of a
+simulate or an optimise; ``--plan-share``), stored in a temporary data directory when the
+script starts the service.
 """
 
 from __future__ import annotations
@@ -35,6 +37,13 @@ import httpx
 ROOT = Path(__file__).resolve().parents[1]
 MAX_DURATION_S = 600.0
 MIX = (("beam", 0.4), ("simulate", 0.4), ("optimise", 0.2))
+PLAN_SHARE = 0.1
+"""Share of requests that are plan writes (POST /v1/plans of a simulate or optimise)."""
+
+
+def mix(plan_share: float) -> tuple[tuple[str, float], ...]:
+    """The route mix with ``plan_share`` of plan writes, the rest in MIX's proportions."""
+    return (*((route, weight * (1.0 - plan_share)) for route, weight in MIX), ("plans", plan_share))
 
 
 # ----------------------------------------------------------------------------- requests
@@ -53,6 +62,13 @@ def _case(rng: random.Random) -> dict:
 
 
 def make_request(route: str, rng: random.Random) -> dict:
+    if route == "plans":
+        kind = rng.choice(["simulate", "optimise"])
+        return {
+            "kind": kind,
+            "request": make_request(kind, rng),
+            "reference": f"load-{rng.randrange(10**6)}",
+        }
     if route == "beam":
         return {"case": _case(rng)}
     if route == "simulate":
@@ -118,9 +134,15 @@ def start_service(port: int) -> subprocess.Popen:
     log_path = Path(tempfile.gettempdir()) / f"loopbend-load-server-{port}.log"
     print(f"load: starting ./dev serve on 127.0.0.1:{port} (log: {log_path})", file=sys.stderr)
     log = open(log_path, "w")  # noqa: SIM115 - the child keeps it open
+    # the plans it writes go to a temporary database, never the repository's ./data
+    data_dir = tempfile.mkdtemp(prefix="loopbend-load-data-")
+    env = {k: v for k, v in os.environ.items() if k != "LOOPBEND_DATABASE_URL"}
+    env["LOOPBEND_DATA_DIR"] = data_dir
+    print(f"load: plans are stored under {data_dir}", file=sys.stderr)
     return subprocess.Popen(
         ["./dev", "serve", "--host", "127.0.0.1", "--port", str(port)],
         cwd=ROOT,
+        env=env,
         stdout=log,
         stderr=subprocess.STDOUT,
         start_new_session=True,
@@ -166,9 +188,10 @@ async def client_loop(
     budget: Tally,
     tally: Tally,
     max_requests: int,
+    plan_share: float,
 ) -> None:
     rng = random.Random(seed)
-    routes, weights = zip(*MIX, strict=True)
+    routes, weights = zip(*mix(plan_share), strict=True)
     while time.monotonic() < stop_at and budget.sent < max_requests:
         budget.sent += 1
         route = rng.choices(routes, weights)[0]
@@ -176,7 +199,7 @@ async def client_loop(
         started = time.perf_counter()
         try:
             r = await client.post(f"/v1/{route}", json=body)
-            ok = r.status_code == 200
+            ok = r.status_code == (201 if route == "plans" else 200)
             problem = "" if ok else f"{r.status_code} {r.text[:200]}"
         except httpx.HTTPError as exc:
             ok, problem = False, f"{type(exc).__name__}: {exc}"
@@ -187,13 +210,18 @@ async def client_loop(
 
 
 async def drive(
-    client: httpx.AsyncClient, clients: int, seconds: float, max_requests: int, seed: int
+    client: httpx.AsyncClient,
+    clients: int,
+    seconds: float,
+    max_requests: int,
+    seed: int,
+    plan_share: float,
 ) -> tuple[Tally, float]:
     tally, started = Tally(), time.monotonic()
     stop_at = started + seconds
     await asyncio.gather(
         *(
-            client_loop(client, seed + i, stop_at, tally, tally, max_requests)
+            client_loop(client, seed + i, stop_at, tally, tally, max_requests, plan_share)
             for i in range(clients)
         )
     )
@@ -208,14 +236,14 @@ def percentile(values: list[float], q: float) -> float:
     return ordered[rank]
 
 
-def report(tally: Tally, wall_s: float) -> tuple[str, int]:
+def report(tally: Tally, wall_s: float, plan_share: float) -> tuple[str, int]:
     lines = [
         "| route | requests | errors | p50 (ms) | p99 (ms) | throughput (req/s) |",
         "|---|---|---|---|---|---|",
     ]
     every: list[float] = []
     errors = 0
-    for route, _ in MIX:
+    for route, _ in mix(plan_share):
         values = tally.latency.get(route, [])
         every.extend(values)
         errors += len(tally.errors.get(route, []))
@@ -259,18 +287,28 @@ async def main_async(args: argparse.Namespace) -> int:
             await wait_ready(client, 300.0)
             cold = memory_mib(pid) if pid else None
             warm_tally, _ = await drive(
-                client, args.clients, args.warmup, args.max_requests, seed=10_000
+                client,
+                args.clients,
+                args.warmup,
+                args.max_requests,
+                seed=10_000,
+                plan_share=args.plan_share,
             )
             warm_errors = sum(len(v) for v in warm_tally.errors.values())
             start_mem = memory_mib(pid) if pid else None
             tally, wall = await drive(
-                client, args.clients, args.duration, args.max_requests, seed=args.seed
+                client,
+                args.clients,
+                args.duration,
+                args.max_requests,
+                seed=args.seed,
+                plan_share=args.plan_share,
             )
             end_mem = memory_mib(pid) if pid else None
     finally:
         if process is not None:
             stop_service(process)
-    table, errors = report(tally, wall)
+    table, errors = report(tally, wall, args.plan_share)
     print(f"machine: {machine()}")
     print(
         f"service: {url} ({'started by this script with ./dev serve' if process else 'running'})"
@@ -309,9 +347,17 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--request-timeout", type=float, default=30.0, help="client timeout, s")
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument(
+        "--plan-share",
+        type=float,
+        default=PLAN_SHARE,
+        help="share of plan writes, POST /v1/plans (0.1; 0 for none)",
+    )
     args = parser.parse_args(argv)
     if not 0 < args.duration <= MAX_DURATION_S or not 0 <= args.warmup <= 60:
         parser.error(f"--duration must be in (0, {MAX_DURATION_S:g}] s, --warmup in [0, 60] s")
+    if not 0 <= args.plan_share < 1:
+        parser.error("--plan-share must be in [0, 1)")
     if not 1 <= args.clients <= 256 or args.max_requests < 1:
         parser.error("--clients must be 1..256 and --max-requests positive")
     return asyncio.run(main_async(args))

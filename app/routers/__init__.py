@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from app.routers import beam, bendmap, cases, health, ops, optimise, page, plot, simulate
+from app.routers import beam, bendmap, cases, health, ops, optimise, page, plans, plot, simulate
 
 ALL_ROUTERS = [
     health.router,
@@ -14,4 +14,5 @@ ALL_ROUTERS = [
     plot.router,  # POST /v1/simulate/plot
     bendmap.router,  # POST /v1/map, /v1/map/plot
     page.router,  # GET /, the planning page
+    plans.router,  # /v1/plans: stored, immutable records
 ]

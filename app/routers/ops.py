@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
 from fastapi.responses import JSONResponse, Response
 from pydantic import BaseModel, Field
 
@@ -32,12 +32,13 @@ class Readiness(BaseModel):
     responses={503: {"model": ErrorResponse, "description": "Solver workers not ready."}},
     summary="Readiness",
     description=(
-        "200 once at least one solver worker process has built its functions and the pool "
-        "accepts work; 503 (error `not_ready`) while the workers start or after shutdown "
-        "began. Needs no API key."
+        "200 once every solver worker process has built its functions and run the default "
+        "requests once (so the first requests are as fast as later ones), the database is "
+        "migrated and the pool accepts work; 503 (error `not_ready`) while the workers start "
+        "or after shutdown began. Needs no API key."
     ),
 )
-def readyz(pool: PoolDep) -> Readiness | JSONResponse:
+def readyz(request: Request, pool: PoolDep) -> Readiness | JSONResponse:
     stats = pool.stats()
     counts = {k: v for k, v in stats.items() if k != "ready"}
     if not stats["ready"]:
@@ -46,6 +47,10 @@ def readyz(pool: PoolDep) -> Readiness | JSONResponse:
             f"{stats['idle'] + stats['busy']} of {stats['processes']} up"
         )
         return error_json(503, "not_ready", message, headers={"Retry-After": "1"})
+    if getattr(request.app.state, "storage", None) is None:
+        return error_json(
+            503, "not_ready", "the database is not open yet", headers={"Retry-After": "1"}
+        )
     return Readiness(status="ready", **counts)
 
 

@@ -9,6 +9,7 @@ from app.services.bendmap import map_job, map_plot_job
 from app.services.loop import loop_job
 from app.services.optimise import optimise_job
 from app.services.plot import plot_job
+from app.services.provenance import model_fingerprint
 from app.services.simulate import simulate_job
 
 JOBS: dict[str, Callable[[dict], dict]] = {
@@ -22,6 +23,10 @@ JOBS: dict[str, Callable[[dict], dict]] = {
 }
 
 
+DEFAULT_REQUESTS = (("simulate", {}), ("optimise", {}), ("optimise", {"objective": "trajectory"}))
+"""What each worker runs once at start, after building its functions."""
+
+
 def warm_up() -> None:
     """Build (and compile) the default solver functions once, at worker start."""
     from app.settings import get_settings
@@ -30,3 +35,8 @@ def warm_up() -> None:
     simulate.warm_up()
     inverse.warm_up(max_wall_s=get_settings().ipopt_max_wall_s)
     bendmap.warm_up()
+    # Ready means fast: run the default requests once, so that whatever they build on
+    # first use (beyond the functions above) is built before the worker takes requests.
+    for name, payload in DEFAULT_REQUESTS:
+        JOBS[name](payload)
+    model_fingerprint()

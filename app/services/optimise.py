@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from app.schemas import OptimiseRequest, OptimiseResponse
+from app.services.provenance import Stamped, stamp
 
 
 def optimise_job(payload: dict) -> dict:
@@ -22,4 +23,5 @@ def optimise_job(payload: dict) -> dict:
         max_wall_s=get_settings().ipopt_max_wall_s,
     )
     result = inverse.optimise(req.case, options)
-    return OptimiseResponse.model_validate(result, from_attributes=True).model_dump(mode="json")
+    stamped = Stamped(result, stamp(req.case))
+    return OptimiseResponse.model_validate(stamped, from_attributes=True).model_dump(mode="json")

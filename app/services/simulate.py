@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from app.schemas import BendMoments, SimulateRequest, SimulateResponse, bends_note
+from app.services.provenance import Stamped, stamp
 
 
 def simulate_job(payload: dict) -> dict:
@@ -23,7 +24,7 @@ def simulate_job(payload: dict) -> dict:
         run = simulate(
             req.case, req.bends.tip_back_deg, req.bends.toe_in_deg, history_every=req.history_every
         )
-    response = SimulateResponse.model_validate(run, from_attributes=True)
+    response = SimulateResponse.model_validate(Stamped(run, stamp(req.case)), from_attributes=True)
     response.bends.taken_as_zero = req.bends.taken_as_zero()
     note = bends_note(response.bends.taken_as_zero)
     if note:

@@ -1,11 +1,26 @@
-"""Shared fixtures."""
+"""Shared fixtures: the session's client, and the whole API on a real database (``api``:
+one app per backend, shared by the storage tests)."""
 
 from __future__ import annotations
 
+import atexit
+import os
+import shutil
+import tempfile
 import time
 import warnings
+from dataclasses import dataclass
 
 import pytest
+
+from tests.service.dbtest import BACKENDS, fresh_database
+
+# The tests never touch the repository's ./data nor a database the environment names: the
+# app they import keeps its database in a temporary directory, removed at the end.
+_DATA_DIR = tempfile.mkdtemp(prefix="loopbend-test-data-")
+os.environ["LOOPBEND_DATA_DIR"] = _DATA_DIR
+os.environ.pop("LOOPBEND_DATABASE_URL", None)
+atexit.register(shutil.rmtree, _DATA_DIR, ignore_errors=True)
 
 with warnings.catch_warnings():
     warnings.simplefilter("ignore")
@@ -24,3 +39,56 @@ def client():
             assert time.monotonic() < deadline, "solver workers did not start"
             time.sleep(0.1)
         yield c
+
+
+# ---- the whole API on a real database
+
+KEY_A = "alice-key-0123456789abcdef"
+KEY_B = "bob-key-fedcba9876543210"
+AS_A = {"Authorization": f"Bearer {KEY_A}"}
+AS_B = {"Authorization": f"Bearer {KEY_B}"}
+OWNER_A = "anonymous"  # no keys configured yet
+"""The client name that AS_A authenticates as."""
+
+
+@dataclass
+class Api:
+    client: TestClient
+    backend: str
+    storage: object
+
+    def post(self, path: str, body: dict, who: dict = AS_A, **headers: str):
+        return self.client.post(path, json=body, headers={**who, **headers})
+
+    def get(self, path: str, who: dict = AS_A, **params: object):
+        return self.client.get(path, headers=who, params=params)
+
+    def wait_job(self, job_id: str, who: dict = AS_A, timeout_s: float = 120.0) -> dict:
+        deadline = time.monotonic() + timeout_s
+        while True:
+            body = self.get(f"/v1/jobs/{job_id}", who).json()
+            if body["status"] in ("succeeded", "failed", "cancelled"):
+                return body
+            assert time.monotonic() < deadline, body
+            time.sleep(0.05)
+
+
+@pytest.fixture(scope="session", params=BACKENDS)
+def api(request, tmp_path_factory):
+    from app.main import create_app
+    from app.settings import Settings
+
+    with fresh_database(request.param, tmp_path_factory.mktemp(f"db-{request.param}")) as db:
+        settings = Settings(
+            solver_processes=2,
+            request_timeout_s=60.0,
+            max_inflight=64,
+            **db,
+        )
+        app = create_app(settings)
+        with TestClient(app) as client:
+            deadline = time.monotonic() + 180
+            while client.get("/readyz").status_code != 200:
+                assert time.monotonic() < deadline, client.get("/readyz").json()
+                time.sleep(0.05)
+            yield Api(client, request.param, app.state.storage)

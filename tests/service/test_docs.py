@@ -36,6 +36,6 @@ def test_every_route_documented(client):
         for method, op in ops.items():
             assert op.get("summary"), f"{method} {path} lacks a summary"
             assert op.get("description"), f"{method} {path} lacks a description"
-            if method == "post":
+            if method == "post" and "requestBody" in op:  # a rerun takes no body
                 content = op["requestBody"]["content"]["application/json"]
                 assert content.get("examples"), f"{method} {path} lacks request examples"

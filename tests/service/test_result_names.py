@@ -1,4 +1,5 @@
-"""The solver's results carry the API's names: each response validates from its result."""
+"""The solver's results carry the API's names: each response validates from its result
+(simulate and optimise answers add the model version and the case's hash to it)."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from app.schemas import BeamResponse, LoopResponse, OptimiseResponse, SimulateRe
 from app.services.beam import beam_job
 from app.services.loop import loop_job
 from app.services.optimise import optimise_job
+from app.services.provenance import Stamped, stamp
 from app.services.simulate import simulate_job
 from solver import beam
 from solver.case import Case
@@ -32,7 +34,10 @@ def test_beam_response_from_the_estimate():
 
 def test_simulate_response_from_the_result():
     run = simulate(SHORT, 6.0, 4.0, history_every=50)
-    by_names = SimulateResponse.model_validate(run, from_attributes=True).model_dump(mode="json")
+    stamped = Stamped(run, stamp(SHORT))
+    by_names = SimulateResponse.model_validate(stamped, from_attributes=True).model_dump(
+        mode="json"
+    )
     by_job = simulate_job(
         {
             "case": SHORT.model_dump(),
@@ -52,6 +57,9 @@ def test_loop_response_from_the_force_system():
 
 def test_optimise_response_from_the_result():
     r = optimise(SHORT, Options())
-    by_names = OptimiseResponse.model_validate(r, from_attributes=True).model_dump(mode="json")
+    stamped = Stamped(r, stamp(SHORT))
+    by_names = OptimiseResponse.model_validate(stamped, from_attributes=True).model_dump(
+        mode="json"
+    )
     by_job = optimise_job({"case": SHORT.model_dump()})
     assert _drop_timing(by_names) == _drop_timing(by_job)

@@ -35,8 +35,16 @@ pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
-def api_schema():
-    app = create_app(Settings(solver_processes=2, request_timeout_s=30.0, max_inflight=64))
+def api_schema(tmp_path_factory):
+    # its database in a temporary directory, never the repository's ./data
+    app = create_app(
+        Settings(
+            solver_processes=2,
+            request_timeout_s=30.0,
+            max_inflight=64,
+            data_dir=tmp_path_factory.mktemp("schemathesis-data"),
+        )
+    )
     schema = schemathesis.openapi.from_asgi("/openapi.json", app)  # starts the lifespan
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:

@@ -1,0 +1,1 @@
+"""Alembic migration environment and scripts (run by ``app.db.migrate``)."""

@@ -1,0 +1,193 @@
+"""Plans: run a request, store an immutable record of it, read, list and rerun them.
+
+A plan keeps the full request with every default filled in, the full answer (as the
+kind's own route answers it), the package version, the model fingerprint, the case's
+SHA-256 and two timestamps (request received, record stored). ``reference`` is the
+clinic's opaque identifier of the case; it must not hold names or other personal data.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+from pydantic import BaseModel
+from sqlalchemy.exc import IntegrityError
+
+from app import __version__
+from app.db import idempotency as db_idempotency
+from app.db import plans as db_plans
+from app.db.ids import iso, new_id, utcnow
+from app.db.models import IdempotencyKey, Plan
+from app.errors import ServiceError
+from app.services import diff, kinds, provenance
+from app.services.idempotency import KeyLocks, body_sha256, conflict
+from app.services.records import plan_json, plan_summary
+from app.settings import Settings
+from app.storage import Storage
+
+SCOPE = "plans"
+
+
+def not_found(plan_id: str) -> ServiceError:
+    message = f"no plan {plan_id!r}"
+    return ServiceError(
+        404, "not_found", message, [{"field": "path.plan_id", "rule": "exists", "message": message}]
+    )
+
+
+def _replay(session: Any, client: str, key: str, body_sha: str) -> Plan | None:
+    """The plan first made with ``key`` (409 if for another body), None if none was."""
+    record = db_idempotency.lookup(session, client, SCOPE, key)
+    if record is None:
+        return None
+    if record.request_sha256 != body_sha:
+        raise conflict(key)
+    plan = db_plans.get(session, client, record.target_id)
+    assert plan is not None, "an idempotency key always names a stored plan"
+    return plan
+
+
+async def create(
+    storage: Storage,
+    pool: Any,
+    settings: Settings,
+    locks: KeyLocks,
+    *,
+    client: str,
+    kind: str,
+    request: Any,
+    reference: str | None,
+    idempotency_key: str | None,
+) -> tuple[Plan, bool]:
+    """Run and store a plan; returns it and True if new (False: the first plan made with
+    the same Idempotency-Key and body)."""
+    spec = kinds.resolve(kind, pool.jobs)
+    validated = kinds.validate(spec, request, settings)
+    data = validated.model_dump(mode="json")
+    if idempotency_key is None:
+        return await _run_and_store(storage, pool, spec, validated, data, client, reference, None)
+    body_sha = body_sha256(kind=kind, request=data, reference=reference)
+    async with locks.hold((client, SCOPE, idempotency_key)):
+        replay = await storage.call(_replay, client, idempotency_key, body_sha)
+        if replay is not None:
+            return replay, False
+        key = IdempotencyKey(
+            client=client,
+            scope=SCOPE,
+            key=idempotency_key,
+            request_sha256=body_sha,
+            target_id="",
+            created_at=utcnow(),
+        )
+        return await _run_and_store(storage, pool, spec, validated, data, client, reference, key)
+
+
+async def _run_and_store(
+    storage: Storage,
+    pool: Any,
+    spec: kinds.Kind,
+    validated: BaseModel,
+    data: dict,
+    client: str,
+    reference: str | None,
+    key: IdempotencyKey | None,
+) -> tuple[Plan, bool]:
+    requested_at = utcnow()
+    response = kinds.shape(spec, await pool.run(spec.name, data))
+    plan = Plan(
+        id=new_id("pl"),
+        client=client,
+        kind=spec.name,
+        reference=reference,
+        request_json=provenance.canonical_json(data),
+        response_json=provenance.canonical_json(response),
+        package_version=__version__,
+        model_version=provenance.model_version(),
+        model_fingerprint=provenance.model_fingerprint(),
+        case_sha256=kinds.request_case_sha256(validated),
+        requested_at=requested_at,
+        created_at=utcnow(),
+    )
+    if key is not None:
+        key.target_id = plan.id
+    try:
+        await storage.call(db_plans.insert, plan, key)
+    except IntegrityError:
+        if key is None:
+            raise
+        # another server process stored a plan for this key first: answer that one
+        replay = await storage.call(_replay, client, key.key, key.request_sha256)
+        if replay is None:
+            raise
+        return replay, False
+    return plan, True
+
+
+async def read(storage: Storage, client: str, plan_id: str) -> str:
+    """The client's plan as JSON text; 404 if it has none of that id."""
+    plan = await storage.call(db_plans.get, client, plan_id)
+    if plan is None:
+        raise not_found(plan_id)
+    return plan_json(plan)
+
+
+async def listing(
+    storage: Storage, client: str, *, reference: str | None, limit: int, cursor: str | None
+) -> dict[str, Any]:
+    """A page of the client's plans, newest first, and the next page's cursor."""
+    try:
+        rows, next_cursor = await storage.call(
+            lambda s: db_plans.page(s, client, reference=reference, limit=limit, cursor=cursor)
+        )
+    except ValueError as exc:
+        message = f"cursor: {exc}"
+        raise ServiceError(
+            422,
+            "validation_error",
+            message,
+            [{"field": "query.cursor", "rule": "cursor", "message": str(exc)}],
+        ) from None
+    return {"items": [plan_summary(p) for p in rows], "next_cursor": next_cursor}
+
+
+async def rerun(
+    storage: Storage, pool: Any, settings: Settings, client: str, plan_id: str
+) -> dict[str, Any]:
+    """Recompute a plan's request with today's model; the stored answer, the new one and
+    the leaves that differ (nothing is stored)."""
+    plan = await storage.call(db_plans.get, client, plan_id)
+    if plan is None:
+        raise not_found(plan_id)
+    spec = kinds.resolve(plan.kind, pool.jobs)
+    stored_request = json.loads(plan.request_json)
+    validated = kinds.validate(spec, stored_request, settings)
+    fresh = kinds.shape(spec, await pool.run(spec.name, validated.model_dump(mode="json")))
+    stored = json.loads(plan.response_json)
+    changed = diff.differences(stored, fresh)
+    same_bytes = provenance.canonical_json(
+        diff.strip_volatile(stored)
+    ) == provenance.canonical_json(diff.strip_volatile(fresh))
+    return {
+        "plan_id": plan.id,
+        "kind": plan.kind,
+        "stored": {
+            "package_version": plan.package_version,
+            "model_version": plan.model_version,
+            "model_fingerprint": plan.model_fingerprint,
+            "created_at": iso(plan.created_at),
+            "response": stored,
+        },
+        "rerun": {
+            "package_version": __version__,
+            "model_version": provenance.model_version(),
+            "model_fingerprint": provenance.model_fingerprint(),
+            "computed_at": iso(utcnow()),
+            "response": fresh,
+        },
+        "same_model": plan.model_fingerprint == provenance.model_fingerprint(),
+        "identical": not changed,
+        "exactly_equal": same_bytes,
+        "differences": changed,
+        "tolerance": {"relative": diff.REL_TOL, "absolute": diff.ABS_TOL},
+    }

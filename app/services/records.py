@@ -1,0 +1,43 @@
+"""Plans as JSON: records are assembled from their stored canonical JSON texts,
+so that what was stored is what every read answers, byte for byte."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+from app.db.ids import iso
+from app.db.models import Plan
+
+
+def _object(fields: dict[str, str]) -> str:
+    """A JSON object from already-encoded values, keys sorted (canonical form)."""
+    return "{" + ",".join(f"{json.dumps(k)}:{v}" for k, v in sorted(fields.items())) + "}"
+
+
+def _text(value: Any) -> str:
+    return json.dumps(value, ensure_ascii=False, allow_nan=False)
+
+
+def plan_summary(plan: Plan) -> dict[str, Any]:
+    """The plan without its request and response (list entries)."""
+    return {
+        "id": plan.id,
+        "kind": plan.kind,
+        "reference": plan.reference,
+        "client": plan.client,
+        "package_version": plan.package_version,
+        "model_version": plan.model_version,
+        "model_fingerprint": plan.model_fingerprint,
+        "case_sha256": plan.case_sha256,
+        "requested_at": iso(plan.requested_at),
+        "created_at": iso(plan.created_at),
+    }
+
+
+def plan_json(plan: Plan) -> str:
+    """The whole plan record as canonical JSON text."""
+    fields = {k: _text(v) for k, v in plan_summary(plan).items()}
+    fields["request"] = plan.request_json
+    fields["response"] = plan.response_json
+    return _object(fields)
