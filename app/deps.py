@@ -67,7 +67,26 @@ def limited_body(model: type[BaseModel], examples: dict[str, Any], *, history: b
 
 SimulateBody = limited_body(SimulateRequest, SIMULATE_EXAMPLES, history=True)
 PlotBody = limited_body(PlotRequest, PLOT_EXAMPLES, history=True)
-OptimiseBody = limited_body(OptimiseRequest, OPTIMISE_EXAMPLES, history=False)
+
+
+def optimise_body() -> Any:
+    """``Annotated[OptimiseRequest, Depends(...)]``: ``case.steps`` within the limits and, for
+    objective 'robust', every scenario a valid case (422 naming ``scenarios.<i>.<field>``)
+    and at most LOOPBEND_MAX_SCENARIOS of them."""
+
+    def within_limits(
+        body: Annotated[OptimiseRequest, Body(openapi_examples=OPTIMISE_EXAMPLES)],
+        settings: SettingsDep,
+    ) -> OptimiseRequest:
+        limits.check_steps(body.case, settings)
+        if body.objective == "robust":
+            limits.check_scenarios(body.case, body.scenario_overrides(), settings)
+        return body
+
+    return Annotated[OptimiseRequest, Depends(within_limits)]
+
+
+OptimiseBody = optimise_body()
 
 
 def map_body(model: type[MapRequest], examples: dict[str, Any]) -> Any:

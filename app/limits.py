@@ -84,3 +84,33 @@ def check_map_points(points: int, steps: int, settings: Settings, field: str = "
             f"{largest} points",
         )
     return points
+
+
+def check_scenarios(case: object, scenarios: list[dict], settings: Settings) -> list[object]:
+    """The robust scenarios as full cases: at most LOOPBEND_MAX_SCENARIOS of them (422
+    ``limit_exceeded``), each a valid case once merged into ``case`` (422 ``validation_error``
+    naming ``scenarios.<i>.<field>`` and the rule)."""
+    from pydantic import ValidationError
+
+    from app.errors import validation_details
+    from solver.overrides import apply
+
+    limit = settings.max_scenarios
+    if len(scenarios) > limit:
+        raise _limit_error(
+            "scenarios",
+            "max_scenarios",
+            f"{len(scenarios)} scenarios is above the limit of {limit} scenarios",
+        )
+    cases, details = [], []
+    for i, override in enumerate(scenarios):
+        try:
+            cases.append(apply(case, override))
+        except ValidationError as exc:
+            for d in validation_details(exc.errors()):
+                field = d["field"] if d["field"] != "body" else ""
+                details.append({**d, "field": f"scenarios.{i}" + (f".{field}" if field else "")})
+    if details:
+        message = "; ".join(f"{d['field']}: {d['message']}" for d in details)
+        raise ServiceError(422, "validation_error", message, details)
+    return cases

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from typing import Annotated, Any, Literal
 
 from pydantic import (
@@ -17,6 +18,7 @@ from pydantic import (
 from pydantic_core import PydanticCustomError
 
 from solver.case import BendBounds, Case
+from solver.overrides import CaseOverride
 
 
 class _Body(BaseModel):
@@ -328,19 +330,55 @@ class Weights(_Body):
         return self
 
 
+DEFAULT_SCENARIOS = [
+    {"mechanics": {"friction_coefficient": mu}} for mu in (0.10, 0.15, 0.20, 0.25, 0.30)
+]
+"""The default robust scenarios: the paper's clinical friction range."""
+
+
 class OptimiseRequest(CaseBody):
     """Inverse-solve request."""
 
-    objective: Literal["final", "trajectory"] = Field(
+    objective: Literal["final", "trajectory", "robust"] = Field(
         "final",
         description="'final': final tip and rotation to zero; 'trajectory': mean square tip "
-        "and rotation over all steps (upright throughout).",
+        "and rotation over all steps (upright throughout); 'robust': one pair of bends for "
+        "all `scenarios` (see `robust_measure`).",
     )
     weights: Weights = Field(default_factory=Weights, description="Objective weights.")
     bounds: BendBounds = Field(default_factory=BendBounds, description="Bend bounds, deg.")
     initial_guess: BendAngles | None = Field(
         None, description="Start point; default the beam-theory suggestion (clipped)."
     )
+    # --- objective "robust" (MODEL.md 5.4) ---
+    scenarios: list[CaseOverride] | None = Field(
+        None,
+        min_length=1,
+        description="objective 'robust': the scenarios, each a partial case that changes "
+        "`case` (any field but steps); default friction 0.10, 0.15, 0.20, 0.25 and 0.30, the "
+        "paper's clinical range. Each must give a valid case.",
+        examples=[DEFAULT_SCENARIOS],
+    )
+    robust_measure: Literal["worst", "mean_square"] = Field(
+        "worst",
+        description="objective 'robust': 'worst' minimises the largest |final tip| or |final "
+        "rotation| over the scenarios (epigraph form), 'mean_square' their mean square.",
+    )
+
+    @model_validator(mode="after")
+    def _scenarios_need_robust(self) -> OptimiseRequest:
+        if self.scenarios is not None and self.objective != "robust":
+            raise PydanticCustomError(
+                "scenarios_need_robust",
+                f"scenarios are used by objective 'robust' only (objective is '{self.objective}')",
+            )
+        return self
+
+    def scenario_overrides(self) -> list[dict]:
+        """The scenarios as given (partial cases), or the default friction range."""
+        if self.scenarios is None:
+            return copy.deepcopy(DEFAULT_SCENARIOS)
+        return [s.model_dump(mode="json", exclude_none=True) for s in self.scenarios]
 
 
 class SolverReport(BaseModel):
@@ -354,6 +392,46 @@ class SolverReport(BaseModel):
     active_bounds: list[str] = Field(description="Bounds that hold the answer back.")
     ipopt_status: str = Field(description="IPOPT's own return status.")
     objective_value: float = Field(description="Final objective, deg^2.")
+
+
+# --- objective "robust": the answer's block (MODEL.md 5.4) ---
+class ScenarioFigures(BaseModel):
+    """A scenario's final tip and rotation at one pair of bends (an independent forward run)."""
+
+    tip_deg: float = Field(description="Final tip, deg; positive = mesial crown tip.")
+    rotation_deg: float = Field(description="Final rotation, deg; positive = mesial-in.")
+    steps_completed: int = Field(description="Steps run (fewer if the space closed).")
+    closed_space: bool = Field(description="True when the bracket reached the loop.")
+
+
+class ScenarioReport(BaseModel):
+    """One scenario at the robust and at the nominal bends."""
+
+    scenario: dict = Field(description="The scenario's changes to the case, as given.")
+    robust: ScenarioFigures = Field(description="At the robust bends.")
+    nominal: ScenarioFigures = Field(description="At the nominal bends.")
+
+
+class WorstCase(BaseModel):
+    """The worst case over the scenarios."""
+
+    abs_tip_deg: float = Field(description="Largest |final tip| over the scenarios, deg.")
+    abs_rotation_deg: float = Field(description="Largest |final rotation|, deg.")
+    abs_max_deg: float = Field(description="The larger of the two, deg.")
+
+
+class RobustReport(BaseModel):
+    """The robust bends beside the nominal ones; every figure is a forward run of the
+    scenario's case at those bends, as /v1/simulate runs it."""
+
+    measure: Literal["worst", "mean_square"] = Field(description="What was minimised.")
+    scenarios: list[ScenarioReport] = Field(description="Every scenario, in request order.")
+    worst_robust: WorstCase = Field(description="The worst case at the robust bends.")
+    worst_nominal: WorstCase = Field(description="The worst case at the nominal bends.")
+    nominal_bends: Bends = Field(
+        description="The nominal bends: objective 'final' on `case` alone."
+    )
+    nominal_solver: SolverReport = Field(description="What IPOPT did for the nominal bends.")
 
 
 class OptimiseResponse(BaseModel):
@@ -370,6 +448,11 @@ class OptimiseResponse(BaseModel):
     case_sha256: str = Field(
         description="SHA-256 of the case as canonical JSON, defaults filled in."
     )
+    robust: RobustReport | None = Field(
+        None,
+        description="objective 'robust' only: the scenarios at the robust and the nominal "
+        "bends, and the worst case of each.",
+    )
 
 
 OPTIMISE_EXAMPLES = {
@@ -378,6 +461,22 @@ OPTIMISE_EXAMPLES = {
     "narrow_bounds": {
         "summary": "Tip-back limited to 8 deg",
         "value": {"bounds": {"tip_back_max_deg": 8.0}},
+    },
+    "robust_friction": {
+        "summary": "Robust over friction 0.10 to 0.30 (the default scenarios), worst case",
+        "value": {"objective": "robust"},
+    },
+    "robust_mean_square": {
+        "summary": "Robust over friction and force, mean square",
+        "value": {
+            "objective": "robust",
+            "robust_measure": "mean_square",
+            "scenarios": [
+                {"mechanics": {"friction_coefficient": 0.1, "protraction_force_N": 1.5}},
+                {"mechanics": {"friction_coefficient": 0.3, "protraction_force_N": 2.5}},
+                {"mechanics": {"friction_coefficient": 0.2}},
+            ],
+        },
     },
 }
 

@@ -30,11 +30,12 @@ DEFAULT_REQUESTS = (("simulate", {}), ("optimise", {}), ("optimise", {"objective
 def warm_up() -> None:
     """Build (and compile) the default solver functions once, at worker start."""
     from app.settings import get_settings
-    from solver import bendmap, inverse, simulate
+    from solver import bendmap, inverse, robust, simulate
 
     simulate.warm_up()
     inverse.warm_up(max_wall_s=get_settings().ipopt_max_wall_s)
     bendmap.warm_up()
+    robust.warm_up(max_wall_s=get_settings().ipopt_max_wall_s)
     # Ready means fast: run the default requests once, so that whatever they build on
     # first use (beyond the functions above) is built before the worker takes requests.
     for name, payload in DEFAULT_REQUESTS:

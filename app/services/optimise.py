@@ -13,6 +13,11 @@ def optimise_job(payload: dict) -> dict:
 
     req = OptimiseRequest.model_validate(payload)
     rollout.note_request(req.case.steps)
+    if req.objective == "robust":
+        stamped = Stamped(_robust(req, get_settings().ipopt_max_wall_s), stamp(req.case))
+        return OptimiseResponse.model_validate(stamped, from_attributes=True).model_dump(
+            mode="json"
+        )
     guess = req.initial_guess
     options = inverse.Options(
         objective=req.objective,
@@ -25,3 +30,22 @@ def optimise_job(payload: dict) -> dict:
     result = inverse.optimise(req.case, options)
     stamped = Stamped(result, stamp(req.case))
     return OptimiseResponse.model_validate(stamped, from_attributes=True).model_dump(mode="json")
+
+
+# --- objective "robust" (MODEL.md 5.4) ---
+def _robust(req: OptimiseRequest, max_wall_s: float) -> object:
+    """The robust solve over the request's scenarios (merged into its case); starts from the
+    nominal answer, so ``initial_guess`` is not used."""
+    from solver import robust
+    from solver.overrides import apply
+
+    overrides = req.scenario_overrides()
+    cases = [apply(req.case, o) for o in overrides]
+    robust_options = robust.Options(
+        measure=req.robust_measure,
+        weight_tip=req.weights.tip,
+        weight_rotation=req.weights.rotation,
+        bounds=req.bounds,
+        max_wall_s=max_wall_s,
+    )
+    return robust.optimise(req.case, cases, robust_options, labels=overrides)

@@ -1,0 +1,471 @@
+"""Robust bends: one pair of bends for a set of scenarios (MODEL.md 5.4).
+
+The scenarios are cases (typically the base case with another friction coefficient; by
+default mu = 0.10, 0.15, 0.20, 0.25, 0.30, the paper's clinical range). One IPOPT problem
+over all of them, with the sensitivity rollout (``solver.sensitivity``) mapped over the
+scenarios' parameter vectors for exact first derivatives:
+
+- ``worst``: the epigraph form ``min t`` subject to ``-t <= r_s(b) <= t`` for every scenario
+  and both residuals (limited-memory quasi-Newton Hessian: the problem's curvature is in
+  its corners, not in its objective);
+- ``mean_square``: ``min (1/S) sum_s r_s(b)^T r_s(b)`` with the Gauss-Newton Hessian.
+
+Residuals ``r_s = (sqrt(w_tip) tip_s, sqrt(w_rot) rot_s)``, final tip and rotation in degrees
+(signs as MODEL.md 1). The decision is the pair of bend ANGLES, shared by every scenario
+(the wire is bent once, whatever the friction); moment pairs are reported with the base
+case's ``h`` and ``E I``. Every scenario's figures are verified afterwards by an
+independent forward run (``solver.simulate``), at the robust bends and at the nominal bends
+(the ``final`` objective solved for the base case alone).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import TYPE_CHECKING, Literal
+
+import casadi as ca
+import numpy as np
+
+from solver import batch, beam, inverse, sensitivity
+from solver import parameters as prm
+from solver import rollout as ro
+from solver.bends import BendAngles, BendPair, moments_from_angles
+from solver.case import BendBounds, Case
+from solver.jit import jit_available
+from solver.layout import Entry, Layout
+from solver.overrides import apply
+
+if TYPE_CHECKING:
+    from solver.simulate import StepRecord
+
+Measure = Literal["worst", "mean_square"]
+
+BEND_SCALE_DEG = 10.0
+"""Scale of the decision variables: z = bend / 10 deg is of order one."""
+
+DEFAULT_FRICTIONS = (0.10, 0.15, 0.20, 0.25, 0.30)
+"""The paper's clinical friction range (MODEL.md 5.4)."""
+
+DECISION = Layout(
+    "Robust decision",
+    [
+        Entry("tip_back_10deg", 1, "10 deg", "tip-back bend / 10 deg"),
+        Entry("toe_in_10deg", 1, "10 deg", "toe-in bend / 10 deg"),
+        Entry("bound_deg", 1, "deg", "epigraph bound t on every |residual| (worst only)"),
+    ],
+)
+"""Layout of the decision vector (``mean_square`` uses the first two entries)."""
+
+
+def nlp_parameters(n_scenarios: int) -> Layout:
+    """Layout of the NLP parameter vector for ``n_scenarios`` scenarios."""
+    return Layout(
+        "Robust NLP parameters",
+        [
+            Entry(
+                "scenario_params",
+                prm.PARAMS.size * n_scenarios,
+                "(PARAMS)",
+                "the scenarios' rollout parameters, PARAMS layout, one after the other",
+            ),
+            Entry("weight_tip", 1, "-", "weight of the tip residual"),
+            Entry("weight_rotation", 1, "-", "weight of the rotation residual"),
+        ],
+    )
+
+
+__doc__ = DECISION.document(nlp_parameters(1).document(__doc__))
+
+_DEG_PER_Z_RAD = math.radians(BEND_SCALE_DEG)  # d bends_rad / d z
+
+
+def default_scenarios() -> list[dict]:
+    """The default scenario overrides: friction 0.10 to 0.30 in steps of 0.05."""
+    return [{"mechanics": {"friction_coefficient": mu}} for mu in DEFAULT_FRICTIONS]
+
+
+def scenario_case(base: Case, override: object) -> Case:
+    """``base`` changed by the partial ``override`` (``solver.overrides``), validated."""
+    return apply(base, override)
+
+
+@dataclass(frozen=True)
+class Options:
+    """What to minimise over the scenarios and how hard to try."""
+
+    measure: Measure = "worst"
+    weight_tip: float = 1.0
+    weight_rotation: float = 1.0
+    bounds: BendBounds = field(default_factory=BendBounds)
+    max_wall_s: float = 5.0
+    max_iterations: int = 200
+
+
+@dataclass(frozen=True)
+class ScenarioFigures:
+    """One scenario's verified final tip and rotation (deg) at one pair of bends."""
+
+    tip_deg: float
+    rotation_deg: float
+    steps_completed: int
+    closed_space: bool
+
+
+@dataclass(frozen=True)
+class Worst:
+    """The worst case over the scenarios (deg): largest |tip|, |rotation| and their maximum."""
+
+    abs_tip_deg: float
+    abs_rotation_deg: float
+    abs_max_deg: float
+
+    @staticmethod
+    def of(figures: list[ScenarioFigures]) -> Worst:
+        tip = max(abs(f.tip_deg) for f in figures)
+        rot = max(abs(f.rotation_deg) for f in figures)
+        return Worst(tip, rot, max(tip, rot))
+
+
+@dataclass(frozen=True)
+class ScenarioReport:
+    """A scenario (its changes to the base case) at the robust and at the nominal bends."""
+
+    scenario: dict
+    robust: ScenarioFigures
+    nominal: ScenarioFigures
+
+
+@dataclass(frozen=True)
+class Report:
+    """The robust answer beside the nominal one; every figure is a forward run."""
+
+    measure: Measure
+    scenarios: list[ScenarioReport]
+    worst_robust: Worst
+    worst_nominal: Worst
+    nominal_bends: BendPair
+    nominal_solver: inverse.Result
+    """The nominal solve (objective ``final`` on the base case); its solver fields."""
+
+
+@dataclass(frozen=True)
+class Result:
+    """The robust bends, the solver outcome, the base case verified at the robust bends, and
+    every scenario verified at the robust and at the nominal bends.
+
+    The attribute names follow ``inverse.Result`` (``bends``, ``final``, ``solver``,
+    ``beam_theory``) plus ``robust``; ``objective_value`` is deg for ``worst``, deg^2 for
+    ``mean_square``.
+    """
+
+    tip_back_deg: float
+    toe_in_deg: float
+    m1_Nmm: float
+    m2_Nmm: float
+    status: inverse.Status
+    success: bool
+    iterations: int
+    wall_ms: float
+    message: str
+    ipopt_status: str
+    objective_value: float
+    active_bounds: list[str]
+    final: StepRecord
+    """The base case's forward run at the robust bends, last completed step."""
+    beam_theory: BendAngles
+    robust: Report
+
+    @property
+    def bends(self) -> BendPair:
+        """The robust bends, in both forms (moments with the base case's h and E I)."""
+        return BendPair(self.tip_back_deg, self.toe_in_deg, self.m1_Nmm, self.m2_Nmm)
+
+    @property
+    def solver(self) -> Result:
+        """The solver outcome (status, iterations, ...): fields of this result."""
+        return self
+
+
+def _scenario_residuals(n_steps: int, n_scen: int, compiled: bool) -> tuple:
+    """Symbols (z (2), P) and expressions: residuals (2S: tips then rotations, deg, weighted)
+    from the plain rollout, and the same with their Jacobian d r / d z from the sensitivity
+    rollout."""
+    layout = nlp_parameters(n_scen)
+    z = ca.MX.sym("z", 2)
+    p = ca.MX.sym("p", layout.size)
+    v = layout.unpack(p)
+    params = ca.reshape(v.scenario_params, prm.PARAMS.size, n_scen)
+    bends = ca.repmat(z * _DEG_PER_Z_RAD, 1, n_scen)
+    sw_tip, sw_rot = ca.sqrt(v.weight_tip), ca.sqrt(v.weight_rotation)
+    threads = 2 if n_scen > 1 else 1
+    fwd = ro.rollout_function(n_steps, compiled)
+    fwd = fwd.map(n_scen, "thread", threads) if threads > 1 else fwd.map(n_scen)
+    finals, _ = fwd(params, bends)
+    theta = finals[ro.STATE["theta_rad"], :]
+    tips, rots = (180.0 / math.pi) * theta[1, :].T, -(180.0 / math.pi) * theta[2, :].T
+    r_plain = ca.vertcat(sw_tip * tips, sw_rot * rots)
+
+    sens = sensitivity.angles_and_jacobian_function(n_steps, compiled)
+    sens = sens.map(n_scen, "thread", threads) if threads > 1 else sens.map(n_scen)
+    angles, jac = sens(params, bends)
+    last = [n_steps * (s + 1) - 1 for s in range(n_scen)]
+    a, j = angles[:, last], jac[:, last]  # (2, S), (4, S): dtip/dtb, drot/dtb, dtip/dti, drot/dti
+    r_sens = ca.vertcat(sw_tip * a[0, :].T, sw_rot * a[1, :].T)
+    j_tip = sw_tip * ca.horzcat(j[0, :].T, j[2, :].T) * _DEG_PER_Z_RAD
+    j_rot = sw_rot * ca.horzcat(j[1, :].T, j[3, :].T) * _DEG_PER_Z_RAD
+    return z, p, r_plain, r_sens, ca.vertcat(j_tip, j_rot)
+
+
+_IPOPT = {"print_level": 0, "sb": "yes"}
+
+
+@lru_cache(maxsize=16)
+def _solver(
+    measure: Measure,
+    n_steps: int,
+    n_scen: int,
+    max_wall_s: float,
+    max_iterations: int,
+    compiled: bool,
+) -> ca.Function:
+    """The IPOPT solver for one measure, step count and scenario count (built once)."""
+    z, p, r_plain, r_sens, jac = _scenario_residuals(n_steps, n_scen, compiled)
+    limits = {"max_iter": max_iterations, "max_wall_time": max_wall_s}
+    base = {"print_time": False, "error_on_fail": False}
+    if measure == "worst":
+        t = ca.MX.sym("t")
+        x = ca.vertcat(z, t)
+        m = 2 * n_scen
+        g_plain = ca.vertcat(r_plain - t, r_plain + t)
+        g_sens = ca.vertcat(r_sens - t, r_sens + t)
+        ones = ca.DM.ones(m, 1)
+        jac_g = ca.vertcat(ca.horzcat(jac, -ones), ca.horzcat(jac, ones))
+        options = {
+            **base,
+            "jac_g": ca.Function(
+                "robust_jac_g", [x, p], [g_sens, jac_g], ["x", "p"], ["g", "jac_g_x"]
+            ),
+            "ipopt": {
+                **_IPOPT,
+                **limits,
+                "tol": 1e-9,
+                "acceptable_tol": 1e-7,
+                "hessian_approximation": "limited-memory",
+            },
+        }
+        nlp = {"x": x, "p": p, "f": t, "g": g_plain}
+        return ca.nlpsol(f"robust_worst_{n_steps}_{n_scen}", "ipopt", nlp, options)
+    scale = 1.0 / n_scen
+    lam_f = ca.MX.sym("lam_f")
+    lam_g = ca.MX.sym("lam_g", 0, 1)
+    options = {
+        **base,
+        "grad_f": ca.Function(
+            "robust_grad_f",
+            [z, p],
+            [scale * ca.sumsqr(r_sens), 2.0 * scale * ca.mtimes(jac.T, r_sens)],
+            ["x", "p"],
+            ["f", "grad_f_x"],
+        ),
+        "hess_lag": ca.Function(
+            "robust_hess_lag",
+            [z, p, lam_f, lam_g],
+            [ca.triu(lam_f * 2.0 * scale * ca.mtimes(jac.T, jac))],
+            ["x", "p", "lam_f", "lam_g"],
+            ["triu_hess_gamma_x_x"],
+        ),
+        "ipopt": {**_IPOPT, **limits, "tol": 1e-10, "acceptable_tol": 1e-8},
+    }
+    nlp = {"x": z, "p": p, "f": scale * ca.sumsqr(r_plain)}
+    return ca.nlpsol(f"robust_mean_square_{n_steps}_{n_scen}", "ipopt", nlp, options)
+
+
+def _verify(cases: list[Case], bends_deg: list[tuple[float, float]]) -> list[ScenarioFigures]:
+    """Forward runs of every case at every bend pair (one vectorised evaluation), in the order
+    bends_deg[0] x cases, bends_deg[1] x cases, ...; a run the model rejects raises
+    ValueError naming it."""
+    params = np.column_stack([prm.parameter_vector(c) for c in cases])
+    p = np.tile(params, (1, len(bends_deg)))
+    b = np.radians(np.repeat(np.array(bends_deg, dtype=float), len(cases), axis=0).T)
+    rec = batch.final_records(p, b, cases[0].steps)
+    out = []
+    for k, error in enumerate(rec.error):
+        if error is not None:
+            raise ValueError(f"scenario {k % len(cases)}: {error}")
+        out.append(
+            ScenarioFigures(
+                float(rec.tip_deg[k]),
+                float(rec.rotation_deg[k]),
+                int(rec.steps_completed[k]),
+                bool(rec.closed_space[k]),
+            )
+        )
+    return out
+
+
+_MESSAGES = {
+    "converged": "IPOPT converged; every scenario was verified by a forward run at these bends.",
+    "bound_limited": "The robust bends sit on a bound: {bounds}. Widen it to do better over "
+    "the scenarios.",
+    "max_iterations": "IPOPT stopped at its iteration limit; the best point found is returned.",
+    "time_limit": "IPOPT stopped at its wall-time limit; the best point found is returned.",
+    "failed": "IPOPT did not converge ({ipopt}); the best point found is returned.",
+}
+
+
+def optimise(
+    base: Case,
+    scenarios: list[Case],
+    options: Options | None = None,
+    labels: list[dict] | None = None,
+) -> Result:
+    """Robust bends for ``scenarios`` (full cases with ``base.steps`` steps each).
+
+    Starts from the nominal answer (``inverse.optimise`` on ``base``, objective ``final``).
+    ``labels`` are the scenarios' changes to the base case, reported as given (default: the
+    fields where each scenario differs from ``base``). Raises ValueError when a scenario's
+    step count differs from the base case's or a scenario cannot be run.
+    """
+    from solver.simulate import simulate  # the independent verification run
+
+    options = options or Options()
+    if not scenarios:
+        raise ValueError("at least one scenario is needed")
+    n_steps, n_scen = base.steps, len(scenarios)
+    for i, c in enumerate(scenarios):
+        if c.steps != n_steps:
+            raise ValueError(
+                f"scenarios[{i}].steps ({c.steps}) must equal case.steps "
+                f"({n_steps}): the scenarios share one rollout length"
+            )
+    if jit_available():
+        # every iteration runs the sensitivity rollout of every scenario: compiled code
+        # (built once per step count, then kept) is many times faster than the VM
+        ro.mark_hot(n_steps)
+    nominal = inverse.optimise(
+        base,
+        inverse.Options(
+            objective="final",
+            weight_tip=options.weight_tip,
+            weight_rotation=options.weight_rotation,
+            bounds=options.bounds,
+            max_wall_s=options.max_wall_s,
+        ),
+    )
+    start_figures = _verify(scenarios, [(nominal.tip_back_deg, nominal.toe_in_deg)])
+    layout = nlp_parameters(n_scen)
+    p = layout.pack(
+        scenario_params=np.concatenate([prm.parameter_vector(c) for c in scenarios]),
+        weight_tip=options.weight_tip,
+        weight_rotation=options.weight_rotation,
+    )
+    b = options.bounds
+    lo = np.array([b.tip_back_min_deg, b.toe_in_min_deg]) / BEND_SCALE_DEG
+    hi = np.array([b.tip_back_max_deg, b.toe_in_max_deg]) / BEND_SCALE_DEG
+    z0 = np.clip(np.array([nominal.tip_back_deg, nominal.toe_in_deg]) / BEND_SCALE_DEG, lo, hi)
+    solver = _solver(
+        options.measure,
+        n_steps,
+        n_scen,
+        options.max_wall_s,
+        options.max_iterations,
+        ro.should_compile(n_steps),
+    )
+    m = 2 * n_scen
+    start = time.perf_counter()
+    if options.measure == "worst":
+        sw = np.sqrt([options.weight_tip, options.weight_rotation])
+        t0 = max(max(sw[0] * abs(f.tip_deg), sw[1] * abs(f.rotation_deg)) for f in start_figures)
+        sol = solver(
+            x0=np.append(z0, t0 + 1e-3),
+            p=p,
+            lbx=np.append(lo, 0.0),
+            ubx=np.append(hi, np.inf),
+            lbg=np.concatenate([-np.inf * np.ones(m), np.zeros(m)]),
+            ubg=np.concatenate([np.zeros(m), np.inf * np.ones(m)]),
+        )
+    else:
+        sol = solver(x0=z0, p=p, lbx=lo, ubx=hi)
+    wall_ms = 1e3 * (time.perf_counter() - start)
+    stats = solver.stats()
+    x = np.asarray(sol["x"]).ravel()
+    lam_x = np.asarray(sol["lam_x"]).ravel()
+    active = inverse._active_bounds(x[:2], lam_x[:2], lo, hi, b)  # the nominal solve's rules
+    ipopt_status = str(stats.get("return_status", "unknown"))
+    status = inverse._status(ipopt_status, active)
+    tb_deg, ti_deg = (BEND_SCALE_DEG * x[:2]).tolist()
+    s = base.section()
+    m1, m2 = moments_from_angles(
+        tb_deg, ti_deg, s.eiy_Nmm2, s.eiz_Nmm2, base.mechanics.bend_element_length_mm
+    )
+    figures = _verify(scenarios, [(tb_deg, ti_deg), (nominal.tip_back_deg, nominal.toe_in_deg)])
+    robust_figures, nominal_figures = figures[:n_scen], figures[n_scen:]
+    if labels is None:
+        labels = [_differences(base, c) for c in scenarios]
+    est = beam.estimate(base)
+    final = simulate(base, tb_deg, ti_deg, history_every=n_steps).final
+    report = Report(
+        measure=options.measure,
+        scenarios=[
+            ScenarioReport(lab, r, n)
+            for lab, r, n in zip(labels, robust_figures, nominal_figures, strict=True)
+        ],
+        worst_robust=Worst.of(robust_figures),
+        worst_nominal=Worst.of(nominal_figures),
+        nominal_bends=nominal.bends,
+        nominal_solver=nominal,
+    )
+    return Result(
+        tip_back_deg=tb_deg,
+        toe_in_deg=ti_deg,
+        m1_Nmm=m1,
+        m2_Nmm=m2,
+        status=status,
+        success=status == "converged",
+        iterations=int(stats.get("iter_count", 0)),
+        wall_ms=wall_ms,
+        message=_MESSAGES[status].format(bounds=", ".join(active), ipopt=ipopt_status),
+        ipopt_status=ipopt_status,
+        objective_value=float(sol["f"]),
+        active_bounds=active,
+        final=final,
+        beam_theory=BendAngles(est.suggested_tip_back_deg, est.suggested_toe_in_deg),
+        robust=report,
+    )
+
+
+def _differences(base: Case, case: Case) -> dict:
+    """The fields (nested) where ``case`` differs from ``base``."""
+
+    def diff(a: dict, b: dict) -> dict:
+        out = {}
+        for key, value in b.items():
+            if isinstance(value, dict) and isinstance(a.get(key), dict):
+                sub = diff(a[key], value)
+                if sub:
+                    out[key] = sub
+            elif a.get(key) != value:
+                out[key] = value
+        return out
+
+    return diff(base.model_dump(mode="json"), case.model_dump(mode="json"))
+
+
+def warm_up(
+    n_steps: int = 1500, n_scenarios: int = len(DEFAULT_FRICTIONS), max_wall_s: float = 5.0
+) -> None:
+    """Build the default robust solvers (both measures, the default scenario count)."""
+    if jit_available():
+        ro.mark_hot(n_steps)
+    for measure in ("worst", "mean_square"):
+        _solver(
+            measure,
+            n_steps,
+            n_scenarios,
+            max_wall_s,
+            Options.max_iterations,
+            ro.should_compile(n_steps),
+        )

@@ -1,0 +1,116 @@
+"""Robust bends over the friction scenarios (MODEL.md 5.4), checked with forward runs only."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from solver import batch, robust
+from solver import parameters as prm
+from solver.case import Case
+from solver.simulate import simulate
+
+BASE = Case()
+SLOW_OK = 120.0
+"""IPOPT wall limit for the tests: a loaded machine must not turn a solve into a failure."""
+
+
+@pytest.fixture(scope="module")
+def scenarios() -> list[Case]:
+    return [robust.scenario_case(BASE, o) for o in robust.default_scenarios()]
+
+
+def _residuals(scenarios: list[Case], bends_deg: np.ndarray) -> np.ndarray:
+    """(points, scenarios, 2) final tip and rotation (deg) by forward runs at each bend pair."""
+    bends_deg = np.atleast_2d(bends_deg)
+    n, s = bends_deg.shape[0], len(scenarios)
+    params = np.column_stack([prm.parameter_vector(c) for c in scenarios])
+    p = np.tile(params, (1, n))
+    b = np.radians(np.repeat(bends_deg, s, axis=0).T)
+    rec = batch.final_records(p, b, BASE.steps)
+    return np.stack([rec.tip_deg, rec.rotation_deg], axis=1).reshape(n, s, 2)
+
+
+@pytest.fixture(scope="module")
+def worst(scenarios: list[Case]) -> robust.Result:
+    return robust.optimise(BASE, scenarios, robust.Options(measure="worst", max_wall_s=SLOW_OK))
+
+
+def test_scenarios_merge_into_the_base_case():
+    c = robust.scenario_case(
+        Case.model_validate({"mechanics": {"protraction_force_N": 1.5}}),
+        {"mechanics": {"friction_coefficient": 0.3}},
+    )
+    assert c.mechanics.friction_coefficient == 0.3
+    assert c.mechanics.protraction_force_N == 1.5
+
+
+def test_worst_case_is_no_worse_than_the_nominal_answer(worst: robust.Result):
+    assert worst.success, worst.message
+    report = worst.robust
+    assert report.worst_robust.abs_max_deg <= report.worst_nominal.abs_max_deg + 1e-9
+    # the paper's friction range matters: the nominal bends are clearly beaten
+    assert report.worst_robust.abs_max_deg < report.worst_nominal.abs_max_deg - 0.1
+    # the base case (friction 0.15) at the robust bends: a forward run of the base case
+    run = simulate(BASE, worst.tip_back_deg, worst.toe_in_deg, history_every=BASE.steps)
+    assert worst.final == run.final
+
+
+def test_per_scenario_figures_are_independent_forward_runs(
+    worst: robust.Result, scenarios: list[Case]
+):
+    report = worst.robust
+    labels = [r.scenario for r in report.scenarios]  # default: where each differs from BASE
+    assert labels == [
+        {"mechanics": {"friction_coefficient": mu}} if mu != 0.15 else {}
+        for mu in robust.DEFAULT_FRICTIONS
+    ]
+    for case, sc in zip(scenarios, report.scenarios, strict=True):
+        rob, nom = sc.robust, sc.nominal
+        run = simulate(case, worst.tip_back_deg, worst.toe_in_deg, history_every=case.steps)
+        assert abs(rob.tip_deg - run.final.tip_deg) <= 1e-9
+        assert abs(rob.rotation_deg - run.final.rotation_deg) <= 1e-9
+        n = report.nominal_bends
+        run = simulate(case, n.tip_back_deg, n.toe_in_deg, history_every=case.steps)
+        assert abs(nom.tip_deg - run.final.tip_deg) <= 1e-9
+        assert abs(nom.rotation_deg - run.final.rotation_deg) <= 1e-9
+
+
+def test_no_nearby_bends_have_a_smaller_worst_case(worst: robust.Result, scenarios: list[Case]):
+    centre = np.array([worst.tip_back_deg, worst.toe_in_deg])
+    offsets = np.array([(dx, dy) for dx in (-0.05, 0.0, 0.05) for dy in (-0.05, 0.0, 0.05)])
+    res = _residuals(scenarios, centre + offsets)
+    worst_at = np.abs(res).max(axis=(1, 2))
+    assert worst_at[4] == pytest.approx(worst.robust.worst_robust.abs_max_deg, abs=1e-9)
+    assert worst_at.min() >= worst_at[4] - 1e-7
+
+
+def test_mean_square_is_stationary_and_beats_nominal(scenarios: list[Case]):
+    r = robust.optimise(BASE, scenarios, robust.Options(measure="mean_square", max_wall_s=SLOW_OK))
+    assert r.success, r.message
+
+    def mean_square(bends: np.ndarray) -> np.ndarray:
+        return (_residuals(scenarios, bends) ** 2).sum(axis=2).mean(axis=1)
+
+    h = 1e-3
+    b = np.array([r.tip_back_deg, r.toe_in_deg])
+    pts = np.array([b + [h, 0], b - [h, 0], b + [0, h], b - [0, h], b])
+    f = mean_square(pts)
+    grad = np.array([(f[0] - f[1]) / (2 * h), (f[2] - f[3]) / (2 * h)])
+    assert np.abs(grad).max() < 1e-4
+    n = r.robust.nominal_bends
+    assert f[4] <= mean_square(np.array([[n.tip_back_deg, n.toe_in_deg]]))[0] + 1e-12
+    assert f[4] == pytest.approx(r.objective_value, rel=1e-9)
+
+
+def test_a_scenario_with_another_step_count_is_refused(scenarios: list[Case]):
+    other = robust.scenario_case(BASE, {"steps": 1000})
+    with pytest.raises(ValueError, match=r"scenarios\[1\]\.steps"):
+        robust.optimise(BASE, [scenarios[0], other])
+
+
+def test_a_single_scenario_is_the_nominal_problem():
+    r = robust.optimise(BASE, [BASE], robust.Options(measure="worst", max_wall_s=SLOW_OK))
+    assert r.robust.worst_robust.abs_max_deg < 1e-6
+    assert r.tip_back_deg == pytest.approx(r.robust.nominal_bends.tip_back_deg, abs=1e-4)
+    assert r.robust.scenarios[0].scenario == {}
