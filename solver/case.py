@@ -398,6 +398,12 @@ class Case(_Strict):
                 f"brackets.interbracket_distance_mm ({b.interbracket_distance_mm}): the loop must "
                 "lie between the molar bracket and the premolar clamp",
             )
+        if self.loop.diameter_mm == 0.0 and self.loop.helix_offset_mm != 0.0:
+            raise PydanticCustomError(
+                "helix_needs_a_loop",
+                f"loop.helix_offset_mm ({self.loop.helix_offset_mm}) must be 0 when "
+                "loop.diameter_mm is 0: a plain wire has no helix whose legs could be offset",
+            )
         return self
 
     # Derived quantities (mm, rad) used by the solvers.

@@ -141,3 +141,50 @@ def test_own_stiffness_is_used_as_given(client):
     b = client.post("/v1/simulate", json=film).json()["final"]
     assert a["mesial_mm"] == pytest.approx(b["mesial_mm"] / 4, rel=1e-6)
     assert a["tip_deg"] == pytest.approx(b["tip_deg"] / 4, rel=1e-6)
+
+
+EVERY_MECHANISM = {
+    "anchorage": {"mode": "reciprocal"},
+    "loop": {"helix_offset_mm": 0.635},
+    "mechanics": {"bent_rest_shape": True},
+    "molar": {"pdl_turns_with_tooth": True},
+}
+
+
+def test_simulate_reports_the_anchorage_loss(client):
+    body = {"case": {"anchorage": {"mode": "reciprocal"}}, "history_every": 500}
+    r = client.post("/v1/simulate", json=body)
+    assert r.status_code == 200, r.text
+    final = r.json()["final"]
+    assert final["anchorage_mesial_mm"] < 0.0  # distal: anchorage loss
+    ratio = final["mesial_mm"] / -final["anchorage_mesial_mm"]
+    assert final["molar_to_anchorage_ratio"] == pytest.approx(ratio)
+    assert [row["anchorage_tip_deg"] for row in r.json()["history"]][-1] == final[
+        "anchorage_tip_deg"
+    ]
+    fixed = client.post("/v1/simulate", json={"history_every": 1500}).json()["final"]
+    assert fixed["anchorage_mesial_mm"] == 0.0 and fixed["molar_to_anchorage_ratio"] is None
+
+
+def test_optimise_verifies_its_answer_with_every_mechanism_on(client):
+    r = client.post("/v1/optimise", json={"case": EVERY_MECHANISM})
+    assert r.status_code == 200, r.text
+    out = r.json()
+    assert out["solver"]["success"] is True
+    check = client.post(
+        "/v1/simulate",
+        json={
+            "case": EVERY_MECHANISM,
+            "bends": {k: out["bends"][k] for k in ("tip_back_deg", "toe_in_deg")},
+            "history_every": 1500,
+        },
+    ).json()["final"]
+    assert abs(check["tip_deg"]) < 1e-6 and abs(check["rotation_deg"]) < 1e-6
+
+
+def test_a_helix_offset_on_a_plain_wire_is_rejected(client):
+    body = {"case": {"loop": {"diameter_mm": 0.0, "helix_offset_mm": 0.6}}}
+    r = client.post("/v1/simulate", json=body)
+    assert r.status_code == 422
+    detail = r.json()["details"][0]
+    assert detail["rule"] == "helix_needs_a_loop" and "helix_offset_mm" in detail["message"]
