@@ -243,8 +243,12 @@ class SimulateRequest(CaseBody):
 
 
 WARNINGS_DESCRIPTION = (
-    "What to know before acting on this answer, e.g. a bend member taken as 0; empty when "
-    "nothing was assumed."
+    "What to know before acting on this answer: the space closed before the last step, a "
+    "bend member taken as 0. Empty when nothing was assumed."
+)
+TRAVEL_DESCRIPTION = (
+    "Mesial travel the case allows before the molar bracket meets the loop, a - D/2 - W/2, "
+    "mm (a = loop.distance_from_molar_bracket_mm, centre to centre)."
 )
 
 
@@ -257,6 +261,7 @@ class SimulateResponse(BaseModel):
     steps_completed: int = Field(description="Steps run (fewer than asked if space closed).")
     closed_space: bool = Field(description="True when the bracket reached the loop.")
     closed_at_step: int | None = Field(description="Step at which the bracket met the loop.")
+    travel_available_mm: float = Field(description=TRAVEL_DESCRIPTION)
     warnings: list[str] = Field(default_factory=list, description=WARNINGS_DESCRIPTION)
     timing_ms: float = Field(description="Solver wall time, ms.")
     model_version: str = Field(
@@ -438,7 +443,17 @@ class OptimiseResponse(BaseModel):
     """Optimal bends, verified by an independent forward run."""
 
     bends: Bends = Field(description="The bends found.")
-    final: ToothState = Field(description="The molar at the last step of a forward run of them.")
+    final: ToothState = Field(
+        description="The molar after the last step of a forward run of them (the step where "
+        "the bracket met the loop, when closed_space)."
+    )
+    steps_completed: int = Field(description="Steps the verification run completed.")
+    closed_space: bool = Field(
+        description="True when the verification run's bracket met the loop before the last step."
+    )
+    closed_at_step: int | None = Field(description="Step at which the bracket met the loop.")
+    travel_available_mm: float = Field(description=TRAVEL_DESCRIPTION)
+    warnings: list[str] = Field(description=WARNINGS_DESCRIPTION)
     solver: SolverReport
     beam_theory: SuggestedBends = Field(description="The closed-form suggestion, to compare.")
     model_version: str = Field(

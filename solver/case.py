@@ -66,7 +66,8 @@ class Loop(_Strict):
         10.5,
         gt=0.0,
         le=40.0,
-        description="Distance a from the molar bracket centre to the loop centre, mm.",
+        description="Loop position a, centre to centre: from the molar bracket centre to the "
+        "loop centre, mm. The bracket can travel a - D/2 - W/2 before it meets the loop.",
         examples=[10.5],
     )
     helix_offset_mm: float = Field(
@@ -423,6 +424,15 @@ class Case(_Strict):
         """Free rotation of the wire in the slot about z: (slot_depth - b) / W, rad."""
         b = self.brackets
         return (b.slot_depth_in - self.wire.width_in) * MM_PER_IN / b.molar_bracket_width_mm
+
+    def travel_available_mm(self) -> float:
+        """Mesial travel of the molar bracket before it meets the loop, a - D/2 - W/2, mm
+        (``a`` is centre to centre: molar bracket centre to loop centre)."""
+        return (
+            self.loop.distance_from_molar_bracket_mm
+            - 0.5 * self.loop.diameter_mm
+            - 0.5 * self.brackets.molar_bracket_width_mm
+        )
 
     def cr_position_mm(self) -> tuple[float, float, float]:
         """Centre of resistance before movement: (0, -cr_lingual, -cr_apical), mm."""

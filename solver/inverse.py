@@ -32,7 +32,7 @@ from solver.case import BendBounds, Case
 from solver.layout import Entry, Layout
 
 if TYPE_CHECKING:
-    from solver.simulate import StepRecord
+    from solver.simulate import SimulationResult, StepRecord
 
 M_SCALE_NMM = 100.0
 """Scale of the decision variables: z = m / 100 N mm is of order one."""
@@ -96,6 +96,16 @@ class Result:
     active_bounds: list[str]
     verified: StepRecord
     """The last step of the independent forward run of the returned bends."""
+    steps_completed: int
+    """Steps the verification run completed (fewer than case.steps if the space closed)."""
+    closed_space: bool
+    """True when the verification run's bracket met the loop before the last step."""
+    closed_at_step: int | None
+    """The step at which it met the loop (not taken), else None."""
+    travel_available_mm: float
+    """Mesial travel the case allows before the bracket meets the loop, mm."""
+    warnings: list[str]
+    """What to know before acting on these bends (an early space closure)."""
     beam_tip_back_deg: float
     beam_toe_in_deg: float
 
@@ -348,6 +358,28 @@ def _active_bounds(
     return active
 
 
+def closure_warnings(check: SimulationResult, objective: Objective) -> list[str]:
+    """Why bends from a run whose space closed early are not bends for case.steps steps.
+
+    The rollout freezes the molar once its bracket would reach the loop, so the objective
+    saw the molar at closure: IPOPT converges, but on the state at that step.
+    """
+    from solver.simulate import closure_note
+
+    note = closure_note(check)
+    if note is None:
+        return []
+    held = (
+        "make the molar upright when the bracket meets the loop"
+        if objective == "final"
+        else f"keep the molar upright over the {check.steps_completed} steps run"
+    )
+    return [
+        f"{note}. These bends {held}, not over {check.steps_requested} steps; to use every "
+        "step, place the loop further from the molar bracket."
+    ]
+
+
 def optimise(case: Case, options: Options | None = None) -> Result:
     """Bends that drive the objective to its minimum, verified by a forward run."""
     from solver.simulate import simulate  # the independent verification run
@@ -385,6 +417,12 @@ def optimise(case: Case, options: Options | None = None) -> Result:
     tb_deg, ti_deg = angles_from_moments(m1, m2, s.eiy_Nmm2, s.eiz_Nmm2, h)
     check = simulate(case, tip_back_deg=tb_deg, toe_in_deg=ti_deg, history_every=case.steps)
     message = _MESSAGES[status].format(bounds=", ".join(active), ipopt=ipopt_status)
+    warnings = closure_warnings(check, options.objective)
+    if warnings:
+        message += (
+            f" But the space closed at step {check.closed_at_step} of {case.steps}: these "
+            "bends are for the molar when its bracket meets the loop (see warnings)."
+        )
     return Result(
         tip_back_deg=tb_deg,
         toe_in_deg=ti_deg,
@@ -399,6 +437,11 @@ def optimise(case: Case, options: Options | None = None) -> Result:
         objective_value=float(sol["f"]),
         active_bounds=active,
         verified=check.final,
+        steps_completed=check.steps_completed,
+        closed_space=check.closed_space,
+        closed_at_step=check.closed_at_step,
+        travel_available_mm=check.travel_available_mm,
+        warnings=warnings,
         beam_tip_back_deg=est.suggested_tip_back_deg,
         beam_toe_in_deg=est.suggested_toe_in_deg,
     )

@@ -66,6 +66,11 @@ def with_origin(history: Sequence[Row]) -> list[Row]:
     return rows
 
 
+def closure_label(closed_at_step: int) -> str:
+    """Legend text of the line that marks a space closure (drawn in its run's colour)."""
+    return f"space closed: bracket met the loop at step {closed_at_step}"
+
+
 def bends_label(tip_back_deg: float, toe_in_deg: float) -> str:
     """Legend text of a run with bends."""
     return (
@@ -81,12 +86,18 @@ def build_figure(
     compare_history: Sequence[Row] | None = None,
     compare_label: str = "without bends",
     title: str | None = None,
+    closed_at_step: int | None = None,
+    compare_closed_at_step: int | None = None,
+    steps_requested: int | None = None,
 ) -> Figure:
     """A 2 x 2 figure: tip, rotation, mesial and vertical movement against step.
 
     ``history`` rows carry ``step``, ``tip_deg``, ``rotation_deg``, ``mesial_mm`` and
     ``extrusion_mm``; ``compare_history`` (same shape, e.g. the unbent run) is overlaid
-    dashed when given. Both are drawn from step 0 (see ``with_origin``).
+    dashed when given. Both are drawn from step 0 (see ``with_origin``). ``closed_at_step``
+    and ``compare_closed_at_step`` (where a run's space closed: the bracket met the loop)
+    mark the last step taken with a dotted vertical line; ``steps_requested`` keeps the
+    step axis at the length asked for, so a run that stopped early is seen to stop.
     """
     _check_history(history, "history")
     history = with_origin(history)
@@ -96,9 +107,12 @@ def build_figure(
     fig = Figure(figsize=FIG_SIZE_IN, dpi=DPI, layout="constrained")
     FigureCanvasAgg(fig)
     axes = fig.subplots(2, 2, sharex=True)
-    steps = _column(history, "step") + (
-        _column(compare_history, "step") if compare_history is not None else []
+    steps = (
+        _column(history, "step")
+        + (_column(compare_history, "step") if compare_history is not None else [])
+        + ([float(steps_requested)] if steps_requested else [])
     )
+    closures = [(closed_at_step, WITH_COLOUR), (compare_closed_at_step, WITHOUT_COLOUR)]
     for ax, (key, panel_title, ylabel) in zip(axes.flat, PANELS, strict=True):
         ax.axhline(0.0, color="#999999", linewidth=0.8, zorder=1)
         unit = ylabel[ylabel.rindex("(") + 1 : -1]
@@ -128,13 +142,25 @@ def build_figure(
             )
         lo, hi = min(steps), max(steps)
         ax.set_xlim(lo, hi + 0.22 * (hi - lo) if hi > lo else lo + 1.0)
+        for at, colour in closures:
+            if at is not None:
+                ax.axvline(
+                    float(at - 1),
+                    color=colour,
+                    linestyle=":",
+                    linewidth=1.5,
+                    zorder=2,
+                    label=closure_label(at),
+                )
         ax.set_title(panel_title, fontsize=10.5)
         ax.set_ylabel(ylabel)
         ax.grid(True, color="#e3e3e3", linewidth=0.6)
     for ax in axes[1]:
         ax.set_xlabel(STEP_LABEL)
     handles, labels = axes.flat[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside lower center", ncols=len(labels), frameon=False)
+    fig.legend(
+        handles, labels, loc="outside lower center", ncols=min(len(labels), 2), frameon=False
+    )
     heading = "Molar movement during protraction"
     fig.suptitle(f"{heading}\n{title}" if title else heading, fontsize=11.5)
     return fig
@@ -163,13 +189,25 @@ def render_simulation_plot(
     toe_in_deg: float = 0.0,
     compare_history: Sequence[Row] | None = None,
     title: str | None = None,
+    closed_at_step: int | None = None,
+    compare_closed_at_step: int | None = None,
+    steps_requested: int | None = None,
 ) -> bytes:
-    """The figure of one run (optionally overlaid with the unbent run) as PNG or SVG bytes."""
+    """The figure of one run (optionally overlaid with the unbent run) as PNG or SVG bytes;
+    ``closed_at_step`` / ``compare_closed_at_step`` mark where a run's space closed."""
     has_bends = tip_back_deg != 0.0 or toe_in_deg != 0.0
     label = bends_label(tip_back_deg, toe_in_deg) if has_bends else "without bends"
     if compare_history is not None and not has_bends:
         label = "this run (no bends)"
-    fig = build_figure(history, label=label, compare_history=compare_history, title=title)
+    fig = build_figure(
+        history,
+        label=label,
+        compare_history=compare_history,
+        title=title,
+        closed_at_step=closed_at_step,
+        compare_closed_at_step=compare_closed_at_step,
+        steps_requested=steps_requested,
+    )
     return figure_bytes(fig, fmt)
 
 

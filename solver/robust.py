@@ -177,6 +177,13 @@ class Result:
     """The base case's forward run at the robust bends, last completed step."""
     beam_theory: BendAngles
     robust: Report
+    steps_completed: int
+    """Steps the base case's verification run completed (fewer if the space closed)."""
+    closed_space: bool
+    closed_at_step: int | None
+    travel_available_mm: float
+    warnings: list[str]
+    """The base case's early space closure, if any (``inverse.closure_warnings``)."""
 
     @property
     def bends(self) -> BendPair:
@@ -406,7 +413,7 @@ def optimise(
     if labels is None:
         labels = [_differences(base, c) for c in scenarios]
     est = beam.estimate(base)
-    final = simulate(base, tb_deg, ti_deg, history_every=n_steps).final
+    check = simulate(base, tb_deg, ti_deg, history_every=n_steps)
     report = Report(
         measure=options.measure,
         scenarios=[
@@ -431,9 +438,14 @@ def optimise(
         ipopt_status=ipopt_status,
         objective_value=float(sol["f"]),
         active_bounds=active,
-        final=final,
+        final=check.final,
         beam_theory=BendAngles(est.suggested_tip_back_deg, est.suggested_toe_in_deg),
         robust=report,
+        steps_completed=check.steps_completed,
+        closed_space=check.closed_space,
+        closed_at_step=check.closed_at_step,
+        travel_available_mm=check.travel_available_mm,
+        warnings=inverse.closure_warnings(check, "final"),
     )
 
 

@@ -78,10 +78,18 @@ class SimulationResult:
     closed_space: bool
     closed_at_step: int | None
     """First step that would have put the bracket against the loop (not taken)."""
+    travel_available_mm: float
+    """Mesial travel the case allows before the bracket meets the loop, a - D/2 - W/2, mm."""
     compiled: bool
     """True when the rollout ran as compiled C code, False on CasADi's virtual machine."""
     rollout_ms: float
     timing_ms: float
+
+    @property
+    def warnings(self) -> list[str]:
+        """What to know before acting on this run: an early space closure."""
+        note = closure_note(self)
+        return [note] if note else []
 
     @property
     def bends(self) -> BendPair:
@@ -270,9 +278,23 @@ def simulate(
         history=history,
         closed_space=closed_at is not None,
         closed_at_step=closed_at,
+        travel_available_mm=case.travel_available_mm(),
         compiled=is_compiled(function),
         rollout_ms=rollout_ms,
         timing_ms=1e3 * (time.perf_counter() - start),
+    )
+
+
+def closure_note(result: SimulationResult) -> str | None:
+    """One sentence on a run whose space closed before its last step (None otherwise)."""
+    if not result.closed_space:
+        return None
+    return (
+        f"the space closed: the bracket met the loop at step {result.closed_at_step} of "
+        f"{result.steps_requested}, after {result.final.mesial_mm:.2f} mm of mesial travel "
+        f"({result.travel_available_mm:.2f} mm available); the final state is the molar after "
+        f"step {result.steps_completed}, the remaining "
+        f"{result.steps_requested - result.steps_completed} steps were not run"
     )
 
 

@@ -19,10 +19,11 @@ def render_plot(payload: dict) -> tuple[bytes, str]:
     request = PlotRequest.model_validate(payload)
     simulate_body = request.model_dump(mode="json", exclude={"format", "compare_without_bends"})
     run = simulate_job(simulate_body)
-    unbent = None
+    unbent = unbent_closed_at = None
     if request.compare_without_bends:
         without = {key: value for key, value in simulate_body.items() if key != "bends"}
-        unbent = simulate_job(without)["history"]
+        unbent_run = simulate_job(without)
+        unbent, unbent_closed_at = unbent_run["history"], unbent_run["closed_at_step"]
     data = render_simulation_plot(
         run["history"],
         fmt=request.format,
@@ -30,6 +31,9 @@ def render_plot(payload: dict) -> tuple[bytes, str]:
         toe_in_deg=run["bends"]["toe_in_deg"],
         compare_history=unbent,
         title=case_title(request.case),
+        closed_at_step=run["closed_at_step"],
+        compare_closed_at_step=unbent_closed_at,
+        steps_requested=request.case.steps,
     )
     return data, CONTENT_TYPES[request.format]
 

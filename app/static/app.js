@@ -64,6 +64,37 @@
     ];
   }
 
+  // What the answer assumed or where the run stopped early: space closure, bends taken as 0.
+  function spaceRow(r) {
+    const travel = fmt(r.travel_available_mm, 2, "mm");
+    if (r.closed_space) {
+      return ["Space", `closed at step ${r.closed_at_step}: the bracket met the loop after ` +
+        `${fmt(r.final.mesial_mm, 2, "mm")} (${travel} available)`,
+        `${r.steps_completed} of the steps asked for ran`];
+    }
+    return ["Space", `open: ${travel} of travel before the bracket meets the loop`,
+      `all ${r.steps_completed} steps ran`];
+  }
+
+  function showWarnings(list) {
+    const box = $("warnings");
+    if (!list || !list.length) {
+      box.hidden = true;
+      box.replaceChildren();
+      return;
+    }
+    const head = document.createElement("strong");
+    head.textContent = "Before acting on this answer:";
+    const ul = document.createElement("ul");
+    for (const text of list) {
+      const li = document.createElement("li");
+      li.textContent = text;
+      ul.append(li);
+    }
+    box.replaceChildren(head, ul);
+    box.hidden = false;
+  }
+
   // ---------- errors ----------
   function fieldBox(path) {
     for (const box of document.querySelectorAll(".field[data-field]")) {
@@ -304,8 +335,10 @@
     $("simulate-heading").textContent = `Simulation${at}`;
     setRows($("simulate-table"), [
       ["Bends", bendText(r.bends || bends), ""],
+      spaceRow(r),
       ...finalRows(r.final),
     ]);
+    showWarnings(r.warnings);
     show(["result-simulate", "plot-figure"]);
     await showPlot(png);
     return `Simulation done${r.timing_ms !== undefined ? ` in ${fmt(r.timing_ms, 0, "ms")}` : ""}.`;
@@ -327,15 +360,17 @@
         "the paper's way of making the bends"],
       ["Beam-theory suggestion", `tip-back ${fmt(beam.tip_back_deg, 2, "deg")}, ` +
         `toe-in ${fmt(beam.toe_in_deg, 2, "deg")}`, "closed form, to compare"],
+      spaceRow(r),
       ...finalRows(r.final).map(([label, value, hint]) =>
         [`${label} with these bends`, value, hint]),
     ]);
+    showWarnings(r.warnings);
     const s = r.solver || {};
     const verdict = s.success ? "converged" : `did NOT converge (${s.status})`;
     $("optimise-solver").textContent =
       `IPOPT ${verdict} in ${s.iterations ?? "?"} iterations, ${fmt(s.wall_ms, 0, "ms")}.` +
       `${s.message ? ` ${s.message}` : ""}`;
-    $("optimise-solver").classList.toggle("warn", !s.success);
+    $("optimise-solver").classList.toggle("warn", !s.success || r.closed_space);
     show(["result-optimise"]);
     const bends = { tip_back_deg: b.tip_back_deg, toe_in_deg: b.toe_in_deg };
     const [png, map] = await Promise.all([
@@ -351,6 +386,7 @@
     if (busy) return;
     busy = true;
     clearErrors();
+    showWarnings([]);
     const buttons = document.querySelectorAll(".buttons button");
     for (const b of buttons) b.disabled = true;
     const started = performance.now();

@@ -326,3 +326,24 @@ def test_browser_errors_land_beside_bend_and_cross_field_inputs(page):
         ".field-error", "els => els.filter(e => e.textContent.trim()).map(e => e.id)"
     )
     assert sorted(blamed) == ["loop-distance-error", "tip-back-error"]
+
+
+@pytest.mark.slow
+def test_browser_optimise_that_closes_the_space_says_so(page, live_server):
+    # the report's case: the loop 4 mm (centre to centre) from the molar bracket
+    page.fill("#loop-distance", "4")
+    page.fill("#force", "1.5")
+    page.fill("#friction", "0.25")
+    page.select_option("#wire", "0.019x0.025")
+    with page.expect_request(lambda r: r.url.endswith("/v1/optimise")) as sent:
+        page.click("#btn-optimise")
+    assert _wait_done(page) == "done", page.text_content("#form-error")
+    body = json.loads(sent.value.post_data)
+    api = httpx.post(f"{live_server}/v1/optimise", json=body, timeout=SOLVE_TIMEOUT_MS / 1000)
+    closed_at = api.json()["closed_at_step"]
+    assert closed_at is not None
+    assert page.locator("#warnings").is_visible()
+    assert f"step {closed_at} of 1500" in page.text_content("#warnings")
+    table = " ".join(page.text_content("#optimise-table").split())
+    assert f"closed at step {closed_at}" in table
+    assert "warn" in page.get_attribute("#optimise-solver", "class")
