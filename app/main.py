@@ -86,6 +86,7 @@ def create_app(
     app.state.settings = settings
     app.state.pool = new_pool()  # not started: 503 until the lifespan starts a fresh one
     app.state.storage = None  # opened by the lifespan
+    app.state.runner = None
     app.state.key_locks = KeyLocks()
     errors.install(app)
     for router in ALL_ROUTERS:

@@ -36,7 +36,7 @@ from typing import Any
 
 from app import metrics
 from app.errors import ServiceError
-from app.worker import Hello, Job, Reply, Task, worker_main
+from app.worker import Hello, Job, Progress, Reply, Task, worker_main
 
 log = logging.getLogger("loopbend.executor")
 
@@ -105,6 +105,7 @@ class SolverPool:
         self._ctx = multiprocessing.get_context(start_method)
         self._idle: collections.deque[_Worker] = collections.deque()
         self._waiters: collections.deque[asyncio.Future[_Worker]] = collections.deque()
+        self._background_waiters: collections.deque[asyncio.Future[_Worker]] = collections.deque()
         self._warmed_slots: set[int] = set()
         self._busy: set[_Worker] = set()
         self._starting = 0
@@ -175,10 +176,11 @@ class SolverPool:
         if self._closed:
             return
         self._closed = True
-        while self._waiters:
-            waiter = self._waiters.popleft()
-            if not waiter.done():
-                waiter.set_exception(self._unavailable("the service is shutting down"))
+        for waiters in (self._waiters, self._background_waiters):
+            while waiters:
+                waiter = waiters.popleft()
+                if not waiter.done():
+                    waiter.set_exception(self._unavailable("the service is shutting down"))
         for task in list(self._tasks):
             task.cancel()
         workers = list(self._idle) + list(self._busy)
@@ -197,12 +199,26 @@ class SolverPool:
 
     # ---- the API
 
-    async def run(self, job: str, payload: dict, timeout_s: float | None = None) -> dict:
-        """Run ``jobs[job](payload)`` in a worker; raise ServiceError on failure."""
+    async def run(
+        self,
+        job: str,
+        payload: dict,
+        timeout_s: float | None = None,
+        *,
+        on_progress: Callable[[float], None] | None = None,
+        background: bool = False,
+    ) -> dict:
+        """Run ``jobs[job](payload)`` in a worker; raise ServiceError on failure.
+
+        ``on_progress(fraction)`` is called (on the event loop) with each fraction the job
+        reports through ``app.progress.report``. A ``background`` call gets a free worker
+        only when no interactive call is waiting for one.
+        """
         limit = self.timeout_s if timeout_s is None else timeout_s
         if self._closed or not self._started:
             raise self._unavailable("the solver pool is not running")
-        if self._inflight >= self.max_inflight:
+        # background calls are bounded by the job runner's concurrency, not admitted here
+        if not background and self._inflight >= self.max_inflight:
             metrics.observe_rejection("busy")
             metrics.observe_job(job, "busy")
             raise ServiceError(
@@ -216,11 +232,11 @@ class SolverPool:
         deadline = loop.time() + limit
         try:
             try:
-                worker = await self._acquire(deadline, limit)
+                worker = await self._acquire(deadline, limit, background)
             except ServiceError:
                 metrics.observe_job(job, "busy")
                 raise
-            return await self._execute(worker, job, payload, deadline, limit)
+            return await self._execute(worker, job, payload, deadline, limit, on_progress)
         finally:
             self._inflight -= 1
 
@@ -231,7 +247,7 @@ class SolverPool:
             503, "unavailable", message, headers={"Retry-After": str(self.retry_after_s)}
         )
 
-    async def _acquire(self, deadline: float, limit: float) -> _Worker:
+    async def _acquire(self, deadline: float, limit: float, background: bool = False) -> _Worker:
         """An idle, live worker, marked busy; 503 if none frees up before the deadline."""
         loop = asyncio.get_running_loop()
         while True:
@@ -244,12 +260,13 @@ class SolverPool:
                 self._retire(candidate, "died", "died while idle")
             if worker is None:
                 waiter: asyncio.Future[_Worker] = loop.create_future()
-                self._waiters.append(waiter)
+                waiters = self._background_waiters if background else self._waiters
+                waiters.append(waiter)
                 try:
                     worker = await asyncio.wait_for(waiter, max(deadline - loop.time(), 0))
                 except TimeoutError:
                     with contextlib.suppress(ValueError):
-                        self._waiters.remove(waiter)
+                        waiters.remove(waiter)
                     metrics.observe_rejection("no_worker")
                     if not (self._idle or self._busy):
                         raise self._unavailable(
@@ -263,7 +280,7 @@ class SolverPool:
                     ) from None
                 except asyncio.CancelledError:
                     with contextlib.suppress(ValueError):
-                        self._waiters.remove(waiter)
+                        waiters.remove(waiter)
                     if waiter.done() and not waiter.cancelled() and waiter.exception() is None:
                         self._release(waiter.result())
                     raise
@@ -274,7 +291,13 @@ class SolverPool:
             return worker
 
     async def _execute(
-        self, worker: _Worker, job: str, payload: dict, deadline: float, limit: float
+        self,
+        worker: _Worker,
+        job: str,
+        payload: dict,
+        deadline: float,
+        limit: float,
+        on_progress: Callable[[float], None] | None = None,
     ) -> dict:
         loop = asyncio.get_running_loop()
         seq = next(self._seq)
@@ -290,12 +313,20 @@ class SolverPool:
                 500, "internal_error", "internal error; the request was logged"
             ) from None
         worker.tasks += 1
-        reply_future = loop.run_in_executor(self._threads, worker.conn.recv)
-        worker.pending = reply_future
         try:
-            reply = await asyncio.wait_for(
-                asyncio.shield(reply_future), max(deadline - loop.time(), 0)
-            )
+            while True:
+                reply_future = loop.run_in_executor(self._threads, worker.conn.recv)
+                worker.pending = reply_future
+                reply = await asyncio.wait_for(
+                    asyncio.shield(reply_future), max(deadline - loop.time(), 0)
+                )
+                if not isinstance(reply, Progress):
+                    break
+                if on_progress is not None and reply.seq == seq:
+                    try:
+                        on_progress(reply.fraction)
+                    except Exception:  # noqa: BLE001 - a progress sink must not fail the job
+                        log.exception("job %r: progress callback failed", job)
         except TimeoutError:
             _discard(reply_future)
             self._retire(worker, "timeout", f"job {job!r} ran past {limit:g} s")
@@ -344,17 +375,19 @@ class SolverPool:
         raise ServiceError(500, "internal_error", "internal error; the request was logged")
 
     def _release(self, worker: _Worker) -> None:
-        """Hand a free worker to the longest waiting request, else make it idle."""
+        """Hand a free worker to the longest waiting interactive request, else to the
+        longest waiting background one, else make it idle."""
         self._busy.discard(worker)
         if self._closed:
             worker.kill()
             return
-        while self._waiters:
-            waiter = self._waiters.popleft()
-            if not waiter.done():
-                self._busy.add(worker)  # promised to that request; it counts as busy
-                waiter.set_result(worker)
-                return
+        for waiters in (self._waiters, self._background_waiters):
+            while waiters:
+                waiter = waiters.popleft()
+                if not waiter.done():
+                    self._busy.add(worker)  # promised to that request; it counts as busy
+                    waiter.set_result(worker)
+                    return
         self._idle.append(worker)
 
     def _retire(self, worker: _Worker, reason: str, detail: str) -> None:

@@ -51,12 +51,22 @@ class Settings(BaseSettings):
     )
     log_level: str = Field("info", description="Log level.")
 
-    # ---- storage
+    # ---- storage, background jobs and per-client keys
     data_dir: Path = Field(
         Path("data"), description="Directory of the SQLite database, created on first start."
     )
     database_url: SecretStr | None = Field(
         None, description="postgresql+psycopg://USER:PASSWORD@HOST:PORT/DB to use PostgreSQL."
+    )
+    job_concurrency: int | None = Field(
+        None,
+        ge=1,
+        le=64,
+        description="Background jobs run at once per HTTP worker (default: solver "
+        "processes - 1, at least 1).",
+    )
+    job_timeout_s: float = Field(
+        3600.0, gt=0, le=86_400, description="Wall-clock limit of one background job, s."
     )
 
     @field_validator("database_url", mode="before")
@@ -65,6 +75,10 @@ class Settings(BaseSettings):
         if isinstance(value, str) and not value.strip():
             return None
         return value
+
+    def effective_job_concurrency(self) -> int:
+        """Background jobs at once: the setting, else one fewer than the solver workers."""
+        return self.job_concurrency or max(1, self.solver_processes - 1)
 
     @field_validator("api_key", mode="before")
     @classmethod

@@ -17,6 +17,7 @@ from collections.abc import Callable, Mapping
 from multiprocessing.connection import Connection
 from typing import Any, Literal, NamedTuple
 
+from app import progress
 from app.errors import ServiceError
 
 Job = Callable[[dict], dict]
@@ -57,6 +58,17 @@ class Failure(NamedTuple):
     headers: dict[str, str] | None
 
 
+class Progress(NamedTuple):
+    """Worker to parent while task ``seq`` runs: ``fraction`` (0 to 1) of it is done."""
+
+    seq: int
+    fraction: float
+
+
+PROGRESS_EVERY_S = 0.1
+"""Least time between two progress messages of one task."""
+
+
 class Reply(NamedTuple):
     """Worker to parent, one per task.
 
@@ -94,7 +106,7 @@ def worker_main(
         if message is None:
             return
         task = Task(*message)
-        reply = run_task(jobs, task)
+        reply = run_task(jobs, task, progress_sender(conn, task.seq))
         try:
             conn.send(reply)
         except (EOFError, OSError):
@@ -103,11 +115,32 @@ def worker_main(
             conn.send(Reply(task.seq, "error", traceback.format_exc()))
 
 
-def run_task(jobs: Mapping[str, Job], task: Task) -> Reply:
-    """Run one task and turn its outcome (result or exception) into a ``Reply``."""
+def progress_sender(conn: Connection, seq: int) -> Callable[[float], None]:
+    """An ``app.progress`` reporter that sends ``Progress`` messages for task ``seq``, at
+    most one per ``PROGRESS_EVERY_S``."""
+    last = -PROGRESS_EVERY_S
+
+    def send(fraction: float) -> None:
+        nonlocal last
+        now = time.monotonic()
+        if now - last < PROGRESS_EVERY_S:
+            return
+        last = now
+        with contextlib.suppress(Exception):
+            conn.send(Progress(seq, fraction))
+
+    return send
+
+
+def run_task(
+    jobs: Mapping[str, Job], task: Task, reporter: Callable[[float], None] | None = None
+) -> Reply:
+    """Run one task and turn its outcome (result or exception) into a ``Reply``; the job's
+    ``app.progress.report`` calls go to ``reporter``."""
     started = time.perf_counter()
     try:
-        result = jobs[task.job](task.payload)
+        with progress.reporting_to(reporter):
+            result = jobs[task.job](task.payload)
     except ServiceError as exc:
         failure = Failure(exc.status, exc.code, exc.message, exc.details, exc.headers)
         return Reply(task.seq, "service", failure)

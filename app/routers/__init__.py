@@ -2,7 +2,19 @@
 
 from __future__ import annotations
 
-from app.routers import beam, bendmap, cases, health, ops, optimise, page, plans, plot, simulate
+from app.routers import (
+    beam,
+    bendmap,
+    cases,
+    health,
+    jobs,
+    ops,
+    optimise,
+    page,
+    plans,
+    plot,
+    simulate,
+)
 
 ALL_ROUTERS = [
     health.router,
@@ -15,4 +27,5 @@ ALL_ROUTERS = [
     bendmap.router,  # POST /v1/map, /v1/map/plot
     page.router,  # GET /, the planning page
     plans.router,  # /v1/plans: stored, immutable records
+    jobs.router,  # /v1/jobs: background work
 ]

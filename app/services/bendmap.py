@@ -58,8 +58,17 @@ def map_response(result: object) -> dict:
 
 
 def map_job(payload: dict, progress: Progress | None = None) -> dict:
-    """Worker job: a MapRequest as JSON in, the MapResponse as JSON out."""
+    """Worker job: a MapRequest as JSON in, the MapResponse as JSON out. Without a
+    ``progress`` callback the points done go to ``app.progress`` (a job's progress)."""
+    if progress is None:
+        progress = _report_fraction
     return map_response(map_result(MapRequest.model_validate(payload), progress))
+
+
+def _report_fraction(done: int, total: int) -> None:
+    from app import progress
+
+    progress.report(done / total if total else 1.0)
 
 
 def render_map(payload: dict) -> tuple[bytes, str]:

@@ -1,4 +1,4 @@
-"""Plans as JSON: records are assembled from their stored canonical JSON texts,
+"""Plans and jobs as JSON: records are assembled from their stored canonical JSON texts,
 so that what was stored is what every read answers, byte for byte."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ import json
 from typing import Any
 
 from app.db.ids import iso
-from app.db.models import Plan
+from app.db.models import Job, Plan
 
 
 def _object(fields: dict[str, str]) -> str:
@@ -40,4 +40,31 @@ def plan_json(plan: Plan) -> str:
     fields = {k: _text(v) for k, v in plan_summary(plan).items()}
     fields["request"] = plan.request_json
     fields["response"] = plan.response_json
+    return _object(fields)
+
+
+def job_json(job: Job) -> str:
+    """The job record as canonical JSON text (result or error when finished)."""
+    fields = {
+        k: _text(v)
+        for k, v in {
+            "id": job.id,
+            "kind": job.kind,
+            "client": job.client,
+            "status": job.status,
+            "progress": job.progress,
+            "attempts": job.attempts,
+            "case_sha256": job.case_sha256,
+            "package_version": job.package_version,
+            "model_version": job.model_version,
+            "model_fingerprint": job.model_fingerprint,
+            "created_at": iso(job.created_at),
+            "started_at": iso(job.started_at) if job.started_at else None,
+            "finished_at": iso(job.finished_at) if job.finished_at else None,
+            "updated_at": iso(job.updated_at),
+        }.items()
+    }
+    fields["request"] = job.request_json
+    fields["result"] = job.result_json or "null"
+    fields["error"] = job.error_json or "null"
     return _object(fields)

@@ -57,6 +57,17 @@ def service(payload: dict) -> dict:
     )
 
 
+def steps(payload: dict) -> dict:
+    """Report progress ``n`` times, ``s`` seconds apart (a map or sweep in miniature)."""
+    from app import progress
+
+    n, pause = int(payload.get("n", 5)), float(payload.get("s", 0.15))
+    for i in range(1, n + 1):
+        time.sleep(pause)
+        progress.report(i / n)
+    return {"steps": n, "tag": payload.get("tag")}
+
+
 FAKE_JOBS = {
     "sleep": sleep,
     "spin": spin,
@@ -67,5 +78,6 @@ FAKE_JOBS = {
     "big": big,
     "service": service,
     "beam": beam_job,
+    "steps": steps,
 }
 """The fakes plus the closed-form beam job (NumPy only, no CasADi)."""

@@ -1,0 +1,119 @@
+"""/v1/jobs: computations in the background that survive a restart."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Body, Request
+from fastapi.responses import Response
+
+from app.deps import ClientDep, IdempotencyKeyDep, PoolDep, SettingsDep, StorageDep
+from app.errors import ERROR_RESPONSES, ErrorResponse
+from app.schemas import JobCreate, JobRecord
+from app.services import background
+from app.services.records import job_json
+
+router = APIRouter(prefix="/v1", tags=["jobs"])
+
+NOT_FOUND: dict[int | str, dict[str, Any]] = {
+    404: {"model": ErrorResponse, "description": "No job of that id belongs to this client."}
+}
+JOB_EXAMPLES = {
+    "optimise": {
+        "summary": "Optimal bends for the paper's case, in the background",
+        "value": {"kind": "optimise", "request": {}},
+    },
+    "simulate": {
+        "summary": "A long forward run",
+        "value": {"kind": "simulate", "request": {"case": {"steps": 20000}, "history_every": 100}},
+    },
+}
+
+
+def _json(text: str, status: int = 200, headers: dict[str, str] | None = None) -> Response:
+    return Response(
+        content=text.encode("utf-8"),
+        status_code=status,
+        headers=headers,
+        media_type="application/json",
+    )
+
+
+@router.post(
+    "/jobs",
+    status_code=202,
+    response_model=JobRecord,
+    responses={
+        409: {
+            "model": ErrorResponse,
+            "description": "The Idempotency-Key was used with "
+            "another body (`idempotency_conflict`).",
+        },
+        **ERROR_RESPONSES,
+        503: {"model": ErrorResponse, "description": "The solver pool or database is not running."},
+    },
+    summary="Queue a computation to run in the background",
+    description=(
+        "Validates `request` as POST /v1/`kind` would and queues it; answers 202 with the "
+        "job and `Location: /v1/jobs/{id}`. Jobs run on the solver workers after any waiting "
+        "interactive request, at most `LOOPBEND_JOB_CONCURRENCY` at a time, and survive a "
+        "restart (a job left running is queued again). With `Idempotency-Key`, a retry with "
+        "the same body answers the first job, another body 409."
+    ),
+)
+async def post_job(
+    body: Annotated[JobCreate, Body(openapi_examples=JOB_EXAMPLES)],
+    storage: StorageDep,
+    pool: PoolDep,
+    settings: SettingsDep,
+    client: ClientDep,
+    request: Request,
+    idempotency_key: IdempotencyKeyDep = None,
+) -> Response:
+    job, _ = await background.submit(
+        storage,
+        pool.jobs,
+        settings,
+        request.app.state.key_locks,
+        client=client,
+        kind=body.kind,
+        request=body.request,
+        idempotency_key=idempotency_key,
+    )
+    runner = getattr(request.app.state, "runner", None)
+    if runner is not None:
+        runner.wake()
+    return _json(job_json(job), 202, {"Location": f"/v1/jobs/{job.id}"})
+
+
+@router.get(
+    "/jobs/{job_id}",
+    response_model=JobRecord,
+    responses=NOT_FOUND,
+    summary="A job's state, progress and result",
+    description=(
+        "`status` is queued, running, succeeded, failed or cancelled; `progress` runs from "
+        "0 to 1 while it runs; `result` is the answer POST /v1/`kind` would give, `error` "
+        "the error it would give. Another client's id is 404."
+    ),
+)
+async def get_job(job_id: str, storage: StorageDep, client: ClientDep) -> Response:
+    return _json(await background.read(storage, client, job_id))
+
+
+@router.delete(
+    "/jobs/{job_id}",
+    response_model=JobRecord,
+    responses=NOT_FOUND,
+    summary="Cancel a job",
+    description=(
+        "A queued or running job becomes `cancelled` (a running one's solver worker is "
+        "stopped and replaced); a finished job is answered as it is. Another client's id "
+        "is 404."
+    ),
+)
+async def cancel_job(
+    job_id: str, storage: StorageDep, client: ClientDep, request: Request
+) -> Response:
+    runner = getattr(request.app.state, "runner", None)
+    return _json(await background.cancel(storage, runner, client, job_id))

@@ -1,0 +1,112 @@
+"""Background jobs: submit (202), read (status, progress, result or error), cancel.
+
+The request is validated when it is submitted (a bad one is a 422 then, never a failed
+job); ``app.services.runner.JobRunner`` runs queued jobs on the solver pool.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from sqlalchemy.exc import IntegrityError
+
+from app.db import idempotency as db_idempotency
+from app.db import jobs as db_jobs
+from app.db.ids import new_id, utcnow
+from app.db.models import IdempotencyKey, Job
+from app.errors import ServiceError
+from app.services import kinds, provenance
+from app.services.idempotency import KeyLocks, body_sha256, conflict
+from app.services.records import job_json
+from app.settings import Settings
+from app.storage import Storage
+
+SCOPE = "jobs"
+
+
+def not_found(job_id: str) -> ServiceError:
+    message = f"no job {job_id!r}"
+    return ServiceError(
+        404, "not_found", message, [{"field": "path.job_id", "rule": "exists", "message": message}]
+    )
+
+
+def _replay(session: Any, client: str, key: str, body_sha: str) -> Job | None:
+    record = db_idempotency.lookup(session, client, SCOPE, key)
+    if record is None:
+        return None
+    if record.request_sha256 != body_sha:
+        raise conflict(key)
+    return db_jobs.get(session, client, record.target_id)
+
+
+async def submit(
+    storage: Storage,
+    jobs_table: Any,
+    settings: Settings,
+    locks: KeyLocks,
+    *,
+    client: str,
+    kind: str,
+    request: Any,
+    idempotency_key: str | None,
+) -> tuple[Job, bool]:
+    """Queue a job; returns it and True if new (False: the first job made with the key)."""
+    spec = kinds.resolve(kind, jobs_table)
+    validated = kinds.validate(spec, request, settings)
+    data = validated.model_dump(mode="json")
+    now = utcnow()
+    job = Job(
+        id=new_id("jb"),
+        client=client,
+        kind=kind,
+        request_json=provenance.canonical_json(data),
+        case_sha256=kinds.request_case_sha256(validated),
+        status=db_jobs.QUEUED,
+        progress=0.0,
+        attempts=0,
+        created_at=now,
+        updated_at=now,
+    )
+    if idempotency_key is None:
+        await storage.call(db_jobs.insert, job, None)
+        return job, True
+    body_sha = body_sha256(kind=kind, request=data)
+    async with locks.hold((client, SCOPE, idempotency_key)):
+        first = await storage.call(_replay, client, idempotency_key, body_sha)
+        if first is not None:
+            return first, False
+        key = IdempotencyKey(
+            client=client,
+            scope=SCOPE,
+            key=idempotency_key,
+            request_sha256=body_sha,
+            target_id=job.id,
+            created_at=now,
+        )
+        try:
+            await storage.call(db_jobs.insert, job, key)
+        except IntegrityError:
+            first = await storage.call(_replay, client, idempotency_key, body_sha)
+            if first is None:
+                raise
+            return first, False
+    return job, True
+
+
+async def read(storage: Storage, client: str, job_id: str) -> str:
+    job = await storage.call(db_jobs.get, client, job_id)
+    if job is None:
+        raise not_found(job_id)
+    return job_json(job)
+
+
+async def cancel(storage: Storage, runner: Any, client: str, job_id: str) -> str:
+    """Cancel a queued or running job (a running one's worker is stopped); a finished job
+    is left as it is. Answers the job."""
+    job = await storage.call(db_jobs.cancel, client, job_id)
+    if job is None:
+        raise not_found(job_id)
+    if runner is not None and job.status == db_jobs.CANCELLED:
+        runner.stop_local(job.id)
+    return job_json(job)
