@@ -29,6 +29,7 @@ from app.schemas import (
 from app.security import OPEN_CLIENT
 from app.settings import Settings
 from app.storage import Storage
+from app.sweep_schemas import SWEEP_EXAMPLES
 
 
 def get_app_settings(request: Request) -> Settings:
@@ -146,3 +147,22 @@ IdempotencyKeyDep = Annotated[
         "one with another body 409.",
     ),
 ]
+
+
+def sweep_body() -> Any:
+    """``Annotated[SweepSpec, Depends(...)]``: a sweep within the request limits (rows, steps,
+    rows times steps; 422 ``limit_exceeded`` with the largest allowed)."""
+    from solver.sweep import SweepSpec
+
+    def within_limits(
+        body: Annotated[SweepSpec, Body(openapi_examples=SWEEP_EXAMPLES)],
+        settings: SettingsDep,
+    ) -> SweepSpec:
+        limits.check_steps(body.case, settings)
+        limits.check_sweep(body, settings)
+        return body
+
+    return Annotated[SweepSpec, Depends(within_limits)]
+
+
+SweepBody = sweep_body()

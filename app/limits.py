@@ -114,3 +114,31 @@ def check_scenarios(case: object, scenarios: list[dict], settings: Settings) -> 
         message = "; ".join(f"{d['field']}: {d['message']}" for d in details)
         raise ServiceError(422, "validation_error", message, details)
     return cases
+
+
+def check_sweep(spec: object, settings: Settings) -> int:
+    """Reject a sweep request of more than LOOPBEND_MAX_SWEEP_ROWS rows, with a run longer
+    than LOOPBEND_MAX_STEPS, or whose rows times their longest run exceed
+    LOOPBEND_MAX_BATCH_STEPS; return the rows. The message gives the largest allowed."""
+    rows, steps = spec.row_count(), spec.longest_run()
+    field = "samples" if spec.sampling == "random" else "vary"
+    limit = settings.max_sweep_rows
+    if rows > limit:
+        raise _limit_error(
+            field,
+            "max_sweep_rows",
+            f"{rows} rows is above the limit of {limit} rows per sweep request (larger "
+            "sweeps: `loopbend sweep`, locally or on Dask)",
+        )
+    check_steps(steps, settings, "vary.steps" if "steps" in spec.vary else "case.steps")
+    budget = settings.max_batch_steps
+    if rows * steps > budget:
+        largest = min(limit, max(1, budget // max(steps, 1)))
+        raise _limit_error(
+            field,
+            "max_batch_steps",
+            f"{rows} rows of up to {steps} steps ({rows * steps} steps in all) is above the "
+            f"limit of {budget} steps per request: at {steps} steps a sweep request may have "
+            f"at most {largest} rows",
+        )
+    return rows

@@ -34,6 +34,7 @@ class Settings(BaseSettings):
     max_history_rows: int = Field(10_000, ge=2, description="Most history rows in one response.")
     max_body_bytes: int = Field(65_536, ge=1024, description="Largest accepted request body.")
     max_scenarios: int = Field(20, ge=1, description="Most robust scenarios in one optimise.")
+    max_sweep_rows: int = Field(2_000, ge=1, description="Most rows in one /v1/sweep request.")
     max_map_points: int = Field(2_601, ge=1, description="Most grid points in one bend map.")
     max_batch_steps: int = Field(
         4_000_000, ge=1, description="Most remodelling steps (points times steps) per map or sweep."

@@ -14,6 +14,7 @@ from app.routers import (
     plans,
     plot,
     simulate,
+    sweep,
 )
 
 ALL_ROUTERS = [
@@ -25,6 +26,7 @@ ALL_ROUTERS = [
     optimise.router,
     plot.router,  # POST /v1/simulate/plot
     bendmap.router,  # POST /v1/map, /v1/map/plot
+    sweep.router,  # POST /v1/sweep
     page.router,  # GET /, the planning page
     plans.router,  # /v1/plans: stored, immutable records
     jobs.router,  # /v1/jobs: background work

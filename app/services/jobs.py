@@ -11,6 +11,7 @@ from app.services.optimise import optimise_job
 from app.services.plot import plot_job
 from app.services.provenance import model_fingerprint
 from app.services.simulate import simulate_job
+from app.services.sweep import sweep_job
 
 JOBS: dict[str, Callable[[dict], dict]] = {
     "beam": beam_job,
@@ -20,6 +21,7 @@ JOBS: dict[str, Callable[[dict], dict]] = {
     "plot": plot_job,
     "map": map_job,
     "map_plot": map_plot_job,
+    "sweep": sweep_job,
 }
 
 

@@ -1,0 +1,33 @@
+"""POST /v1/sweep: a bounded parameter sweep answered as a table."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+
+from app.deps import PoolDep, SweepBody
+from app.errors import SOLVER_RESPONSES
+from app.sweep_schemas import SweepResponse
+
+router = APIRouter(prefix="/v1", tags=["sweeps"])
+
+
+@router.post(
+    "/sweep",
+    response_model=SweepResponse,
+    responses=SOLVER_RESPONSES,
+    summary="Run a parameter sweep: final states over lists or ranges of case fields and bends",
+    description=(
+        "The body is the JSON of `loopbend sweep`: a base `case`, base `bends` (angles "
+        "tip_back_deg / toe_in_deg or moment pairs m1_Nmm / m2_Nmm), and `vary`: dotted case "
+        "paths (e.g. mechanics.friction_coefficient, loop.diameter_mm, steps) or bends.* "
+        "mapped to a list of values or a range {start, stop, num or step}; `sampling` "
+        "'cartesian' (every combination) or 'random' (`samples` rows, `seed`). Each row is a "
+        "forward run from the unloaded start, its final state that of the last completed "
+        "step; rows are computed in vectorised batches. A case the model rejects gets a row "
+        "with its `error`, not a failed request. At most LOOPBEND_MAX_SWEEP_ROWS rows and "
+        "LOOPBEND_MAX_BATCH_STEPS steps in all per request (422 `limit_exceeded` with the "
+        "largest allowed); larger sweeps run with `loopbend sweep`, locally or on Dask."
+    ),
+)
+async def post_sweep(body: SweepBody, pool: PoolDep) -> dict:
+    return await pool.run("sweep", body.model_dump(mode="json"))
