@@ -30,10 +30,12 @@ mesial-in; tip-back and toe-in bends are positive when they oppose those.
 Every error answers `{"error", "message", "details"}`; `details` name the field
 path and the rule it broke. Every request body accepts `{}` as the paper's case.
 
-When the service runs with `LOOPBEND_API_KEY` set, every `/v1` route needs
-`Authorization: Bearer <key>` (else 401); `/healthz`, `/readyz`, `/metrics` and the
-docs stay open. Bodies over 64 KiB answer 413; solver work past its wall-clock limit
-answers 504, and 503 with `Retry-After` when too many solves are in flight.
+When the service has API keys (`LOOPBEND_API_KEY`, `LOOPBEND_API_KEYS` or keys added
+with `loopbend keys add`), every `/v1` route needs `Authorization: Bearer <key>` (else
+401) and plans and jobs belong to the key's client (another client's id is 404);
+`/healthz`, `/readyz`, `/metrics` and the docs stay open. Bodies over 64 KiB answer 413;
+solver work past its wall-clock limit answers 504, and 503 with `Retry-After` when too
+many solves are in flight.
 """
 
 
@@ -113,8 +115,9 @@ def _document_common_errors(app: FastAPI) -> None:
         components.setdefault("securitySchemes", {})[security.BEARER_SCHEME] = {
             "type": "http",
             "scheme": "bearer",
-            "description": "Required on /v1 routes only when the service runs with "
-            "LOOPBEND_API_KEY set; the token is that key.",
+            "description": "Required on /v1 routes only when the service has API keys "
+            "(LOOPBEND_API_KEY, LOOPBEND_API_KEYS, loopbend keys add); the token is the "
+            "client's key.",
         }
         ref = {"$ref": "#/components/schemas/ErrorResponse"}
         content = {"application/json": {"schema": ref}}

@@ -1,9 +1,14 @@
-"""Optional API key on every /v1 route, and CORS only for an explicit allow-list.
+"""API keys per client on every /v1 route, and CORS only for an explicit allow-list.
 
-With ``LOOPBEND_API_KEY`` set, a request to ``/v1`` or below needs
-``Authorization: Bearer <key>``; the key is compared in constant time (digests of equal
-length through ``hmac.compare_digest``). Health, readiness, metrics and the docs stay
-open. Without the variable nothing is checked.
+Keys come from three places: ``LOOPBEND_API_KEY`` (one key, client ``default``),
+``LOOPBEND_API_KEYS`` (JSON: client name to the SHA-256 of its key) and the database's
+``api_keys`` table (``loopbend keys add NAME``; re-read every few seconds). With any key
+configured, a request to ``/v1`` or below needs ``Authorization: Bearer <key>``; the
+SHA-256 of the presented key is compared with every client's in constant time
+(``hmac.compare_digest``, no early exit). The matching client's name is the request's
+``client`` (``request.state.client``): plans and jobs belong to it. With no key at all
+nothing is checked and every request is client ``anonymous``. Health, readiness, metrics
+and the docs stay open.
 """
 
 from __future__ import annotations
@@ -19,13 +24,18 @@ from app.errors import error_json
 from app.settings import Settings
 
 PROTECTED_PREFIX = "/v1"
-OPEN_CLIENT = "anonymous"
-"""The owner of every record while per-client keys are not configured."""
 BEARER_SCHEME = "bearerAuth"
+SINGLE_KEY_CLIENT = "default"
+OPEN_CLIENT = "anonymous"
 
 
 def _digest(value: str) -> bytes:
     return hashlib.sha256(value.encode("utf-8", "surrogateescape")).digest()
+
+
+def key_sha256(key: str) -> str:
+    """The SHA-256 (hex) of a key, as LOOPBEND_API_KEYS and the api_keys table hold it."""
+    return _digest(key).hex()
 
 
 def key_matches(presented: str, expected: str) -> bool:
@@ -37,19 +47,56 @@ def is_protected(path: str) -> bool:
     return path == PROTECTED_PREFIX or path.startswith(PROTECTED_PREFIX + "/")
 
 
-class ApiKeyMiddleware:
-    """401 for a /v1 request without the right bearer token."""
+class KeyRing:
+    """Client name -> SHA-256 digest of its key, from the settings and the database."""
 
-    def __init__(self, app: ASGIApp, api_key: str) -> None:
+    def __init__(self, settings: Settings) -> None:
+        fixed: dict[str, bytes] = {name: bytes.fromhex(h) for name, h in settings.api_keys.items()}
+        if settings.api_key is not None:
+            fixed[SINGLE_KEY_CLIENT] = _digest(settings.api_key.get_secret_value())
+        self._fixed = fixed
+        self._stored: dict[str, bytes] = {}
+
+    @property
+    def enabled(self) -> bool:
+        return bool(self._fixed or self._stored)
+
+    def set_stored(self, hashes: dict[str, str]) -> None:
+        """Replace the keys read from the database (client -> hex SHA-256)."""
+        self._stored = {name: bytes.fromhex(h) for name, h in hashes.items()}
+
+    def client_for(self, presented: str) -> str | None:
+        """The client whose key this is, or None; every entry is compared."""
+        digest = _digest(presented)
+        found = None
+        for name, expected in (*self._stored.items(), *self._fixed.items()):
+            if hmac.compare_digest(digest, expected):
+                found = name
+        return found
+
+
+class ApiKeyMiddleware:
+    """401 for a /v1 request without a known bearer token; names the client otherwise."""
+
+    def __init__(self, app: ASGIApp, keyring: KeyRing) -> None:
         self.app = app
-        self.api_key = api_key
+        self.keyring = keyring
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] != "http" or not is_protected(scope.get("path", "")):
+        if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
-        problem = self._problem(scope)
+        state = scope.setdefault("state", {})
+        if not self.keyring.enabled:
+            state["client"] = OPEN_CLIENT
+            await self.app(scope, receive, send)
+            return
+        if not is_protected(scope.get("path", "")):
+            await self.app(scope, receive, send)
+            return
+        client, problem = self._check(scope)
         if problem is None:
+            state["client"] = client
             await self.app(scope, receive, send)
             return
         rule, message = problem
@@ -62,25 +109,28 @@ class ApiKeyMiddleware:
         )
         await response(scope, receive, send)
 
-    def _problem(self, scope: Scope) -> tuple[str, str] | None:
+    def _check(self, scope: Scope) -> tuple[str | None, tuple[str, str] | None]:
         values = [v for k, v in scope.get("headers", ()) if k == b"authorization"]
         if not values:
-            return "missing", "missing API key: send 'Authorization: Bearer <key>'"
+            return None, ("missing", "missing API key: send 'Authorization: Bearer <key>'")
         scheme, _, token = values[0].decode("latin-1").strip().partition(" ")
         if scheme.lower() != "bearer" or not token.strip():
-            return "bearer_scheme", "the Authorization header must be 'Bearer <key>'"
-        if not key_matches(token.strip(), self.api_key):
-            return "invalid_api_key", "invalid API key"
-        return None
+            return None, ("bearer_scheme", "the Authorization header must be 'Bearer <key>'")
+        client = self.keyring.client_for(token.strip())
+        if client is None:
+            return None, ("invalid_api_key", "invalid API key")
+        return client, None
 
 
-def install(app: FastAPI, settings: Settings) -> None:
-    """Add the API-key check (if a key is set) and CORS (if origins are listed) to ``app``.
+def install(app: FastAPI, settings: Settings) -> KeyRing:
+    """Add the API-key check and CORS (if origins are listed) to ``app``; returns the key
+    ring the lifespan fills from the database.
 
     Call before the request middleware is added, so that it stays the outermost layer.
     """
-    if settings.api_key is not None:
-        app.add_middleware(ApiKeyMiddleware, api_key=settings.api_key.get_secret_value())
+    keyring = KeyRing(settings)
+    app.state.keyring = keyring
+    app.add_middleware(ApiKeyMiddleware, keyring=keyring)
     if settings.cors_origins:
         app.add_middleware(
             CORSMiddleware,
@@ -90,3 +140,4 @@ def install(app: FastAPI, settings: Settings) -> None:
             expose_headers=["X-Request-ID", "Retry-After", "Location"],
             max_age=600,
         )
+    return keyring

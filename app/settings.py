@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import re
 from functools import lru_cache
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field, SecretStr, field_validator
+from pydantic import Field, SecretStr, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
+
+CLIENT_NAME = re.compile(r"[A-Za-z0-9._-]{1,64}")
+"""What a client (an API key's owner) may be called."""
 
 
 class Settings(BaseSettings):
@@ -59,6 +63,9 @@ class Settings(BaseSettings):
     database_url: SecretStr | None = Field(
         None, description="postgresql+psycopg://USER:PASSWORD@HOST:PORT/DB to use PostgreSQL."
     )
+    api_keys: dict[str, str] = Field(
+        default_factory=dict, description="Client name -> SHA-256 (hex) of its API key (JSON)."
+    )
     job_concurrency: int | None = Field(
         None,
         ge=1,
@@ -76,6 +83,25 @@ class Settings(BaseSettings):
         if isinstance(value, str) and not value.strip():
             return None
         return value
+
+    @field_validator("api_keys")
+    @classmethod
+    def _check_key_hashes(cls, value: dict[str, str]) -> dict[str, str]:
+        for name, digest in value.items():
+            if not CLIENT_NAME.fullmatch(name):
+                raise ValueError(f"client name {name!r} must be 1 to 64 of A-Z a-z 0-9 . _ -")
+            if not re.fullmatch(r"[0-9a-fA-F]{64}", digest):
+                raise ValueError(f"the key hash of {name!r} must be a SHA-256 in hex (64 digits)")
+        return {name: digest.lower() for name, digest in value.items()}
+
+    @model_validator(mode="after")
+    def _single_key_is_client_default(self) -> Settings:
+        if self.api_key is not None and "default" in self.api_keys:
+            raise ValueError(
+                "LOOPBEND_API_KEYS must not name a client 'default' while "
+                "LOOPBEND_API_KEY (client 'default') is set"
+            )
+        return self
 
     def effective_job_concurrency(self) -> int:
         """Background jobs at once: the setting, else one fewer than the solver workers."""

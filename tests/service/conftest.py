@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import pytest
 
+from app.security import key_sha256
 from tests.service.dbtest import BACKENDS, fresh_database
 
 # The tests never touch the repository's ./data nor a database the environment names: the
@@ -47,7 +48,7 @@ KEY_A = "alice-key-0123456789abcdef"
 KEY_B = "bob-key-fedcba9876543210"
 AS_A = {"Authorization": f"Bearer {KEY_A}"}
 AS_B = {"Authorization": f"Bearer {KEY_B}"}
-OWNER_A = "anonymous"  # no keys configured yet
+OWNER_A = "alice"
 """The client name that AS_A authenticates as."""
 
 
@@ -83,6 +84,7 @@ def api(request, tmp_path_factory):
             solver_processes=2,
             request_timeout_s=60.0,
             max_inflight=64,
+            api_keys={"alice": key_sha256(KEY_A), "bob": key_sha256(KEY_B)},
             **db,
         )
         app = create_app(settings)
