@@ -85,14 +85,17 @@ def moments_from_angles(
     eiy_Nmm2: float,
     eiz_Nmm2: float,
     h_mm: float,
+    h_toe_mm: float | None = None,
 ) -> tuple[float, float]:
-    """Paper-style moment pair (N mm): ``m1 = beta_tb EIy / h``, ``m2 = beta_ti EIz / h``.
+    """Paper-style moment pair (N mm): ``m1 = beta_tb EIy / h``, ``m2 = beta_ti EIz / h_toe``.
 
-    Angles in degrees, rigidities in N mm^2, ``h`` in mm; floats or CasADi symbols.
+    Angles in degrees, rigidities in N mm^2, element lengths in mm (``h_mm`` of the tip-back
+    plane, ``h_toe_mm`` of the toe-in plane, default ``h_mm``); floats or CasADi symbols.
     """
+    h_toe = h_mm if h_toe_mm is None else h_toe_mm
     return (
         tip_back_deg * _RAD_PER_DEG * eiy_Nmm2 / h_mm,
-        toe_in_deg * _RAD_PER_DEG * eiz_Nmm2 / h_mm,
+        toe_in_deg * _RAD_PER_DEG * eiz_Nmm2 / h_toe,
     )
 
 
@@ -102,9 +105,11 @@ def angles_from_moments(
     eiy_Nmm2: float,
     eiz_Nmm2: float,
     h_mm: float,
+    h_toe_mm: float | None = None,
 ) -> tuple[float, float]:
     """Inverse of :func:`moments_from_angles`: (tip-back, toe-in) in degrees."""
+    h_toe = h_mm if h_toe_mm is None else h_toe_mm
     return (
         m1_Nmm * h_mm / eiy_Nmm2 / _RAD_PER_DEG,
-        m2_Nmm * h_mm / eiz_Nmm2 / _RAD_PER_DEG,
+        m2_Nmm * h_toe / eiz_Nmm2 / _RAD_PER_DEG,
     )

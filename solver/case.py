@@ -126,7 +126,7 @@ class Mechanics(_Strict):
         gt=0.01,
         le=10.0,
         description="Element length h that converts a bend moment pair m into an angle "
-        "m h / (E I), mm.",
+        "m h / (E I), mm; sets both planes unless the per-plane lengths below are given.",
         examples=[1.0],
     )
     bent_rest_shape: bool = Field(
@@ -135,6 +135,32 @@ class Mechanics(_Strict):
         "the distal leg turned by the bends) instead of the straight one.",
         examples=[False],
     )
+    bend_element_length_tip_mm: float | None = Field(
+        None,
+        gt=0.01,
+        le=10.0,
+        description="Element length h of the tip-back moment pair m1 (in-plane, E Iy), mm; "
+        "default bend_element_length_mm.",
+        examples=[None],
+    )
+    bend_element_length_toe_mm: float | None = Field(
+        None,
+        gt=0.01,
+        le=10.0,
+        description="Element length h of the toe-in moment pair m2 (out-of-plane, E Iz), mm; "
+        "default bend_element_length_mm.",
+        examples=[None],
+    )
+
+    def h_tip_mm(self) -> float:
+        """Element length of the tip-back moment pair, mm (per-plane value or the common one)."""
+        h = self.bend_element_length_tip_mm
+        return self.bend_element_length_mm if h is None else h
+
+    def h_toe_mm(self) -> float:
+        """Element length of the toe-in moment pair, mm (per-plane value or the common one)."""
+        h = self.bend_element_length_toe_mm
+        return self.bend_element_length_mm if h is None else h
 
 
 class Pdl(_Strict):

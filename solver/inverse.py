@@ -44,7 +44,8 @@ NLP_PARAMS = Layout(
     "NLP parameters",
     [
         Entry("params", prm.PARAMS.size, "(PARAMS)", "the rollout parameters, layout PARAMS"),
-        Entry("bend_element_length_mm", 1, "mm", "h of m = beta E I / h"),
+        Entry("bend_element_length_tip_mm", 1, "mm", "h of m1 = beta_tb E Iy / h"),
+        Entry("bend_element_length_toe_mm", 1, "mm", "h of m2 = beta_ti E Iz / h"),
         Entry("weight_tip", 1, "-", "objective weight of the tip"),
         Entry("weight_rotation", 1, "-", "objective weight of the rotation"),
     ],
@@ -145,9 +146,12 @@ def _symbols() -> tuple[ca.MX, ca.MX, ca.MX, ca.MX, ca.MX]:
     z = ca.MX.sym("z", 2)
     p_nlp = ca.MX.sym("p", NLP_PARAMS.size)
     n = NLP_PARAMS.unpack(p_nlp)
-    params, h = n.params, n.bend_element_length_mm
+    params = n.params
     v = prm.PARAMS.unpack(params)
-    dbends_dz = ca.vertcat(M_SCALE_NMM * h / v.eiy_Nmm2, M_SCALE_NMM * h / v.eiz_Nmm2)
+    dbends_dz = ca.vertcat(
+        M_SCALE_NMM * n.bend_element_length_tip_mm / v.eiy_Nmm2,
+        M_SCALE_NMM * n.bend_element_length_toe_mm / v.eiz_Nmm2,
+    )
     return z, p_nlp, params, dbends_dz * z, dbends_dz
 
 
@@ -312,12 +316,12 @@ def warm_up(n_steps: int = 1500, max_wall_s: float = 5.0) -> None:
 
 
 def _moment_bounds(case: Case, bounds: BendBounds) -> tuple[np.ndarray, np.ndarray]:
-    s, h = case.section(), case.mechanics.bend_element_length_mm
+    s, h = case.section(), (case.mechanics.h_tip_mm(), case.mechanics.h_toe_mm())
     lo = moments_from_angles(
-        bounds.tip_back_min_deg, bounds.toe_in_min_deg, s.eiy_Nmm2, s.eiz_Nmm2, h
+        bounds.tip_back_min_deg, bounds.toe_in_min_deg, s.eiy_Nmm2, s.eiz_Nmm2, *h
     )
     hi = moments_from_angles(
-        bounds.tip_back_max_deg, bounds.toe_in_max_deg, s.eiy_Nmm2, s.eiz_Nmm2, h
+        bounds.tip_back_max_deg, bounds.toe_in_max_deg, s.eiy_Nmm2, s.eiz_Nmm2, *h
     )
     return np.array(lo) / M_SCALE_NMM, np.array(hi) / M_SCALE_NMM
 
@@ -385,15 +389,16 @@ def optimise(case: Case, options: Options | None = None) -> Result:
     from solver.simulate import simulate  # the independent verification run
 
     options = options or Options()
-    s, h = case.section(), case.mechanics.bend_element_length_mm
+    s, h = case.section(), (case.mechanics.h_tip_mm(), case.mechanics.h_toe_mm())
     est = beam.estimate(case)
     lo, hi = _moment_bounds(case, options.bounds)
     guess_deg = options.initial_guess_deg or (est.suggested_tip_back_deg, est.suggested_toe_in_deg)
-    z0 = np.array(moments_from_angles(*guess_deg, s.eiy_Nmm2, s.eiz_Nmm2, h)) / M_SCALE_NMM
+    z0 = np.array(moments_from_angles(*guess_deg, s.eiy_Nmm2, s.eiz_Nmm2, *h)) / M_SCALE_NMM
     z0 = np.clip(z0, lo, hi)
     p_nlp = NLP_PARAMS.pack(
         params=prm.parameter_vector(case),
-        bend_element_length_mm=h,
+        bend_element_length_tip_mm=h[0],
+        bend_element_length_toe_mm=h[1],
         weight_tip=options.weight_tip,
         weight_rotation=options.weight_rotation,
     )
@@ -414,7 +419,7 @@ def optimise(case: Case, options: Options | None = None) -> Result:
     ipopt_status = str(stats.get("return_status", "unknown"))
     status = _status(ipopt_status, active)
     m1, m2 = (M_SCALE_NMM * z).tolist()
-    tb_deg, ti_deg = angles_from_moments(m1, m2, s.eiy_Nmm2, s.eiz_Nmm2, h)
+    tb_deg, ti_deg = angles_from_moments(m1, m2, s.eiy_Nmm2, s.eiz_Nmm2, *h)
     check = simulate(case, tip_back_deg=tb_deg, toe_in_deg=ti_deg, history_every=case.steps)
     message = _MESSAGES[status].format(bounds=", ".join(active), ipopt=ipopt_status)
     warnings = closure_warnings(check, options.objective)

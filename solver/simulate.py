@@ -137,13 +137,13 @@ def resolve_bends(
 ) -> tuple[float, float]:
     """Bend angles (deg) from angles or the paper's moment pairs ``m = beta E I / h``."""
     section = case.section()
-    h = case.mechanics.bend_element_length_mm
     tb_m, ti_m = angles_from_moments(
         tip_back_moment_Nmm or 0.0,
         toe_in_moment_Nmm or 0.0,
         section.eiy_Nmm2,
         section.eiz_Nmm2,
-        h,
+        case.mechanics.h_tip_mm(),
+        case.mechanics.h_toe_mm(),
     )
     if tip_back_moment_Nmm is not None:
         if tip_back_deg != 0.0:
@@ -232,7 +232,7 @@ def simulate(
     """Forward run of ``case.steps`` remodelling steps with the given bends.
 
     Bends in degrees, or as moment pairs (N mm) converted with ``h =
-    case.mechanics.bend_element_length_mm``. ``history_every`` >= 1 samples the history
+    case.mechanics.h_tip_mm()`` and ``h_toe_mm()``. ``history_every`` >= 1 samples the history
     (the last completed step is always included). If the bracket would reach the loop the
     run stops there: ``closed_space`` is set and the history ends at the last step taken.
     Raises ValueError for a singular tooth stiffness or a diverging step rule.
@@ -265,7 +265,12 @@ def simulate(
     history, final, closed_at = _sample(outputs, history_every)
     section = case.section()
     m1, m2 = moments_from_angles(
-        tb_deg, ti_deg, section.eiy_Nmm2, section.eiz_Nmm2, case.mechanics.bend_element_length_mm
+        tb_deg,
+        ti_deg,
+        section.eiy_Nmm2,
+        section.eiz_Nmm2,
+        case.mechanics.h_tip_mm(),
+        case.mechanics.h_toe_mm(),
     )
     return SimulationResult(
         tip_back_deg=tb_deg,
