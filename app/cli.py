@@ -138,6 +138,8 @@ def cmd_optimise(args: argparse.Namespace) -> int:
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
+    if getattr(args, "holdout", False):
+        return cmd_validate_holdout(args)
     from solver.paper import moment_driven_table, validate_against_paper
 
     if args.json and args.moments:
@@ -473,6 +475,120 @@ def add_sweep_command(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_sweep)
 
 
+# ----------------------------------------------------------------------------- calibration
+
+
+class _Progress:
+    """One status line on stderr, rewritten in place on a terminal (``\\r``)."""
+
+    def __init__(self, what: str) -> None:
+        import time
+
+        self._what, self._start, self._time = what, time.perf_counter(), time.perf_counter
+        self._tty = sys.stderr.isatty()
+        self._last = 0.0
+
+    def update(self, text: str) -> None:
+        now = self._time()
+        if not self._tty and now - self._last < 0.5:
+            return
+        self._last = now
+        line = f"{self._what}: {text} ({now - self._start:.1f} s)"
+        sys.stderr.write(("\r" + line.ljust(78)) if self._tty else line + "\n")
+        sys.stderr.flush()
+
+    def done(self, text: str) -> None:
+        self._last = -1.0
+        self.update(text)
+        if self._tty:
+            sys.stderr.write("\n")
+
+
+def _calibration_table(result: dict) -> str:
+    lines = [
+        "Calibration (catalogue units; 95 % intervals on the log scale)",
+        "| parameter | value | standard error | 95 % interval | start |",
+        "|---|---|---|---|---|",
+    ]
+    for p in result["parameters"]:
+        se = "-" if p["standard_error"] is None else f"{p['standard_error']:.3g}"
+        iv = p["interval_95"]
+        iv_text = "-" if iv is None else f"{iv['low']:.4g} to {iv['high']:.4g}"
+        flag = " (at a bound)" if p["at_bound"] else ""
+        lines.append(
+            f"| {p['name']} | {p['value']:.4g}{flag} | {se} | {iv_text} | {p['start']:.4g} |"
+        )
+    lines += [
+        "",
+        "| observation | quantity | step | observed | model | (model - obs) / sigma |",
+        "|---|---|---|---|---|---|",
+    ]
+    for x in result["residuals"]:
+        label = x["label"] or str(x["observation"])
+        lines.append(
+            f"| {label} | {x['quantity']} | {x['step']} | {x['observed']:+.3f} | "
+            f"{x['model']:+.3f} | {x['weighted_residual']:+.2f} |"
+        )
+    ident = result["identifiability"]
+    lines.append("")
+    lines.append("identifiable: yes" if ident["identifiable"] else "identifiable: NO")
+    lines += [f"  - {m}" for m in ident["messages"]]
+    s = result["solver"]
+    lines.append(
+        f"solver: {s['status']} in {s['iterations']} iterations, "
+        f"{s['wall_ms']:.0f} ms. {s['message']}"
+    )
+    lines += [f"assumed: {a}" for a in result["assumptions"]]
+    return "\n".join(lines)
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    from app.errors import ServiceError
+    from app.schemas import CalibrateRequest
+    from app.services.calibrate import calibrate
+
+    with open(args.observations, encoding="utf-8") as fh:
+        body = json.load(fh)
+    request = CalibrateRequest.model_validate(body)
+    progress = _Progress("fitting")
+    try:
+        result = calibrate(
+            request,
+            progress=lambda k, ssr: progress.update(
+                f"evaluation {k}, weighted sum of squares {ssr:.4g}"
+            ),
+        )
+    except ServiceError as exc:
+        for d in exc.details or [{"field": "body", "message": exc.message}]:
+            print(f"error: {d['field']}: {d['message']}", file=sys.stderr)
+        return 2
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    progress.done(result["solver"]["status"])
+    if args.case_out:
+        with open(args.case_out, "w", encoding="utf-8") as fh:
+            json.dump(result["case"], fh, indent=2)
+            fh.write("\n")
+    print(json.dumps(result, indent=2) if args.json else _calibration_table(result))
+    return 0 if result["solver"]["success"] else 1
+
+
+def cmd_validate_holdout(args: argparse.Namespace) -> int:
+    from solver import holdout
+
+    progress = _Progress("hold-out")
+    folds = holdout.holdout(progress=lambda k, n: progress.update(f"fold {k} of {n} fitted"))
+    progress.done("done")
+    if args.json:
+        from dataclasses import asdict
+
+        print(json.dumps([asdict(f) for f in folds], indent=2))
+    else:
+        print(holdout.table(folds))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="loopbend", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -506,7 +622,18 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="with --json: the moment-driven columns instead of the angle table",
     )
+    p.add_argument(
+        "--holdout",
+        action="store_true",
+        help="fit on two FE cases (driven by the FE's moments), predict the third",
+    )
     p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("calibrate", help="fit model parameters to observations (JSON file)")
+    p.add_argument("observations", help="a /v1/calibrate request body as a JSON file")
+    p.add_argument("--json", action="store_true", help="print the JSON answer")
+    p.add_argument("--case-out", help="write the calibrated case to this JSON file")
+    p.set_defaults(func=cmd_calibrate)
 
     p = sub.add_parser("serve", help="run the HTTP service")
     p.add_argument("--host", help="bind address (default 127.0.0.1)")

@@ -19,9 +19,11 @@ from app.errors import ServiceError
 from app.map_schemas import MAP_EXAMPLES, MAP_PLOT_EXAMPLES, MapPlotRequest, MapRequest
 from app.pool import SolverPool
 from app.schemas import (
+    CALIBRATE_EXAMPLES,
     OPTIMISE_EXAMPLES,
     PLOT_EXAMPLES,
     SIMULATE_EXAMPLES,
+    CalibrateRequest,
     OptimiseRequest,
     PlotRequest,
     SimulateRequest,
@@ -166,3 +168,19 @@ def sweep_body() -> Any:
 
 
 SweepBody = sweep_body()
+
+
+def _calibration_body(
+    body: Annotated[CalibrateRequest, Body(openapi_examples=CALIBRATE_EXAMPLES)],
+    settings: SettingsDep,
+) -> CalibrateRequest:
+    """The calibration body within the app's limits and the rules of
+    ``app.services.calibrate.check_request`` (422 naming the field and rule otherwise)."""
+    from app.services.calibrate import check_request
+
+    limits.check_steps(body.case, settings)
+    check_request(body, settings.max_steps)
+    return body
+
+
+CalibrateBody = Annotated[CalibrateRequest, Depends(_calibration_body)]

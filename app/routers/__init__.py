@@ -5,6 +5,7 @@ from __future__ import annotations
 from app.routers import (
     beam,
     bendmap,
+    calibrate,
     cases,
     health,
     jobs,
@@ -24,6 +25,7 @@ ALL_ROUTERS = [
     beam.router,
     simulate.router,
     optimise.router,
+    calibrate.router,  # POST /v1/calibrate
     plot.router,  # POST /v1/simulate/plot
     bendmap.router,  # POST /v1/map, /v1/map/plot
     sweep.router,  # POST /v1/sweep

@@ -8,6 +8,7 @@ from app import metrics
 from app.deps import OptimiseBody, PoolDep
 from app.errors import SOLVER_RESPONSES
 from app.schemas import OptimiseResponse
+from app.services import answer_checks
 
 router = APIRouter(prefix="/v1", tags=["inverse solve"])
 
@@ -29,6 +30,7 @@ router = APIRouter(prefix="/v1", tags=["inverse solve"])
     ),
 )
 async def post_optimise(body: OptimiseBody, pool: PoolDep) -> dict:
+    answer_checks.check_request(body)
     result = await pool.run("optimise", body.model_dump(mode="json"))
     metrics.observe_solver(result["solver"]["status"], result["solver"]["iterations"])
     return result

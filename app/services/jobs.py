@@ -6,6 +6,7 @@ from collections.abc import Callable
 
 from app.services.beam import beam_job
 from app.services.bendmap import map_job, map_plot_job
+from app.services.calibrate import calibrate_job
 from app.services.loop import loop_job
 from app.services.optimise import optimise_job
 from app.services.plot import plot_job
@@ -22,6 +23,7 @@ JOBS: dict[str, Callable[[dict], dict]] = {
     "map": map_job,
     "map_plot": map_plot_job,
     "sweep": sweep_job,
+    "calibrate": calibrate_job,
 }
 
 
@@ -32,12 +34,13 @@ DEFAULT_REQUESTS = (("simulate", {}), ("optimise", {}), ("optimise", {"objective
 def warm_up() -> None:
     """Build (and compile) the default solver functions once, at worker start."""
     from app.settings import get_settings
-    from solver import bendmap, inverse, robust, simulate
+    from solver import bendmap, inverse, robust, simulate, tangent
 
     simulate.warm_up()
     inverse.warm_up(max_wall_s=get_settings().ipopt_max_wall_s)
     bendmap.warm_up()
     robust.warm_up(max_wall_s=get_settings().ipopt_max_wall_s)
+    tangent.warm_up()  # marks the default step count for calibration and sensitivity
     # Ready means fast: run the default requests once, so that whatever they build on
     # first use (beyond the functions above) is built before the worker takes requests.
     for name, payload in DEFAULT_REQUESTS:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from app.schemas import OptimiseRequest, OptimiseResponse
+from app.services import answer_checks
 from app.services.provenance import Stamped, stamp
 
 
@@ -12,6 +13,7 @@ def optimise_job(payload: dict) -> dict:
     from solver import inverse, rollout
 
     req = OptimiseRequest.model_validate(payload)
+    answer_checks.check_request(req)
     rollout.note_request(req.case.steps)
     if req.objective == "robust":
         stamped = Stamped(_robust(req, get_settings().ipopt_max_wall_s), stamp(req.case))
@@ -29,7 +31,9 @@ def optimise_job(payload: dict) -> dict:
     )
     result = inverse.optimise(req.case, options)
     stamped = Stamped(result, stamp(req.case))
-    return OptimiseResponse.model_validate(stamped, from_attributes=True).model_dump(mode="json")
+    out = OptimiseResponse.model_validate(stamped, from_attributes=True).model_dump(mode="json")
+    out.update(answer_checks.blocks(req, result))  # sensitivity / uncertainty, when asked
+    return out
 
 
 # --- objective "robust" (MODEL.md 5.4) ---

@@ -346,7 +346,7 @@
 
   async function optimise() {
     const c = buildCase();
-    const r = await post("/v1/optimise", { case: c });
+    const r = await post("/v1/optimise", { case: c, ...uncertaintyBody() });
     const b = r.bends;
     for (const [id, value] of [["opt-tip-back", b.tip_back_deg], ["opt-toe-in", b.toe_in_deg]]) {
       $(id).textContent = fmt(value, 2, "deg");
@@ -371,6 +371,7 @@
       `IPOPT ${verdict} in ${s.iterations ?? "?"} iterations, ${fmt(s.wall_ms, 0, "ms")}.` +
       `${s.message ? ` ${s.message}` : ""}`;
     $("optimise-solver").classList.toggle("warn", !s.success || r.closed_space);
+    showRanges(r);
     show(["result-optimise"]);
     const bends = { tip_back_deg: b.tip_back_deg, toe_in_deg: b.toe_in_deg };
     const [png, map] = await Promise.all([
@@ -380,6 +381,50 @@
     show(["result-optimise", "map-figure", "plot-figure"]);
     await Promise.all([showMap(map), showPlot(png)]);
     return "Optimal bends found.";
+  }
+
+  // ---------- the answer's uncertainty (sensitivity and ranges of the bends) ----------
+  function uncertaintyBody() {
+    if (!$("ranges").checked) return {};
+    const low = readNumber("friction-low");
+    const high = readNumber("friction-high");
+    if (low === null || high === null) throw new FormError("Please correct the highlighted fields.");
+    return { sensitivity: true, uncertainty: { friction_coefficient: { low, high } } };
+  }
+
+  function showRanges(r) {
+    const box = $("optimise-ranges");
+    const u = r.uncertainty;
+    if (!u) {
+      box.hidden = true;
+      return;
+    }
+    box.hidden = false;
+    if (!u.available) {
+      setRows($("ranges-table"), []);
+      $("ranges-note").textContent = u.message;
+      return;
+    }
+    const range = (x, unit, digits) =>
+      `${fmt(x.recommended, digits, unit)} (${fmt(x.low, digits)} to ${fmt(x.high, digits, unit)})`;
+    const rows = [
+      ["Tip-back", range(u.tip_back_deg, "deg", 2), "optimal bend over the range, linearised"],
+      ["Toe-in", range(u.toe_in_deg, "deg", 2), "optimal bend over the range, linearised"],
+    ];
+    const s = r.sensitivity;
+    if (s && s.available && s.parameters.friction_coefficient) {
+      const d = s.parameters.friction_coefficient;
+      rows.push(["Per 0.01 of friction", `tip-back ${fmt(0.01 * d.tip_back_deg, 2, "deg")}, ` +
+        `toe-in ${fmt(0.01 * d.toe_in_deg, 2, "deg")}`, "d bend / d friction"]);
+    }
+    for (const p of u.points) {
+      const mu = fmt(p.parameters.friction_coefficient, 2);
+      rows.push([`With these bends at friction ${mu}`, p.error ? p.error :
+        `tip ${fmt(p.final_tip_deg, 2, "deg")}, rotation ${fmt(p.final_rotation_deg, 2, "deg")}`,
+      "verified forward run"]);
+    }
+    setRows($("ranges-table"), rows);
+    $("ranges-note").textContent = u.message;
   }
 
   async function run(button, action) {

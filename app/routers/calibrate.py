@@ -1,0 +1,41 @@
+"""POST /v1/calibrate: fit named model parameters to observations, with uncertainty."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+
+from app import metrics
+from app.deps import CalibrateBody, PoolDep
+from app.errors import SOLVER_RESPONSES
+from app.schemas import CalibrateResponse
+
+router = APIRouter(prefix="/v1", tags=["calibration"])
+
+
+@router.post(
+    "/calibrate",
+    response_model=CalibrateResponse,
+    responses=SOLVER_RESPONSES,
+    summary="Fit model parameters to your own FE runs or measured tooth movement",
+    description=(
+        "Weighted least squares (IPOPT, exact Jacobians through the rollout, every parameter "
+        "on a log scale) of the parameters named in `fit` from the catalogue "
+        "friction_coefficient, pdl_youngs_modulus_MPa, cr_apical_mm, cr_lingual_mm, "
+        "bend_element_length_tip_mm, bend_element_length_toe_mm, protraction_force_N; "
+        "bounds default to the case schema's limits, the start to the case's value. An "
+        "observation gives bends (angles or moment pairs), optionally its run length "
+        "`steps`, and any of tip_deg, rotation_deg, mesial_mm, net_force_N: a number (final "
+        "value), {value, sigma, step} or a list of those (sigma defaults: 0.5 deg, 0.1 mm, "
+        "0.05 N). The answer: fitted values, Gauss-Newton standard errors scaled by "
+        "SSR / (n - p) when n > p, 95 % intervals, the correlation matrix, residuals, an "
+        "identifiability block (combinations the data cannot fix, |corr| > 0.95, relative "
+        "errors > 50 %), the solver report as in /v1/optimise and the calibrated case, "
+        "which /v1/simulate and /v1/optimise accept unchanged. At most 50 observations "
+        "(422 limit_exceeded). A fit that does not converge answers 200 with "
+        "`solver.success` false and the best point found."
+    ),
+)
+async def post_calibrate(body: CalibrateBody, pool: PoolDep) -> dict:
+    result = await pool.run("calibrate", body.model_dump(mode="json"))
+    metrics.observe_solver(result["solver"]["status"], result["solver"]["iterations"])
+    return result

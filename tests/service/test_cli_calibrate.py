@@ -1,0 +1,81 @@
+"""``loopbend calibrate`` and ``loopbend validate --holdout``."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from app.cli import main
+from solver import catalogue as cat
+from solver.case import Case
+from solver.simulate import simulate
+
+BODY = {
+    "observations": [
+        {
+            "label": "FE 0/0",
+            "bends": {"m1_Nmm": 0.0, "m2_Nmm": 0.0},
+            "tip_deg": 9.6,
+            "rotation_deg": 5.4,
+            "mesial_mm": {"value": 4.6, "sigma": 0.2},
+        },
+        {
+            "label": "FE 320/50",
+            "bends": {"m1_Nmm": 320.0, "m2_Nmm": 50.0},
+            "tip_deg": -4.9,
+            "rotation_deg": -1.5,
+        },
+    ],
+    "fit": ["friction_coefficient", "bend_element_length_tip_mm", "bend_element_length_toe_mm"],
+}
+
+
+def test_calibrate_command_prints_json_and_writes_the_case(tmp_path, capsys):
+    path = tmp_path / "observations.json"
+    path.write_text(json.dumps(BODY))
+    out_case = tmp_path / "case.json"
+    assert main(["calibrate", str(path), "--json", "--case-out", str(out_case)]) == 0
+    captured = capsys.readouterr()
+    result = json.loads(captured.out)
+    assert "fitting:" in captured.err  # progress on stderr
+    case = Case.model_validate(json.loads(out_case.read_text()))
+    assert case.model_dump(mode="json") == result["case"]
+    rerun = simulate(
+        case, tip_back_moment_Nmm=320.0, toe_in_moment_Nmm=50.0, history_every=case.steps
+    ).final
+    model = {x["quantity"]: x["model"] for x in result["residuals"] if x["observation"] == 1}
+    assert rerun.rotation_deg == pytest.approx(model["rotation_deg"], abs=1e-9)
+
+
+def test_calibrate_command_rejects_a_bad_body(tmp_path, capsys):
+    path = tmp_path / "bad.json"
+    path.write_text(
+        json.dumps({**BODY, "fit": [{"name": "friction_coefficient", "low": 0.3, "high": 0.5}]})
+    )
+    assert main(["calibrate", str(path)]) == 2
+    assert "bounds" in capsys.readouterr().err
+
+
+def test_holdout_predictions_are_forward_runs_of_the_fitted_case(capsys):
+    assert main(["validate", "--holdout", "--json"]) == 0
+    folds = json.loads(capsys.readouterr().out)
+    assert [f["held_out"] for f in folds] == [
+        "m1/m2 0/0 N mm",
+        "m1/m2 200/60 N mm",
+        "m1/m2 320/50 N mm",
+    ]
+    moments = {
+        "m1/m2 0/0 N mm": (0.0, 0.0),
+        "m1/m2 200/60 N mm": (200.0, 60.0),
+        "m1/m2 320/50 N mm": (320.0, 50.0),
+    }
+    for f in folds:
+        fitted = cat.with_values(Case(), {p["name"]: p["value"] for p in f["parameters"]})
+        m1, m2 = moments[f["held_out"]]
+        final = simulate(
+            fitted, tip_back_moment_Nmm=m1, toe_in_moment_Nmm=m2, history_every=fitted.steps
+        ).final
+        for pred in f["predictions"]:
+            assert pred["model"] == pytest.approx(getattr(final, pred["quantity"]), abs=1e-9)
+            assert pred["error"] == pytest.approx(pred["model"] - pred["fe"], abs=1e-12)
