@@ -137,6 +137,11 @@ def _roll(step: ca.Function, x0: ca.MX, c: ca.MX, n: int, with_outputs: bool) ->
     return x, (ca.horzcat(*pieces) if with_outputs else None)
 
 
+def _lowest_priority() -> None:
+    """In the compiler's child process: the lowest CPU priority."""
+    os.nice(19)
+
+
 class _Background:
     """A function on CasADi's virtual machine until its C code, compiled by the system C
     compiler in a background process, can be loaded (then the compiled library)."""
@@ -168,6 +173,7 @@ class _Background:
                 ],
                 stdout=subprocess.DEVNULL,
                 stderr=subprocess.DEVNULL,
+                preexec_fn=_lowest_priority,  # never slows the requests being served
             )
         except (OSError, RuntimeError) as exc:
             _LOG.warning("background compilation of %s not started: %s", function.name(), exc)
