@@ -9,6 +9,9 @@ import numpy as np
 _SLACK = 1e-9
 """Relative slack so that a stop on the grid up to rounding is included."""
 
+MAX_COUNT = 10**15
+"""Counts are saturated here (a step so small that the count overflows): far above any limit."""
+
 
 def axis_count(start: float, stop: float, step: float) -> int:
     """Number of values ``start, start + step, ...`` not beyond ``stop`` (0 if stop < start)."""
@@ -16,7 +19,10 @@ def axis_count(start: float, stop: float, step: float) -> int:
         raise ValueError(f"step must be positive, got {step}")
     if stop < start:
         return 0
-    return math.floor((stop - start) / step + _SLACK) + 1
+    spans = (stop - start) / step
+    if not spans < MAX_COUNT:  # also inf
+        return MAX_COUNT
+    return math.floor(spans + _SLACK) + 1
 
 
 def axis_values(start: float, stop: float, step: float) -> np.ndarray:

@@ -193,3 +193,17 @@ def test_moment_map_svg_marks_the_fe_moment_pairs(client):
     assert "paper FE, bodily: 200 / 60 N mm" in texts
     assert "m1 (N mm; + opposes mesial crown tip)" in texts
     assert "optimum" not in texts
+
+
+def test_a_vanishing_step_is_a_limit_not_a_crash(client):
+    grid = {
+        "m1_Nmm": {"start": 0, "stop": 400, "step": 20},
+        "m2_Nmm": {"start": 0, "stop": 400, "step": 5e-324},
+    }
+    r = client.post("/v1/map", json={"grid": grid})
+    assert r.status_code == 422, r.text
+    assert r.json()["details"][0]["rule"] == "max_map_points"
+    r = client.post(
+        "/v1/sweep", json={"vary": {"loop.diameter_mm": {"start": 0, "stop": 5, "step": 5e-324}}}
+    )
+    assert (r.status_code, r.json()["details"][0]["rule"]) == (422, "max_sweep_rows")
