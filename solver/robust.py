@@ -196,10 +196,10 @@ class Result:
         return self
 
 
-def _scenario_residuals(n_steps: int, n_scen: int, compiled: bool) -> tuple:
-    """Symbols (z (2), P) and expressions: residuals (2S: tips then rotations, deg, weighted)
-    from the plain rollout, and the same with their Jacobian d r / d z from the sensitivity
-    rollout."""
+def _scenario_terms(n_steps: int, n_scen: int, compiled: bool) -> ca.Function:
+    """``(z (2), P) -> (r (2S), J (2S x 2))``: the weighted final residuals (tips then
+    rotations, deg) of every scenario and their exact Jacobian d r / d z, from the
+    sensitivity rollout (``solver.sensitivity``) mapped over the scenarios on two threads."""
     layout = nlp_parameters(n_scen)
     z = ca.MX.sym("z", 2)
     p = ca.MX.sym("p", layout.size)
@@ -207,26 +207,88 @@ def _scenario_residuals(n_steps: int, n_scen: int, compiled: bool) -> tuple:
     params = ca.reshape(v.scenario_params, prm.PARAMS.size, n_scen)
     bends = ca.repmat(z * _DEG_PER_Z_RAD, 1, n_scen)
     sw_tip, sw_rot = ca.sqrt(v.weight_tip), ca.sqrt(v.weight_rotation)
-    threads = 2 if n_scen > 1 else 1
-    fwd = ro.rollout_function(n_steps, compiled)
-    fwd = fwd.map(n_scen, "thread", threads) if threads > 1 else fwd.map(n_scen)
-    finals, _ = fwd(params, bends)
-    theta = finals[ro.STATE["theta_rad"], :]
-    tips, rots = (180.0 / math.pi) * theta[1, :].T, -(180.0 / math.pi) * theta[2, :].T
-    r_plain = ca.vertcat(sw_tip * tips, sw_rot * rots)
-
     sens = sensitivity.angles_and_jacobian_function(n_steps, compiled)
-    sens = sens.map(n_scen, "thread", threads) if threads > 1 else sens.map(n_scen)
+    sens = sens.map(n_scen, "thread", 2) if n_scen > 1 else sens.map(1)
     angles, jac = sens(params, bends)
     last = [n_steps * (s + 1) - 1 for s in range(n_scen)]
     a, j = angles[:, last], jac[:, last]  # (2, S), (4, S): dtip/dtb, drot/dtb, dtip/dti, drot/dti
-    r_sens = ca.vertcat(sw_tip * a[0, :].T, sw_rot * a[1, :].T)
+    r = ca.vertcat(sw_tip * a[0, :].T, sw_rot * a[1, :].T)
     j_tip = sw_tip * ca.horzcat(j[0, :].T, j[2, :].T) * _DEG_PER_Z_RAD
     j_rot = sw_rot * ca.horzcat(j[1, :].T, j[3, :].T) * _DEG_PER_Z_RAD
-    return z, p, r_plain, r_sens, ca.vertcat(j_tip, j_rot)
+    return ca.Function(
+        "robust_terms", [z, p], [r, ca.vertcat(j_tip, j_rot)], ["z", "p"], ["r", "jacobian"]
+    )
+
+
+class _Shared:
+    """The residuals and their Jacobian at one iterate, computed once: IPOPT asks for the
+    constraints (or objective), their Jacobian (or gradient) and the Hessian at the same
+    point, and each would cost one sensitivity rollout per scenario."""
+
+    def __init__(self, terms: ca.Function) -> None:
+        self._terms = terms
+        self._key: bytes | None = None
+        self._value: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros((0, 2)))
+
+    def __call__(self, z: object, p: object) -> tuple[np.ndarray, np.ndarray]:
+        z_np, p_np = np.asarray(z, dtype=float).ravel(), np.asarray(p, dtype=float).ravel()
+        key = z_np.tobytes() + p_np.tobytes()
+        if key != self._key:
+            r, j = self._terms(z_np, p_np)
+            self._value = (np.asarray(r).ravel(), np.asarray(j))
+            self._key = key
+        return self._value
+
+
+class _Callback(ca.Callback):
+    """A CasADi function computed in Python (named, dense or given sparsities)."""
+
+    def __init__(
+        self,
+        name: str,
+        ins: list[tuple[str, ca.Sparsity]],
+        outs: list[tuple[str, ca.Sparsity]],
+        fn: object,
+    ) -> None:
+        ca.Callback.__init__(self)
+        self._ins, self._outs, self._fn = ins, outs, fn
+        self.construct(name, {})
+
+    def get_n_in(self) -> int:
+        return len(self._ins)
+
+    def get_n_out(self) -> int:
+        return len(self._outs)
+
+    def get_name_in(self, i: int) -> str:
+        return self._ins[i][0]
+
+    def get_name_out(self, i: int) -> str:
+        return self._outs[i][0]
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return self._ins[i][1]
+
+    def get_sparsity_out(self, i: int) -> ca.Sparsity:
+        return self._outs[i][1]
+
+    def eval(self, args: list) -> list:
+        return self._fn(args)
+
+
+@dataclass(frozen=True)
+class _Solver:
+    """An IPOPT solver and the callbacks it calls (which must live as long as it does)."""
+
+    nlpsol: ca.Function
+    callbacks: tuple
 
 
 _IPOPT = {"print_level": 0, "sb": "yes"}
+
+
+def _dense(n: int, m: int = 1) -> ca.Sparsity:
+    return ca.Sparsity.dense(n, m)
 
 
 @lru_cache(maxsize=16)
@@ -237,24 +299,37 @@ def _solver(
     max_wall_s: float,
     max_iterations: int,
     compiled: bool,
-) -> ca.Function:
+) -> _Solver:
     """The IPOPT solver for one measure, step count and scenario count (built once)."""
-    z, p, r_plain, r_sens, jac = _scenario_residuals(n_steps, n_scen, compiled)
+    shared = _Shared(_scenario_terms(n_steps, n_scen, compiled))
+    n_p, m = nlp_parameters(n_scen).size, 2 * n_scen
     limits = {"max_iter": max_iterations, "max_wall_time": max_wall_s}
-    base = {"print_time": False, "error_on_fail": False}
+    # no multipliers of p, no nlp_grad: they would need derivatives of the callbacks
+    base = {"print_time": False, "error_on_fail": False, "calc_lam_p": False, "no_nlp_grad": True}
+    p = ca.MX.sym("p", n_p)
     if measure == "worst":
-        t = ca.MX.sym("t")
-        x = ca.vertcat(z, t)
-        m = 2 * n_scen
-        g_plain = ca.vertcat(r_plain - t, r_plain + t)
-        g_sens = ca.vertcat(r_sens - t, r_sens + t)
-        ones = ca.DM.ones(m, 1)
-        jac_g = ca.vertcat(ca.horzcat(jac, -ones), ca.horzcat(jac, ones))
+        # x = (z, t); g = (r - t, r + t) with r - t <= 0 <= r + t
+        def g_of(args: list) -> list:
+            r, _ = shared(args[0][:2], args[1])
+            t = float(args[0][2])
+            return [ca.DM(np.concatenate([r - t, r + t]))]
+
+        def jac_of(args: list) -> list:
+            r, j = shared(args[0][:2], args[1])
+            t = float(args[0][2])
+            ones = np.ones((m, 1))
+            jac = np.vstack([np.hstack([j, -ones]), np.hstack([j, ones])])
+            return [ca.DM(np.concatenate([r - t, r + t])), ca.DM(jac)]
+
+        ins = [("x", _dense(3)), ("p", _dense(n_p))]
+        g_cb = _Callback("robust_g", ins, [("g", _dense(2 * m))], g_of)
+        jac_cb = _Callback(
+            "robust_jac_g", ins, [("g", _dense(2 * m)), ("jac_g_x", _dense(2 * m, 3))], jac_of
+        )
+        x = ca.MX.sym("x", 3)
         options = {
             **base,
-            "jac_g": ca.Function(
-                "robust_jac_g", [x, p], [g_sens, jac_g], ["x", "p"], ["g", "jac_g_x"]
-            ),
+            "jac_g": jac_cb,
             "ipopt": {
                 **_IPOPT,
                 **limits,
@@ -263,31 +338,43 @@ def _solver(
                 "hessian_approximation": "limited-memory",
             },
         }
-        nlp = {"x": x, "p": p, "f": t, "g": g_plain}
-        return ca.nlpsol(f"robust_worst_{n_steps}_{n_scen}", "ipopt", nlp, options)
+        nlp = {"x": x, "p": p, "f": x[2], "g": g_cb(x, p)}
+        solver = ca.nlpsol(f"robust_worst_{n_steps}_{n_scen}", "ipopt", nlp, options)
+        return _Solver(solver, (g_cb, jac_cb))
     scale = 1.0 / n_scen
-    lam_f = ca.MX.sym("lam_f")
-    lam_g = ca.MX.sym("lam_g", 0, 1)
+
+    def f_of(args: list) -> list:
+        r, _ = shared(args[0], args[1])
+        return [ca.DM(scale * float(r @ r))]
+
+    def grad_of(args: list) -> list:
+        r, j = shared(args[0], args[1])
+        return [ca.DM(scale * float(r @ r)), ca.DM(2.0 * scale * (j.T @ r))]
+
+    def hess_of(args: list) -> list:
+        _, j = shared(args[0], args[1])
+        lam_f = float(args[2])
+        return [ca.DM(ca.triu(ca.DM(lam_f * 2.0 * scale * (j.T @ j))))]
+
+    ins = [("x", _dense(2)), ("p", _dense(n_p))]
+    f_cb = _Callback("robust_f", ins, [("f", _dense(1))], f_of)
+    grad_cb = _Callback("robust_grad_f", ins, [("f", _dense(1)), ("grad_f_x", _dense(2))], grad_of)
+    hess_cb = _Callback(
+        "robust_hess_lag",
+        [*ins, ("lam_f", _dense(1)), ("lam_g", _dense(0))],
+        [("triu_hess_gamma_x_x", ca.Sparsity.upper(2))],
+        hess_of,
+    )
+    z = ca.MX.sym("z", 2)
     options = {
         **base,
-        "grad_f": ca.Function(
-            "robust_grad_f",
-            [z, p],
-            [scale * ca.sumsqr(r_sens), 2.0 * scale * ca.mtimes(jac.T, r_sens)],
-            ["x", "p"],
-            ["f", "grad_f_x"],
-        ),
-        "hess_lag": ca.Function(
-            "robust_hess_lag",
-            [z, p, lam_f, lam_g],
-            [ca.triu(lam_f * 2.0 * scale * ca.mtimes(jac.T, jac))],
-            ["x", "p", "lam_f", "lam_g"],
-            ["triu_hess_gamma_x_x"],
-        ),
+        "grad_f": grad_cb,
+        "hess_lag": hess_cb,
         "ipopt": {**_IPOPT, **limits, "tol": 1e-10, "acceptable_tol": 1e-8},
     }
-    nlp = {"x": z, "p": p, "f": scale * ca.sumsqr(r_plain)}
-    return ca.nlpsol(f"robust_mean_square_{n_steps}_{n_scen}", "ipopt", nlp, options)
+    nlp = {"x": z, "p": p, "f": f_cb(z, p)}
+    solver = ca.nlpsol(f"robust_mean_square_{n_steps}_{n_scen}", "ipopt", nlp, options)
+    return _Solver(solver, (f_cb, grad_cb, hess_cb))
 
 
 def _verify(cases: list[Case], bends_deg: list[tuple[float, float]]) -> list[ScenarioFigures]:
@@ -380,7 +467,7 @@ def optimise(
         options.max_wall_s,
         options.max_iterations,
         ro.should_compile(n_steps),
-    )
+    ).nlpsol
     m = 2 * n_scen
     start = time.perf_counter()
     if options.measure == "worst":
