@@ -90,7 +90,7 @@ class BendMap:
         if self.axes == "moments":
             notes.append(
                 "moment pairs converted to bend angles with beta = m h / (E I) "
-                "(case.mechanics.bend_element_length_mm)"
+                "(case.mechanics: h of each plane)"
             )
         return notes
 
@@ -109,16 +109,16 @@ def bend_map(
     each ``(start, stop, step)``: one vectorised evaluation (or one per ``chunk`` points,
     reporting ``progress(points_done, points)``). Raises ValueError for a case the model
     cannot run (a singular tooth stiffness)."""
-    s, h = case.section(), case.mechanics.bend_element_length_mm
+    s, ht, hz = case.section(), case.mechanics.h_tip_mm(), case.mechanics.h_toe_mm()
     a1, a2 = axis_values(*first), axis_values(*second)
     if axes == "moments":
         m1, m2 = a1, a2
-        tb = np.array([angles_from_moments(v, 0.0, s.eiy_Nmm2, s.eiz_Nmm2, h)[0] for v in m1])
-        ti = np.array([angles_from_moments(0.0, v, s.eiy_Nmm2, s.eiz_Nmm2, h)[1] for v in m2])
+        tb = np.array([angles_from_moments(v, 0.0, s.eiy_Nmm2, s.eiz_Nmm2, ht, hz)[0] for v in m1])
+        ti = np.array([angles_from_moments(0.0, v, s.eiy_Nmm2, s.eiz_Nmm2, ht, hz)[1] for v in m2])
     else:
         tb, ti = a1, a2
-        m1 = np.array([moments_from_angles(v, 0.0, s.eiy_Nmm2, s.eiz_Nmm2, h)[0] for v in tb])
-        m2 = np.array([moments_from_angles(0.0, v, s.eiy_Nmm2, s.eiz_Nmm2, h)[1] for v in ti])
+        m1 = np.array([moments_from_angles(v, 0.0, s.eiy_Nmm2, s.eiz_Nmm2, ht, hz)[0] for v in tb])
+        m2 = np.array([moments_from_angles(0.0, v, s.eiy_Nmm2, s.eiz_Nmm2, ht, hz)[1] for v in ti])
     grid_tb, grid_ti = np.meshgrid(tb, ti, indexing="ij")
     bends = np.radians(np.vstack([grid_tb.ravel(), grid_ti.ravel()]))
     params = prm.parameter_vector(case)

@@ -493,7 +493,12 @@ def optimise(
     tb_deg, ti_deg = (BEND_SCALE_DEG * x[:2]).tolist()
     s = base.section()
     m1, m2 = moments_from_angles(
-        tb_deg, ti_deg, s.eiy_Nmm2, s.eiz_Nmm2, base.mechanics.bend_element_length_mm
+        tb_deg,
+        ti_deg,
+        s.eiy_Nmm2,
+        s.eiz_Nmm2,
+        base.mechanics.h_tip_mm(),
+        base.mechanics.h_toe_mm(),
     )
     figures = _verify(scenarios, [(tb_deg, ti_deg), (nominal.tip_back_deg, nominal.toe_in_deg)])
     robust_figures, nominal_figures = figures[:n_scen], figures[n_scen:]

@@ -268,13 +268,14 @@ def run_rows(
         bend = {**bends, **{p.split(".")[1]: v for p, v in row.items() if p.startswith("bends.")}}
         try:
             c = Case.model_validate(merge(case, _nested(case_part)))
-            s, h = c.section(), c.mechanics.bend_element_length_mm
+            s = c.section()
             m_tb, m_ti = angles_from_moments(
                 float(bend.get("m1_Nmm", 0.0)),
                 float(bend.get("m2_Nmm", 0.0)),
                 s.eiy_Nmm2,
                 s.eiz_Nmm2,
-                h,
+                c.mechanics.h_tip_mm(),
+                c.mechanics.h_toe_mm(),
             )
             tb_i = m_tb if "m1_Nmm" in bend else float(bend.get("tip_back_deg", 0.0))
             ti_i = m_ti if "m2_Nmm" in bend else float(bend.get("toe_in_deg", 0.0))

@@ -98,9 +98,8 @@ def _to_axes(req: MapRequest, tb_deg: float, ti_deg: float) -> tuple[float, floa
     from solver.bends import moments_from_angles
 
     s = req.case.section()
-    return moments_from_angles(
-        tb_deg, ti_deg, s.eiy_Nmm2, s.eiz_Nmm2, req.case.mechanics.bend_element_length_mm
-    )
+    m = req.case.mechanics
+    return moments_from_angles(tb_deg, ti_deg, s.eiy_Nmm2, s.eiz_Nmm2, m.h_tip_mm(), m.h_toe_mm())
 
 
 def map_plot_job(payload: dict) -> dict:

@@ -70,7 +70,10 @@ def test_the_upright_count_matches_the_values(default_map: dict):
 
 def test_a_moment_grid_equals_simulate_with_moment_pairs(client):
     body = {
-        "case": {"steps": 400, "mechanics": {"friction_coefficient": 0.25}},
+        "case": {
+            "steps": 400,
+            "mechanics": {"friction_coefficient": 0.25, "bend_element_length_toe_mm": 2.0},
+        },
         "grid": {
             "m1_Nmm": {"start": 0, "stop": 300, "step": 150},
             "m2_Nmm": {"start": 20, "stop": 60, "step": 40},
