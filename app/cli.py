@@ -39,7 +39,12 @@ def case_from_args(args: argparse.Namespace) -> Case:
     put("brackets", "interbracket_distance_mm", args.interbracket_mm)
     if args.steps is not None:
         data["steps"] = args.steps
-    return Case.model_validate(data)
+    case = Case.model_validate(data)
+    from app import limits
+    from app.settings import get_settings
+
+    limits.check_steps(case, get_settings())  # the service's one step limit
+    return case
 
 
 def _print(payload: dict, as_json: bool, title: str) -> None:
@@ -673,6 +678,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     from pydantic import ValidationError
 
+    from app.errors import ServiceError
+
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
@@ -680,6 +687,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         for err in exc.errors():
             path = ".".join(str(p) for p in err["loc"]) or "case"
             print(f"error: {path}: {err['msg']}", file=sys.stderr)
+        return 2
+    except ServiceError as exc:  # a limit of the service, e.g. LOOPBEND_MAX_STEPS
+        print(f"error: {exc.message}", file=sys.stderr)
         return 2
 
 

@@ -14,6 +14,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.routing import Match
 
 log = logging.getLogger("loopbend")
+EMPTY_BODY_MESSAGE = "the body is empty (or null): send {} for the paper's case"
 _NAMED_FIELD = re.compile(r"^([a-z_]+(?:\.[a-z_]+)+) \(")
 
 
@@ -107,6 +108,9 @@ async def _on_validation(request: Request, exc: RequestValidationError) -> JSONR
         message = f"the body must be JSON sent with Content-Type: application/json (got {sent})"
         detail = {"field": "header.content-type", "rule": "json_content_type", "message": message}
         return error_json(415, "unsupported_media_type", message, [detail])
+    if any(tuple(e.get("loc", ())) == ("body",) and e.get("input") is None for e in raw):
+        detail = {"field": "body", "rule": "missing", "message": EMPTY_BODY_MESSAGE}
+        return error_json(422, "validation_error", EMPTY_BODY_MESSAGE, [detail])
     details = validation_details(raw)
     return error_json(422, "validation_error", _summary(details), details)
 

@@ -27,7 +27,8 @@ def check_steps(case: object, settings: Settings, field: str = "case.steps") -> 
     steps = int(getattr(case, "steps", case))
     limit = settings.max_steps
     if steps > limit:
-        raise _limit_error(field, "max_steps", f"{steps} steps is above the limit of {limit} steps")
+        message = f"{steps} steps is above the limit of {limit} steps (LOOPBEND_MAX_STEPS)"
+        raise _limit_error(field, "max_steps", message)
     return steps
 
 

@@ -103,6 +103,15 @@ def create_app(
     return app
 
 
+def _show_step_limit(schemas: dict[str, Any], max_steps: int) -> None:
+    """The case's bound on ``steps`` is the configured one (LOOPBEND_MAX_STEPS), so that one
+    limit has one message: ``app.limits.check_steps`` answers it (the Case has no other)."""
+    for name, schema in schemas.items():
+        steps = schema.get("properties", {}).get("steps") if name.startswith("Case") else None
+        if steps is not None:
+            steps["maximum"] = max_steps
+
+
 def _document_common_errors(app: FastAPI) -> None:
     """Add the answers every route can give (401, 413, 500) to the OpenAPI document."""
     build = app.openapi
@@ -119,6 +128,7 @@ def _document_common_errors(app: FastAPI) -> None:
             "(LOOPBEND_API_KEY, LOOPBEND_API_KEYS, loopbend keys add); the token is the "
             "client's key.",
         }
+        _show_step_limit(components.get("schemas", {}), app.state.settings.max_steps)
         ref = {"$ref": "#/components/schemas/ErrorResponse"}
         content = {"application/json": {"schema": ref}}
         for path, operations in schema.get("paths", {}).items():

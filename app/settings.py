@@ -34,7 +34,9 @@ class Settings(BaseSettings):
     request_timeout_s: float = Field(
         10.0, gt=0, le=600, description="Wall-clock limit of one request's solver work, s."
     )
-    max_steps: int = Field(20_000, ge=1, description="Largest accepted case.steps.")
+    max_steps: int = Field(
+        20_000, ge=1, le=1_000_000, description="Largest accepted case.steps (the only bound)."
+    )
     max_history_rows: int = Field(10_000, ge=2, description="Most history rows in one response.")
     max_body_bytes: int = Field(65_536, ge=1024, description="Largest accepted request body.")
     max_scenarios: int = Field(20, ge=1, description="Most robust scenarios in one optimise.")

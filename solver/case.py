@@ -388,8 +388,8 @@ class Case(_Strict):
     steps: int = Field(
         1500,
         ge=1,
-        le=1_000_000,
-        description="Number of remodelling steps N (the paper's 1500 closes its space).",
+        description="Number of remodelling steps N (the paper's 1500 closes its space). The "
+        "service takes at most LOOPBEND_MAX_STEPS (the maximum its schema shows).",
         examples=[1500],
     )
 

@@ -265,7 +265,7 @@ ROWS = [
         "extra_forbidden",
         "not permitted",
     ),
-    ("empty body", "/v1/beam", "", {}, 422, "validation_error", "body", "missing", "required"),
+    ("empty body", "/v1/beam", "", {}, 422, "validation_error", "body", "missing", "send {}"),
     (
         "malformed JSON",
         "/v1/simulate",

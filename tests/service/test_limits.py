@@ -40,7 +40,7 @@ def test_check_steps_names_the_field_and_the_limit():
         {
             "field": "case.steps",
             "rule": "max_steps",
-            "message": "20001 steps is above the limit of 20000 steps",
+            "message": "20001 steps is above the limit of 20000 steps (LOOPBEND_MAX_STEPS)",
         }
     ]
     assert err.message.startswith("case.steps: ")
@@ -71,7 +71,7 @@ def test_the_serving_apps_settings_apply(route):
     assert r.json()["details"][0] == {
         "field": "case.steps",
         "rule": "max_steps",
-        "message": "20 steps is above the limit of 10 steps",
+        "message": "20 steps is above the limit of 10 steps (LOOPBEND_MAX_STEPS)",
     }
     r = client.post(route, json={"case": {"steps": 10}})
     assert (r.status_code, r.json()["error"]) == (503, "unavailable")  # within it: to the pool
