@@ -20,6 +20,7 @@ import uuid
 from typing import Any
 
 from starlette.exceptions import HTTPException
+from starlette.routing import Match, Mount, Route
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from app import metrics
@@ -35,19 +36,27 @@ _SANE_ID = re.compile(r"^[A-Za-z0-9._:-]{1,128}$")
 # --------------------------------------------------------------------------- request context
 
 
-def route_template(scope: Scope) -> str:
+def route_template(scope: Scope, initial: Scope | None = None) -> str:
     """The matched route's path template (a bounded label), e.g. /v1/beam.
 
     A request answered before routing (401, 413) is labelled with the documented path it
-    addressed; anything else that matched no route is ``<unmatched>``.
+    addressed; the app's routes outside the API document keep theirs (/openapi.json,
+    /static-docs/{path} for the docs' files); only a path no route serves is
+    ``<unmatched>``. ``initial`` is the scope as it arrived (routing into a mount rewrites
+    its ``root_path``).
     """
     route = scope.get("route")
     if route is not None and getattr(route, "path", None):
         return route.path
-    path = scope.get("path", "")
-    for template, pattern in _documented_paths(scope.get("app")):
+    probe = initial or scope
+    path = probe.get("path", "")
+    app = scope.get("app")
+    for template, pattern in _documented_paths(app):
         if pattern.fullmatch(path):
             return template
+    for candidate in getattr(getattr(app, "router", None), "routes", ()):
+        if isinstance(candidate, Route | Mount) and candidate.matches(probe)[0] == Match.FULL:
+            return f"{candidate.path}/{{path}}" if isinstance(candidate, Mount) else candidate.path
     return "<unmatched>"
 
 
@@ -81,6 +90,7 @@ class RequestContextMiddleware:
             await self.app(scope, receive, send)
             return
         started = time.perf_counter()
+        initial = dict(scope)  # before routing rewrites it
         supplied = _header(scope, b"x-request-id")
         rid = supplied if supplied and _SANE_ID.match(supplied) else uuid.uuid4().hex
         rid_token = request_id_var.set(rid)
@@ -109,7 +119,7 @@ class RequestContextMiddleware:
         finally:
             duration = time.perf_counter() - started
             method = scope.get("method", "")
-            route = route_template(scope)
+            route = route_template(scope, initial)
             metrics.observe_request(method, route, status, duration)
             client = scope.get("client")
             access_log.info(
