@@ -21,9 +21,12 @@ from app.pool import SolverPool
 from app.schemas import (
     CALIBRATE_EXAMPLES,
     OPTIMISE_EXAMPLES,
+    PAPER_CASE_EXAMPLES,
     PLOT_EXAMPLES,
     SIMULATE_EXAMPLES,
+    BeamRequest,
     CalibrateRequest,
+    LoopRequest,
     OptimiseRequest,
     PlotRequest,
     SimulateRequest,
@@ -70,6 +73,10 @@ def limited_body(model: type[BaseModel], examples: dict[str, Any], *, history: b
 
 SimulateBody = limited_body(SimulateRequest, SIMULATE_EXAMPLES, history=True)
 PlotBody = limited_body(PlotRequest, PLOT_EXAMPLES, history=True)
+# The beam estimate and the loop's force system run no steps, but their case is the same
+# Case whose schema shows the one step limit: they hold to it too.
+BeamBody = limited_body(BeamRequest, PAPER_CASE_EXAMPLES, history=False)
+LoopBody = limited_body(LoopRequest, PAPER_CASE_EXAMPLES, history=False)
 
 
 def optimise_body() -> Any:

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from fastapi import APIRouter
 
-from fastapi import APIRouter, Body
-
+from app.deps import BeamBody
 from app.errors import ERROR_RESPONSES
-from app.schemas import PAPER_CASE_EXAMPLES, BeamRequest, BeamResponse
+from app.schemas import BeamResponse
 from app.services.beam import beam_response
 
 router = APIRouter(prefix="/v1", tags=["beam theory"])
@@ -27,7 +26,5 @@ router = APIRouter(prefix="/v1", tags=["beam theory"])
         "crown tip; positive rotation = mesial-in."
     ),
 )
-def post_beam(
-    request: Annotated[BeamRequest, Body(openapi_examples=PAPER_CASE_EXAMPLES)],
-) -> BeamResponse:
+def post_beam(request: BeamBody) -> BeamResponse:
     return beam_response(request)

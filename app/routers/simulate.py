@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from fastapi import APIRouter
 
-from fastapi import APIRouter, Body
-
-from app.deps import PoolDep, SimulateBody
+from app.deps import LoopBody, PoolDep, SimulateBody
 from app.errors import SOLVER_RESPONSES
-from app.schemas import PAPER_CASE_EXAMPLES, LoopRequest, LoopResponse, SimulateResponse
+from app.schemas import LoopResponse, SimulateResponse
 
 router = APIRouter(prefix="/v1", tags=["forward model"])
 
@@ -46,7 +44,5 @@ async def post_simulate(body: SimulateBody, pool: PoolDep) -> dict:
         "load-deflection rate and the moment-to-force ratio an orthodontist reads."
     ),
 )
-async def post_loop(
-    body: Annotated[LoopRequest, Body(openapi_examples=PAPER_CASE_EXAMPLES)], pool: PoolDep
-) -> dict:
+async def post_loop(body: LoopBody, pool: PoolDep) -> dict:
     return await pool.run("loop", body.model_dump(mode="json"))

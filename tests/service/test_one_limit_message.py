@@ -26,7 +26,7 @@ def test_step_limit_is_the_configured_one_in_schema_and_answer():
     steps = app.openapi()["components"]["schemas"]["Case"]["properties"]["steps"]
     assert steps["maximum"] == 500
     c = TestClient(app, raise_server_exceptions=False)
-    for route in ("/v1/simulate", "/v1/optimise"):
+    for route in ("/v1/simulate", "/v1/optimise", "/v1/beam", "/v1/loop", "/v1/simulate/plot"):
         for n in (501, 999_999, 100_000_000):
             r = c.post(route, json={"case": {"steps": n}})
             assert r.status_code == 422, (route, n)
