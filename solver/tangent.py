@@ -30,6 +30,7 @@ import logging
 import os
 import shutil
 import subprocess
+import sys
 from functools import lru_cache
 
 import casadi as ca
@@ -137,11 +138,6 @@ def _roll(step: ca.Function, x0: ca.MX, c: ca.MX, n: int, with_outputs: bool) ->
     return x, (ca.horzcat(*pieces) if with_outputs else None)
 
 
-def _lowest_priority() -> None:
-    """In the compiler's child process: the lowest CPU priority."""
-    os.nice(19)
-
-
 class _Background:
     """A function on CasADi's virtual machine until its C code, compiled by the system C
     compiler in a background process, can be loaded (then the compiled library)."""
@@ -162,6 +158,10 @@ class _Background:
             self._library = os.path.join(directory, f"{name}.so")
             self._process = subprocess.Popen(
                 [
+                    sys.executable,
+                    "-m",
+                    "solver.compiler_process",  # lowest priority, dies with this process
+                    str(os.getpid()),
                     compiler,
                     "-O2",
                     "-shared",
@@ -173,7 +173,6 @@ class _Background:
                 ],
                 stdout=subprocess.DEVNULL,
                 stderr=subprocess.DEVNULL,
-                preexec_fn=_lowest_priority,  # never slows the requests being served
             )
         except (OSError, RuntimeError) as exc:
             _LOG.warning("background compilation of %s not started: %s", function.name(), exc)

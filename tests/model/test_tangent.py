@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+import time
+
 import numpy as np
 import pytest
 
+from solver import jit, tangent
 from solver import parameters as prm
 from solver import rollout as ro
-from solver import tangent
 from solver.case import Case
 
 N = 300
@@ -47,3 +52,63 @@ def test_directional_derivatives_match_central_differences(compiled):
         assert np.abs(d_final.full()[:, d] - fd_state).max() <= 1e-6 * max(
             np.abs(fd_state).max(), 1.0
         )
+
+
+_ORPHAN_PROBE = """
+import time
+from solver import tangent
+tangent.mark_hot(1500)
+started = tangent._background("final", 1500, 7)._process is not None
+print(int(started), flush=True)
+time.sleep(120)
+"""
+
+
+def _compilers_of(pid: int) -> list[int]:
+    """Live (non-zombie) processes whose command line names ``pid``'s build directory."""
+    found = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/cmdline", "rb") as f:
+                cmdline = f.read().decode(errors="replace")
+            with open(f"/proc/{entry}/stat") as f:
+                state = f.read().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if f"loopbend-jit-{pid}-" in cmdline and state != "Z":
+            found.append(int(entry))
+    return found
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="prctl death signal is Linux")
+def test_background_compiler_dies_with_the_process_that_started_it():
+    """A worker killed mid-compilation (timeout, shutdown) leaves no compiler running:
+    neither the compiler driver nor its own children (cc1)."""
+    if not jit.jit_available():
+        pytest.skip("no C compiler: nothing is compiled in the background")
+    probe = subprocess.Popen(
+        [sys.executable, "-c", _ORPHAN_PROBE], stdout=subprocess.PIPE, text=True
+    )
+    try:
+        assert probe.stdout.readline().strip() == "1", "no background compilation started"
+        deadline = time.monotonic() + 10.0
+        while not any("cc1" in _name(p) for p in _compilers_of(probe.pid)):
+            assert time.monotonic() < deadline, "the compiler proper (cc1) never started"
+            time.sleep(0.05)
+    finally:
+        probe.kill()
+        probe.wait()
+    deadline = time.monotonic() + 10.0
+    while _compilers_of(probe.pid) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not _compilers_of(probe.pid), "a compiler outlived the process that started it"
+
+
+def _name(pid: int) -> str:
+    try:
+        with open(f"/proc/{pid}/comm") as f:
+            return f.read().strip()
+    except OSError:
+        return ""
