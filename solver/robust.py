@@ -220,13 +220,32 @@ def _scenario_terms(n_steps: int, n_scen: int, compiled: bool) -> ca.Function:
     )
 
 
+def _scenario_residuals(n_steps: int, n_scen: int, compiled: bool) -> ca.Function:
+    """``(z (2), P) -> r (2S)``: the same residuals from the plain rollout (about a quarter of
+    the cost), for the objective at IPOPT's trial points."""
+    layout = nlp_parameters(n_scen)
+    z = ca.MX.sym("z", 2)
+    p = ca.MX.sym("p", layout.size)
+    v = layout.unpack(p)
+    params = ca.reshape(v.scenario_params, prm.PARAMS.size, n_scen)
+    bends = ca.repmat(z * _DEG_PER_Z_RAD, 1, n_scen)
+    fwd = ro.rollout_function(n_steps, compiled)
+    fwd = fwd.map(n_scen, "thread", 2) if n_scen > 1 else fwd.map(1)
+    finals, _ = fwd(params, bends)
+    theta = finals[ro.STATE["theta_rad"], :]
+    tips, rots = (180.0 / math.pi) * theta[1, :].T, -(180.0 / math.pi) * theta[2, :].T
+    r = ca.vertcat(ca.sqrt(v.weight_tip) * tips, ca.sqrt(v.weight_rotation) * rots)
+    return ca.Function("robust_residuals", [z, p], [r], ["z", "p"], ["r"])
+
+
 class _Shared:
     """The residuals and their Jacobian at one iterate, computed once: IPOPT asks for the
     constraints (or objective), their Jacobian (or gradient) and the Hessian at the same
     point, and each would cost one sensitivity rollout per scenario."""
 
-    def __init__(self, terms: ca.Function) -> None:
+    def __init__(self, terms: ca.Function, plain: ca.Function | None = None) -> None:
         self._terms = terms
+        self._plain = plain
         self._key: bytes | None = None
         self._value: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros((0, 2)))
 
@@ -238,6 +257,13 @@ class _Shared:
             self._value = (np.asarray(r).ravel(), np.asarray(j))
             self._key = key
         return self._value
+
+    def residuals(self, z: object, p: object) -> np.ndarray:
+        """The residuals alone: from the cache if this is the iterate, else the plain rollout."""
+        z_np, p_np = np.asarray(z, dtype=float).ravel(), np.asarray(p, dtype=float).ravel()
+        if self._plain is None or z_np.tobytes() + p_np.tobytes() == self._key:
+            return self(z_np, p_np)[0]
+        return np.asarray(self._plain(z_np, p_np)).ravel()
 
 
 class _Callback(ca.Callback):
@@ -301,7 +327,8 @@ def _solver(
     compiled: bool,
 ) -> _Solver:
     """The IPOPT solver for one measure, step count and scenario count (built once)."""
-    shared = _Shared(_scenario_terms(n_steps, n_scen, compiled))
+    plain = _scenario_residuals(n_steps, n_scen, compiled) if measure == "mean_square" else None
+    shared = _Shared(_scenario_terms(n_steps, n_scen, compiled), plain)
     n_p, m = nlp_parameters(n_scen).size, 2 * n_scen
     limits = {"max_iter": max_iterations, "max_wall_time": max_wall_s}
     # no multipliers of p, no nlp_grad: they would need derivatives of the callbacks
@@ -343,8 +370,8 @@ def _solver(
         return _Solver(solver, (g_cb, jac_cb))
     scale = 1.0 / n_scen
 
-    def f_of(args: list) -> list:
-        r, _ = shared(args[0], args[1])
+    def f_of(args: list) -> list:  # trial points: the plain rollout (line searches try many)
+        r = shared.residuals(args[0], args[1])
         return [ca.DM(scale * float(r @ r))]
 
     def grad_of(args: list) -> list:
@@ -370,7 +397,8 @@ def _solver(
         **base,
         "grad_f": grad_cb,
         "hess_lag": hess_cb,
-        "ipopt": {**_IPOPT, **limits, "tol": 1e-10, "acceptable_tol": 1e-8},
+        # the mean square does not vanish: a tighter tol only makes the line search back off
+        "ipopt": {**_IPOPT, **limits, "tol": 1e-8, "acceptable_tol": 1e-6},
     }
     nlp = {"x": z, "p": p, "f": f_cb(z, p)}
     solver = ca.nlpsol(f"robust_mean_square_{n_steps}_{n_scen}", "ipopt", nlp, options)

@@ -88,7 +88,7 @@ def test_mean_square_over_custom_scenarios(client):
         "objective": "robust",
         "robust_measure": "mean_square",
         "scenarios": scenarios,
-        "case": {"steps": 900},
+        "case": {"steps": 1500},  # warmed up: a new step count compiles first
     }
     r = client.post("/v1/optimise", json=body)
     assert r.status_code == 200, r.text
@@ -105,7 +105,7 @@ def test_mean_square_over_custom_scenarios(client):
     assert mean_square("robust") <= mean_square("nominal") + TOL
     assert out["solver"]["objective_value"] == pytest.approx(mean_square("robust"), rel=1e-9)
     for scenario, s in zip(scenarios, report["scenarios"], strict=True):
-        case = {"steps": 900, **scenario}
+        case = {"steps": 1500, **scenario}
         final = _final(client, case, _angles(out["bends"]))
         assert abs(s["robust"]["tip_deg"] - final["tip_deg"]) <= TOL
 
