@@ -552,8 +552,8 @@ PLOT_EXAMPLES = {
 
 # ---- plans and background jobs
 
-PLAN_KINDS = ("optimise", "simulate", "calibrate", "map")
-PlanKind = Literal["optimise", "simulate", "calibrate", "map"]
+PLAN_KINDS = ("optimise", "simulate", "calibrate", "map", "sweep")
+PlanKind = Literal["optimise", "simulate", "calibrate", "map", "sweep"]
 
 
 class PlanCreate(_Body):

@@ -1,9 +1,10 @@
 """The tables (SQLAlchemy 2 declarative models). Change them only with a new migration.
 
-Timestamps are UTC (``UTCDateTime``); request and response bodies are stored as
-canonical JSON text (``app.services.provenance.canonical_json``), so that what was
-answered is kept byte for byte. No table holds an API key: ``api_keys`` holds SHA-256
-digests only, and records name their owner by client name.
+Timestamps are UTC (``UTCDateTime``); answers are stored as canonical JSON text
+(``app.services.provenance.canonical_json``) and requests as compact JSON in their own
+key order (``compact_json``), so that what was asked and answered is kept byte for byte.
+No table holds an API key: ``api_keys`` holds SHA-256 digests only, and records name
+their owner by client name.
 """
 
 from __future__ import annotations
@@ -48,7 +49,7 @@ class Plan(Base):
     """An immutable record of one computation: what was asked, what was answered, by what.
 
     ``request_json`` is the full request with every default filled in, ``response_json``
-    the full answer, both canonical JSON. ``reference`` is the clinic's opaque identifier.
+    the full answer (canonical JSON). ``reference`` is the clinic's opaque identifier.
     """
 
     __tablename__ = "plans"

@@ -60,7 +60,7 @@ async def submit(
         id=new_id("jb"),
         client=client,
         kind=kind,
-        request_json=provenance.canonical_json(data),
+        request_json=provenance.compact_json(data),
         case_sha256=kinds.request_case_sha256(validated),
         status=db_jobs.QUEUED,
         progress=0.0,

@@ -13,7 +13,7 @@ from collections.abc import AsyncIterator, Hashable
 from contextlib import asynccontextmanager
 
 from app.errors import ServiceError
-from app.services.provenance import canonical_json, sha256_hex
+from app.services.provenance import compact_json, sha256_hex
 
 HEADER = "Idempotency-Key"
 
@@ -40,8 +40,9 @@ class KeyLocks:
 
 
 def body_sha256(**parts: object) -> str:
-    """SHA-256 of the request's meaning (defaults filled in), to tell a retry from misuse."""
-    return sha256_hex(canonical_json(parts))
+    """SHA-256 of the request's meaning (defaults filled in, key order kept), to tell a
+    retry from misuse."""
+    return sha256_hex(compact_json(parts))
 
 
 def conflict(key: str) -> ServiceError:

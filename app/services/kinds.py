@@ -21,7 +21,9 @@ from app.errors import ServiceError, validation_details
 from app.services.provenance import canonical_json, case_sha256, sha256_hex
 from app.settings import Settings
 
-KINDS = ("optimise", "simulate", "calibrate", "map")
+KINDS = ("optimise", "simulate", "calibrate", "map", "sweep")
+REQUEST_MODELS = {"sweep": ("solver.sweep", "SweepSpec")}
+"""Kinds whose request model is not ``<Kind>Request`` (module, name)."""
 
 
 @dataclass(frozen=True)
@@ -36,7 +38,10 @@ class Kind:
 def _model(kind: str, suffix: str) -> type[BaseModel] | None:
     """``<Kind><suffix>`` from ``app.schemas`` or the kind's own ``app.<kind>_schemas``."""
     name = f"{kind.capitalize()}{suffix}"
-    for module_name in ("app.schemas", f"app.{kind}_schemas"):
+    places = [("app.schemas", name), (f"app.{kind}_schemas", name)]
+    if suffix == "Request" and kind in REQUEST_MODELS:
+        places = [REQUEST_MODELS[kind]]
+    for module_name, name in places:
         try:
             module = importlib.import_module(module_name)
         except ImportError:
@@ -84,6 +89,19 @@ def validate(kind: Kind, raw: Any, settings: Settings) -> BaseModel:
         every = getattr(request, "history_every", None)
         if every is not None:
             limits.check_history(case.steps, every, settings, field="request.history_every")
+    # the checks each kind's own route makes in app.deps
+    if kind.name == "optimise" and getattr(request, "objective", None) == "robust":
+        limits.check_scenarios(request.case, request.scenario_overrides(), settings)
+    if kind.name == "map":
+        limits.check_map_points(
+            request.point_count(), request.case.steps, settings, field="request.grid"
+        )
+    if kind.name == "sweep":
+        limits.check_sweep(request, settings)
+    if kind.name == "calibrate":
+        from app.services.calibrate import check_request
+
+        check_request(request, settings.max_steps)
     return request
 
 

@@ -100,7 +100,7 @@ async def _run_and_store(
         client=client,
         kind=spec.name,
         reference=reference,
-        request_json=provenance.canonical_json(data),
+        request_json=provenance.compact_json(data),
         response_json=provenance.canonical_json(response),
         package_version=__version__,
         model_version=provenance.model_version(),

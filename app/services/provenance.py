@@ -30,6 +30,12 @@ def canonical_json(value: Any) -> str:
     )
 
 
+def compact_json(value: Any) -> str:
+    """JSON without spaces that keeps the key order: how requests are stored, because
+    order can mean something there (a sweep's ``vary`` order sets its columns and rows)."""
+    return json.dumps(value, separators=(",", ":"), ensure_ascii=False, allow_nan=False)
+
+
 def sha256_hex(text: str) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 

@@ -1,5 +1,6 @@
-"""Plans and jobs as JSON: records are assembled from their stored canonical JSON texts,
-so that what was stored is what every read answers, byte for byte."""
+"""Plans and jobs as JSON: records are assembled from their stored JSON texts (answers in
+canonical form, requests in their own key order), so that what was stored is what every
+read answers, byte for byte."""
 
 from __future__ import annotations
 

@@ -21,6 +21,8 @@ def sweep_job(payload: dict, progress: Progress | None = None) -> dict:
     from solver import sweep
 
     spec = sweep.SweepSpec.model_validate(payload)
+    if progress is None:  # a background job: the rows done become the job's progress
+        progress = _report_fraction
     table = sweep.run(spec, progress=progress)
     names = list(table)
     n = len(table["row"]) if table else 0
@@ -74,3 +76,9 @@ def write_table(table: dict[str, list], path: str | Path, spec: dict | None = No
         arrow = arrow.replace_schema_metadata({"loopbend.sweep_spec": json.dumps(spec)})
     pq.write_table(arrow, path)
     return path
+
+
+def _report_fraction(done: int, total: int) -> None:
+    from app import progress
+
+    progress.report(done / total if total else 1.0)

@@ -36,16 +36,22 @@ machine's load decide whether an optimisation stops early, and so what it answer
 
 
 def job_requests() -> list[tuple[str, dict]]:
-    """Twenty jobs: bend maps (when the service has them) between trajectory optimisations
-    on step counts no request has used (never compiled; a second or two each)."""
+    """Twenty jobs: bend maps and sweeps (when the service has them) between trajectory
+    optimisations on step counts no request has used (never compiled; a second or two)."""
     from app.services.kinds import available
 
-    maps = "map" in available(JOBS)
+    kinds = available(JOBS)
     jobs = []
     for i in range(JOB_COUNT):
-        if maps and i % 2:
-            case = {"mechanics": {"friction_coefficient": round(0.1 + 0.01 * i, 3)}}
-            jobs.append(("map", {"case": case}))
+        friction = round(0.1 + 0.01 * i, 3)
+        if i % 3 == 0 and "map" in kinds:
+            jobs.append(("map", {"case": {"mechanics": {"friction_coefficient": friction}}}))
+        elif i % 3 == 1 and "sweep" in kinds:
+            vary = {
+                "mechanics.friction_coefficient": [0.1, 0.2, 0.3],
+                "bends.tip_back_deg": {"start": 0, "stop": 20, "num": 5},
+            }
+            jobs.append(("sweep", {"vary": vary, "bends": {"toe_in_deg": 5.0 + 0.1 * i}}))
         else:
             jobs.append(("optimise", {"case": {"steps": 2600 + 10 * i}, "objective": "trajectory"}))
     return jobs

@@ -75,7 +75,8 @@ def test_a_plan_keeps_the_full_request_and_the_live_answer(api):
     assert read.content == created.content
     row = stored_row(api, record["id"])
     assert row.response_json.encode() == canonical(record["response"])
-    assert row.request_json.encode() == canonical(record["request"])
+    # the request keeps its key order (it can matter: a sweep's columns follow its vary)
+    assert row.request_json == json.dumps(record["request"], separators=(",", ":"))
     assert record["case_sha256"] == record["response"]["case_sha256"]
     assert record["model_version"] == record["response"]["model_version"]
     assert record["reference"] == "case-0001" and record["client"] == OWNER_A
@@ -169,7 +170,7 @@ def test_bad_plans_are_named_422s(api):
     assert r.json()["details"][0]["field"].startswith("request.case.steps")
     r = api.post("/v1/plans", {"kind": "optimise", "request": {}, "reference": "has space"})
     assert r.status_code == 422 and r.json()["details"][0]["field"] == "reference"
-    r = api.post("/v1/plans", {"kind": "sweep", "request": {}})
+    r = api.post("/v1/plans", {"kind": "fit", "request": {}})
     assert r.status_code == 422 and r.json()["details"][0]["field"] == "kind"
     assert api.get("/v1/plans/pl_000000000000000000000000").status_code == 404
 
@@ -248,3 +249,38 @@ def test_a_map_plan_keeps_the_live_map(api):
     stored = plan.json()["response"]
     assert canonical(without_timings(stored)) == canonical(without_timings(live.json()))
     assert api.post(f"/v1/plans/{plan.json()['id']}/rerun", {}).json()["identical"] is True
+
+
+def test_a_sweep_plan_keeps_the_live_table(api):
+    request = {
+        "vary": {"mechanics.friction_coefficient": [0.1, 0.3]},
+        "bends": {"tip_back_deg": 10.0},
+    }
+    live = api.post("/v1/sweep", request)
+    assert live.status_code == 200, live.text
+    plan = api.post("/v1/plans", {"kind": "sweep", "request": request})
+    assert plan.status_code == 201, plan.text
+    assert canonical(plan.json()["response"]) == canonical(live.json())
+    assert plan.json()["request"]["vary"] == request["vary"]
+    # two varied fields, the second sorting before the first: their order is kept, and so
+    # are the columns and rows of a rerun
+    request["vary"] = {"mechanics.friction_coefficient": [0.1, 0.3], "bends.toe_in_deg": [2, 4]}
+    plan = api.post("/v1/plans", {"kind": "sweep", "request": request}).json()
+    assert list(plan["request"]["vary"]) == list(request["vary"])
+    assert plan["response"]["columns"][1:3] == list(request["vary"])
+    report = api.post(f"/v1/plans/{plan['id']}/rerun", {}).json()
+    assert report["identical"] is True and report["exactly_equal"] is True
+
+
+def test_a_calibration_plan_keeps_the_live_fit(api):
+    from app.schemas import CALIBRATE_EXAMPLES
+
+    request = next(iter(CALIBRATE_EXAMPLES.values()))["value"]
+    live = api.post("/v1/calibrate", request)
+    assert live.status_code == 200, live.text
+    plan = api.post("/v1/plans", {"kind": "calibrate", "request": request})
+    assert plan.status_code == 201, plan.text
+    stored = plan.json()["response"]
+    assert canonical(without_timings(stored)) == canonical(without_timings(live.json()))
+    bad = api.post("/v1/plans", {"kind": "calibrate", "request": {**request, "observations": []}})
+    assert bad.status_code == 422 and bad.json()["details"][0]["field"].startswith("request")
