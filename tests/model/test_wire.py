@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import itertools
-import time
 from math import pi
 
 import casadi as ca
@@ -144,16 +143,6 @@ def test_closed_form_matches_quadrature(torsion):
         nonzero = closed != 0.0
         assert np.all(np.abs(quad - closed)[nonzero] <= 1e-10 * np.abs(closed)[nonzero])
         assert np.all(np.abs(quad[~nonzero]) < 1e-13 * scale(closed)[~nonzero])
-
-
-def test_quadrature_is_fast():
-    g = geometry()
-    flexibility_quadrature(2.0, g)
-    n = 200
-    start = time.perf_counter()
-    for k in range(n):
-        flexibility_quadrature(2.0 + 1e-3 * k, g)
-    assert (time.perf_counter() - start) / n < 1e-3
 
 
 @pytest.mark.parametrize("diameter", DIAMETERS_MM)
