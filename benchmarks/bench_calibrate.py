@@ -112,7 +112,7 @@ def main() -> None:
     inverse.warm_up(case.steps)
     from solver import tangent
 
-    tangent.warm_up(case.steps)
+    tangent.warm_up(case.steps, build=True)  # compiled now, as a warmed-up worker
     truth = cat.with_values(case, TRUE)
     obs = []
     for tb, ti in BENDS:

@@ -205,14 +205,22 @@ def _background(kind: str, n_steps: int, nd: int) -> _Background:
     return _Background(build(n_steps, nd, False))
 
 
+_FOREGROUND: dict[tuple[str, int, int], ca.Function] = {}
+
+
 def _pick(kind: str, n_steps: int, nd: int, compiled: bool | None) -> ca.Function:
     n_steps, nd = int(n_steps), int(nd)
     build = _outputs if kind == "outputs" else _final
     if compiled is None:
+        if (kind, n_steps, nd) in _FOREGROUND:  # compiled already (warm_up(build=True))
+            return _FOREGROUND[(kind, n_steps, nd)]
         if not should_compile(n_steps):
             return build(n_steps, nd, False)
         return _background(kind, n_steps, nd).get()
-    return build(n_steps, nd, bool(compiled) and jit_available())
+    function = build(n_steps, nd, bool(compiled) and jit_available())
+    if compiled and jit.is_compiled(function):
+        _FOREGROUND[(kind, n_steps, nd)] = function
+    return function
 
 
 def outputs_function(n_steps: int, nd: int, compiled: bool | None = None) -> ca.Function:
