@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Sequence
 
@@ -18,18 +19,42 @@ def _case_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--loop-diameter-mm", type=float, help="loop diameter D, mm (0 = no loop)")
     g.add_argument("--loop-distance-mm", type=float, help="loop distance from molar bracket, mm")
     g.add_argument("--interbracket-mm", type=float, help="molar to premolar bracket distance, mm")
+    g.add_argument("--wire-height-in", type=float, help="wire height along z, in (e.g. 0.018)")
+    g.add_argument("--wire-width-in", type=float, help="wire width along y, in (e.g. 0.025)")
     g.add_argument("--steps", type=int, help="remodelling steps N")
     g.add_argument("--case-json", help="a full case as JSON (flags above override it)")
     g.add_argument("--json", action="store_true", help="print JSON instead of a table")
 
 
+class UsageError(Exception):
+    """A command-line input the commands cannot use: printed as one line, exit status 2."""
+
+
+def _case_json(text: str | None) -> dict:
+    if not text:
+        return {}
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise UsageError(
+            f"--case-json is not valid JSON: {exc.msg} at character {exc.pos}"
+        ) from None
+    if not isinstance(data, dict):
+        raise UsageError(f"--case-json must be a JSON object (a case), not {type(data).__name__}")
+    return data
+
+
 def case_from_args(args: argparse.Namespace) -> Case:
     """Build a validated Case from the flags."""
-    data: dict = json.loads(args.case_json) if args.case_json else {}
+    data = _case_json(args.case_json)
 
     def put(section: str, key: str, value: object) -> None:
-        if value is not None:
-            data.setdefault(section, {})[key] = value
+        if value is None:
+            return
+        part = data.setdefault(section, {})
+        if not isinstance(part, dict):
+            raise UsageError(f"--case-json: {section} must be a JSON object")
+        part[key] = value
 
     put("mechanics", "protraction_force_N", args.force_N)
     put("mechanics", "friction_coefficient", args.friction)
@@ -37,6 +62,8 @@ def case_from_args(args: argparse.Namespace) -> Case:
     put("loop", "diameter_mm", args.loop_diameter_mm)
     put("loop", "distance_from_molar_bracket_mm", args.loop_distance_mm)
     put("brackets", "interbracket_distance_mm", args.interbracket_mm)
+    put("wire", "height_in", args.wire_height_in)
+    put("wire", "width_in", args.wire_width_in)
     if args.steps is not None:
         data["steps"] = args.steps
     case = Case.model_validate(data)
@@ -263,13 +290,35 @@ def cmd_serve(args: argparse.Namespace) -> int:
 def cmd_openapi(args: argparse.Namespace) -> int:
     from app.main import app
 
-    text = json.dumps(app.openapi(), indent=2, sort_keys=True) + "\n"
+    spec = app.openapi()
+    text = json.dumps(spec, indent=2, sort_keys=True) + "\n"
     if args.output == "-":
         sys.stdout.write(text)
     else:
         with open(args.output, "w", encoding="utf-8") as fh:
             fh.write(text)
+        print(
+            f"wrote {args.output} (OpenAPI {spec['openapi']}, {len(spec['paths'])} paths, "
+            f"{len(text.encode())} bytes)"
+        )
     return 0
+
+
+PLOT_SUFFIXES = {".png": "png", ".svg": "svg"}
+
+
+def _plot_format(out: str, asked: str | None) -> str:
+    """The image format for ``out``: its suffix decides, and --format must agree with it."""
+    suffix = os.path.splitext(out)[1].lower()
+    fmt = PLOT_SUFFIXES.get(suffix)
+    if fmt is None:
+        raise UsageError(
+            f"--out {out}: unknown suffix {suffix or '(none)'!r}; the plot is written as "
+            ".png or .svg"
+        )
+    if asked is not None and asked != fmt:
+        raise UsageError(f"--format {asked} does not match --out {out} (a {fmt} file name)")
+    return fmt
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
@@ -277,7 +326,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
     from app.services.plot import render_plot
 
-    fmt = args.format or ("svg" if args.out.lower().endswith(".svg") else "png")
+    fmt = _plot_format(args.out, args.format)
     tip_back, toe_in = args.bends if args.bends else (0.0, 0.0)
     case = case_from_args(args)
     payload = {
@@ -648,11 +697,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("plot", help="plot tip, rotation and movement against step to a file")
     _case_arguments(p)
-    p.add_argument("--out", required=True, help="output file (.png or .svg)")
+    p.add_argument(
+        "--out", required=True, help="output file, .png or .svg (its suffix sets the format)"
+    )
     p.add_argument(
         "--format",
         choices=["png", "svg"],
-        help="image format (default: from the file name, else png)",
+        help="image format; must agree with the suffix of --out",
     )
     p.add_argument(
         "--bends",
@@ -690,6 +741,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except ServiceError as exc:  # a limit of the service, e.g. LOOPBEND_MAX_STEPS
         print(f"error: {exc.message}", file=sys.stderr)
+        return 2
+    except UsageError as exc:
+        print(f"error: {exc}", file=sys.stderr)
         return 2
 
 
