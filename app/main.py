@@ -7,9 +7,8 @@ from contextlib import asynccontextmanager
 from typing import Any
 
 from fastapi import FastAPI
-from fastapi_offline import FastAPIOffline
 
-from app import __version__, errors, security
+from app import __version__, docs_pages, errors, security
 from app.logs import configure_logging
 from app.middleware import BodyLimitMiddleware, RequestContextMiddleware
 from app.pool import SolverPool
@@ -78,13 +77,15 @@ def create_app(
         finally:
             await pool.close()
 
-    app = FastAPIOffline(
+    app = FastAPI(
         title="loopbend",
         version=__version__,
         description=DESCRIPTION,
-        static_url="/static-docs",
+        docs_url=None,
+        redoc_url=None,
         lifespan=lifespan,
     )
+    docs_pages.install(app)  # /docs and /redoc, every asset local
     app.state.settings = settings
     app.state.pool = new_pool()  # not started: 503 until the lifespan starts a fresh one
     app.state.storage = None  # opened by the lifespan
