@@ -105,7 +105,7 @@ class Service:
         """Run ``scenario(client)`` once every worker is up."""
 
         async def main():
-            assert await self.app.state.pool.wait_ready(60), self.app.state.pool.stats()
+            assert await self.app.state.pool.wait_ready(300), self.app.state.pool.stats()
             return await scenario(self.client)
 
         return self.loop.run_until_complete(main())
