@@ -83,13 +83,14 @@ def _compilers_of(pid: int) -> list[int]:
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="prctl death signal is Linux")
-def test_background_compiler_dies_with_the_process_that_started_it():
+def test_background_compiler_dies_with_the_process_that_started_it(tmp_path):
     """A worker killed mid-compilation (timeout, shutdown) leaves no compiler running:
     neither the compiler driver nor its own children (cc1)."""
     if not jit.jit_available():
         pytest.skip("no C compiler: nothing is compiled in the background")
+    env = {**os.environ, "LOOPBEND_BUILD_CACHE": str(tmp_path)}  # nothing cached: it compiles
     probe = subprocess.Popen(
-        [sys.executable, "-c", _ORPHAN_PROBE], stdout=subprocess.PIPE, text=True
+        [sys.executable, "-c", _ORPHAN_PROBE], stdout=subprocess.PIPE, text=True, env=env
     )
     try:
         assert probe.stdout.readline().strip() == "1", "no background compilation started"
@@ -104,6 +105,7 @@ def test_background_compiler_dies_with_the_process_that_started_it():
     while _compilers_of(probe.pid) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not _compilers_of(probe.pid), "a compiler outlived the process that started it"
+    assert not list(tmp_path.iterdir()), "the killed build left a lock or a partial library"
 
 
 def _name(pid: int) -> str:

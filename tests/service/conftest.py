@@ -83,6 +83,7 @@ def api(request, tmp_path_factory):
         settings = Settings(
             solver_processes=2,
             request_timeout_s=60.0,
+            ipopt_max_wall_s=60.0,  # a loaded test machine must not cut a solve short
             max_inflight=64,
             api_keys={"alice": key_sha256(KEY_A), "bob": key_sha256(KEY_B)},
             **db,

@@ -158,9 +158,12 @@ def test_cli_plot_writes_svg_by_suffix_or_flag(tmp_path):
     assert main(["plot", "--out", str(out), "--steps", "300", "--friction", "0.3"]) == 0
     texts = _svg_texts(out.read_bytes())
     assert "tip (deg)" in texts and "mu = 0.3" in " ".join(texts)
-    other = tmp_path / "figure.img"
+    other = tmp_path / "figure.SVG"
     assert main(["plot", "--out", str(other), "--format", "svg", "--steps", "50"]) == 0
     assert "rotation (deg)" in _svg_texts(other.read_bytes())
+    unknown = tmp_path / "figure.img"
+    assert main(["plot", "--out", str(unknown), "--format", "svg", "--steps", "50"]) == 2
+    assert not unknown.exists()
 
 
 def test_cli_plot_rejects_a_bad_case(tmp_path, capsys):

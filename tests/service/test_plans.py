@@ -14,6 +14,7 @@ from sqlalchemy import func, select, text
 
 from app.db.models import Plan
 from app.schemas import OptimiseRequest, SimulateRequest
+from app.services import diff
 from tests.service.conftest import OWNER_A
 
 
@@ -281,6 +282,9 @@ def test_a_calibration_plan_keeps_the_live_fit(api):
     plan = api.post("/v1/plans", {"kind": "calibrate", "request": request})
     assert plan.status_code == 201, plan.text
     stored = plan.json()["response"]
-    assert canonical(without_timings(stored)) == canonical(without_timings(live.json()))
+    # IPOPT stops within its tolerance: a second fit, in another worker, may differ in the
+    # last bits; the plan holds it if it passes the rerun's own test of "identical"
+    assert stored["solver"]["status"] == live.json()["solver"]["status"] == "converged"
+    assert diff.differences(stored, live.json()) == []
     bad = api.post("/v1/plans", {"kind": "calibrate", "request": {**request, "observations": []}})
     assert bad.status_code == 422 and bad.json()["details"][0]["field"].startswith("request")
