@@ -6,8 +6,9 @@ own; this process waits for it and exits with its code. With ``--install``, a su
 build ``BUILT`` is moved to ``LIBRARY`` of the shared cache (``solver.build_cache``) and,
 in every case, the cache's lock on ``LIBRARY`` is dropped and no partial file is left.
 When ``PARENT_PID`` (the solver process that asked for the build) dies, even by SIGKILL,
-this process is told (Linux ``prctl`` death signal) and kills the whole group, the compiler's own children (``cc1``, ``as``) included, so that a
-worker killed on a timeout or at shutdown leaves no compiler running.
+this process is told (Linux ``prctl`` death signal) and kills the whole group, the
+compiler's own children (``cc1``, ``as``) included, so that a worker killed on a timeout
+or at shutdown leaves no compiler running.
 """
 
 from __future__ import annotations
