@@ -14,6 +14,7 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
+from solver import divergence
 from solver import parameters as prm
 from solver import rollout as ro
 from solver.bends import BendPair, angles_from_moments, moments_from_angles
@@ -211,15 +212,6 @@ def _sample(outputs: np.ndarray, every: int) -> tuple[list[StepRecord], StepReco
     return history, history[-1], closed_at
 
 
-MAX_ANGLE_DEG = 60.0
-"""Largest tip or rotation a run may reach (small-rotation model); beyond it is rejected."""
-
-_DIVERGED = (
-    "the remodelling steps diverge for this case: the tooth is too compliant for the wire, so "
-    "each step overshoots; stiffen the PDL (or the substructure matrix) or soften the wire"
-)
-
-
 def simulate(
     case: Case = DEFAULT_CASE,
     tip_back_deg: float = 0.0,
@@ -251,17 +243,18 @@ def simulate(
     rollout_ms = 1e3 * (time.perf_counter() - t0)
     outputs = outputs.full().T
     final_state = final_state.full().ravel()
-    if not (np.all(np.isfinite(outputs)) and np.all(np.isfinite(final_state))):
-        raise ValueError(_DIVERGED + " (non-finite state)")
-    turned = np.abs(outputs[:, _ANGLES]).max()
-    if turned > MAX_ANGLE_DEG:
-        raise ValueError(
-            _DIVERGED + f" (the molar would turn by {turned:.3g} deg, beyond the "
-            f"small-rotation model's {MAX_ANGLE_DEG:g} deg)"
-        )
-    overshoot = ro.overshoot_factor(params, bends, final_state)
-    if overshoot > 1.0:
-        raise ValueError(_DIVERGED + f" (step overshoot factor {overshoot:.3g} > 1)")
+    finite = bool(np.all(np.isfinite(outputs)) and np.all(np.isfinite(final_state)))
+    angles = outputs[:, _ANGLES]
+    done = len(outputs) - int(np.count_nonzero(outputs[:, ro.OUTPUTS["closed"]]))
+    reason = divergence.verdict(
+        finite,
+        float(np.abs(angles).max()) if finite else math.inf,
+        divergence.reversals(angles) if finite else 0,
+        done,
+        ro.overshoot_factor(params, bends, final_state) if finite else math.inf,
+    )
+    if reason is not None:
+        raise ValueError(reason)
     history, final, closed_at = _sample(outputs, history_every)
     section = case.section()
     m1, m2 = moments_from_angles(
