@@ -6,8 +6,8 @@ column of ``params`` (the ``solver.parameters.PARAMS`` layout; one column is bro
 (CasADi ``map``, ``thread`` mode: the points are shared by ``threads`` system threads). Each
 point gives what ``solver.simulate.simulate`` reports as its final record: the rollout
 outputs (``OUTPUTS`` layout) at the last completed step, the steps completed, whether the
-space closed, and the same divergence verdict (non-finite state, an angle beyond
-``MAX_ANGLE_DEG``, step overshoot factor above 1). Signs as MODEL.md 1.
+space closed, and the same divergence verdict (``solver.divergence``). Signs as MODEL.md 1.
+The steps carry the record instead of keeping every step's outputs, and run compiled.
 
 Evaluation is in chunks of ``chunk`` points (default all in one) so that a long batch can
 report progress through ``progress(done, total)``.
@@ -24,20 +24,13 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from solver import divergence, steps
 from solver import parameters as prm
 from solver import rollout as ro
-from solver.jit import is_compiled, jit_available
+from solver.jit import build_function, is_compiled, jit_available
 
 Progress = Callable[[int, int], None]
 """``progress(points_done, points_total)``, called after every chunk."""
-
-MAX_ANGLE_DEG = 60.0
-"""Largest tip or rotation a run may reach (as ``solver.simulate``); beyond it: diverged."""
-
-DIVERGED = (
-    "the remodelling steps diverge for this case: the tooth is too compliant for the wire, so "
-    "each step overshoots; stiffen the PDL (or the substructure matrix) or soften the wire"
-)
 
 _ANGLES = [ro.OUTPUTS["tip_deg"], ro.OUTPUTS["rotation_deg"]]
 
@@ -47,10 +40,70 @@ def default_threads() -> int:
     return max(1, min(2, os.cpu_count() or 1))
 
 
+_EXTRA = ("started", "closed_steps", "turned_deg", "total", "tip_prev", "rotation_prev")
+_EXTRA += ("tip_change_prev", "rotation_change_prev", "tip_reversals", "rotation_reversals")
+"""Carry entries after the state and the record (``_record_step``)."""
+_AT = {name: k for k, name in enumerate(_EXTRA)}
+
+
+@lru_cache(maxsize=2)
+def _record_step() -> ca.Function:
+    """One rollout step that also carries the record (``(state, carry), constants ->
+    (state, carry)``), so that a run keeps no per-step outputs.
+
+    Carry (``_EXTRA``): the outputs of the last completed step (``OUTPUTS`` layout; the
+    first step's when the space closed before it), a started flag, the count of closed
+    steps, the largest |tip| or |rotation| so far (deg), the sum of every output so far,
+    and what ``solver.divergence.reversals`` counts: the previous tip and rotation, their
+    previous changes and the counts of reversed changes.
+    """
+    step = ro.step_function()
+    n_x, n_y = ro.N_STATE, ro.N_OUTPUT
+    z = ca.SX.sym("z", n_x + n_y + len(_EXTRA))
+    q = ca.SX.sym("constants", step.size1_in(1))
+    x, y_rec = z[:n_x], z[n_x : n_x + n_y]
+    e = {name: z[n_x + n_y + k] for name, k in _AT.items()}
+    x_next, y = step(x, q)
+    closed = y[ro.OUTPUTS["closed"]]
+    keep = ca.logic_and(closed, e["started"])  # a closed step after the first keeps it
+    y_next = ca.vertcat(*[ca.if_else(keep, y_rec[k], y[k]) for k in range(n_y)])
+    tip, rotation = y[_ANGLES[0]], y[_ANGLES[1]]
+    nxt = {
+        "started": 1.0,
+        "closed_steps": e["closed_steps"] + closed,
+        "turned_deg": ca.fmax(e["turned_deg"], ca.fmax(ca.fabs(tip), ca.fabs(rotation))),
+        "total": e["total"] + ca.sum1(y),
+        "tip_prev": tip,
+        "rotation_prev": rotation,
+    }
+    floor = divergence.REVERSAL_FLOOR_DEG
+    for name, value in (("tip", tip), ("rotation", rotation)):
+        change, before = value - e[f"{name}_prev"], e[f"{name}_change_prev"]
+        reversed_ = ca.logic_and(
+            change * before < 0, ca.logic_and(ca.fabs(change) > floor, ca.fabs(before) > floor)
+        )
+        nxt[f"{name}_change_prev"] = change
+        nxt[f"{name}_reversals"] = e[f"{name}_reversals"] + reversed_
+    z_next = ca.vertcat(x_next, y_next, *[nxt[name] for name in _EXTRA])
+    return ca.Function("record_step", [z, q], [z_next], ["carry", "constants"], ["carry_next"])
+
+
 @lru_cache(maxsize=8)
-def record_function(n_steps: int, compiled: bool) -> ca.Function:
-    """``(params, bends_rad) -> (record, steps_completed, max_abs_angle_deg, checksum,
-    step_jacobian)`` of one forward run.
+def _record_steps(n_steps: int, compiled: bool) -> ca.Function:
+    """``constants -> final carry`` of ``n_steps`` record steps from the unloaded start:
+    ``solver.steps.roll``; compiled when asked."""
+    step = _record_step()
+    q = ca.MX.sym("constants", step.size1_in(1))
+    z, _ = steps.roll(step, ca.MX(ca.DM.zeros(step.size1_in(0))), q, n_steps)
+    name = f"record_steps_{n_steps}" + ("_c" if compiled else "")
+    return build_function(name, [q], [z], (["constants"], ["carry"]), compiled)
+
+
+@lru_cache(maxsize=8)
+def steps_record_function(n_steps: int, compiled: bool) -> ca.Function:
+    """``constants -> (record, steps_completed, max_abs_angle_deg, checksum, step_jacobian,
+    reversals)`` of one forward run on the per-evaluation constants
+    (``solver.rollout.derived_function``).
 
     ``record`` is the rollout's output column (``OUTPUTS`` layout) of the last completed step,
     as ``simulate`` reports it: a step that would close the space is not taken and sets
@@ -59,36 +112,62 @@ def record_function(n_steps: int, compiled: bool) -> ca.Function:
     with the first step's forces. ``checksum`` is the sum of every output and state entry:
     finite exactly when the whole run is. ``step_jacobian`` (7x7) is the Jacobian of the
     untaken step map at the final state, whose eigenvalues give the overshoot factor
-    (``solver.rollout.overshoot_factor``).
+    (``solver.rollout.overshoot_factor``); ``reversals`` as ``solver.divergence``. The steps
+    carry the record instead of storing every step's outputs (``_record_step``) and run
+    compiled when ``compiled``.
     """
-    f = ro.rollout_function(n_steps, compiled)
-    p = ca.MX.sym("params", prm.N_PARAMS)
-    b = ca.MX.sym("bends_rad", prm.N_BENDS)
-    final, out = f(p, b)
-    closed = out[ro.OUTPUTS["closed"], :]
-    if n_steps > 1:
-        pick = ca.horzcat((1 - closed[:, :-1]) * closed[:, 1:], 1 - closed[:, -1])
-    else:
-        pick = 1 - closed
-    pick[0] = pick[0] + closed[0]
-    record = ca.mtimes(out, pick.T)
-    done = n_steps - ca.sum2(closed)
-    turned = ca.mmax(ca.fabs(out[_ANGLES, :]))
-    checksum = ca.sum1(ca.sum2(out)) + ca.sum1(final)
-    jac = ro.step_jacobian_function()(final, ro.derived_function()(p, b))
+    q = ca.MX.sym("constants", ro.constants_layout().size)
+    z = _record_steps(int(n_steps), compiled and jit_available())(q)
+    n_x, n_y = ro.N_STATE, ro.N_OUTPUT
+    final, record = z[:n_x], z[n_x : n_x + n_y]
+    e = {name: z[n_x + n_y + k] for name, k in _AT.items()}
+    done = n_steps - e["closed_steps"]
+    checksum = e["total"] + ca.sum1(final)
+    flips = ca.fmax(e["tip_reversals"], e["rotation_reversals"])
+    jac = ro.step_jacobian_function()(final, q)
     return ca.Function(
         f"final_record_{n_steps}" + ("_c" if compiled else ""),
-        [p, b],
-        [record, done, turned, checksum, jac],
-        ["params", "bends_rad"],
-        ["record", "steps_completed", "turned_deg", "checksum", "step_jacobian"],
+        [q],
+        [record, done, e["turned_deg"], checksum, jac, flips],
+        ["constants"],
+        ["record", "steps_completed", "turned_deg", "checksum", "step_jacobian", "reversals"],
     )
 
 
 @lru_cache(maxsize=32)
 def _mapped(n_steps: int, compiled: bool, points: int, threads: int) -> ca.Function:
-    f = record_function(n_steps, compiled)
+    f = steps_record_function(n_steps, compiled)
     return f.map(points, "thread", threads) if threads > 1 else f.map(points)
+
+
+@lru_cache(maxsize=32)
+def _mapped_constants(points: int, threads: int) -> ca.Function:
+    f = ro.derived_function()
+    return f.map(points, "thread", threads) if threads > 1 else f.map(points)
+
+
+_BENT_REST_SHAPE = prm.PARAMS["bent_rest_shape"]
+
+
+def constants(params: np.ndarray, bends: np.ndarray, threads: int) -> np.ndarray:
+    """The per-evaluation constants of every run, (constants, n), from ``params`` (one
+    column, broadcast, or n columns) and ``bends`` (2, n).
+
+    One parameter column with the bent rest shape off: the constants depend on the bends
+    only through their two bend entries (the centerline correction is multiplied by the
+    flag, so exactly zero), so they are computed once and the bend entries set per run.
+    Otherwise: ``derived_function`` mapped over the columns.
+    """
+    n = bends.shape[1]
+    if params.ndim == 1 and params[_BENT_REST_SHAPE] == 0.0:
+        q0 = ro.derived_function()(params, np.zeros(prm.N_BENDS)).full()
+        q = np.repeat(q0, n, axis=1)
+        layout, b = ro.constants_layout(), prm.BENDS
+        q[layout["tip_back_rad"]] = bends[b["tip_back_rad"]]
+        q[layout["toe_in_rad"]] = bends[b["toe_in_rad"]]
+        return q
+    p = np.repeat(params.reshape(-1, 1), n, axis=1) if params.ndim == 1 else params
+    return _mapped_constants(n, threads)(p, bends).full()
 
 
 FIELDS = (
@@ -133,24 +212,28 @@ def overshoot_factors(jacobians: np.ndarray) -> np.ndarray:
     return np.where(eig.real < 0.0, np.abs(eig), 0.0).max(axis=1)
 
 
-def _verdicts(jacobians: np.ndarray, turned: np.ndarray, checksum: np.ndarray) -> list[str | None]:
-    """simulate's divergence verdict per point (None = valid)."""
+def _verdicts(
+    jacobians: np.ndarray,
+    turned: np.ndarray,
+    checksum: np.ndarray,
+    flips: np.ndarray,
+    done: np.ndarray,
+) -> list[str | None]:
+    """``solver.divergence.verdict`` per point (None = valid)."""
     n = len(turned)
-    errors: list[str | None] = [None] * n
     finite = np.isfinite(jacobians).all(axis=(1, 2))
     overshoot = np.full(n, np.inf)
     overshoot[finite] = overshoot_factors(jacobians[finite])
-    for k in range(n):
-        if not math.isfinite(checksum[k]):
-            errors[k] = DIVERGED + " (non-finite state)"
-        elif turned[k] > MAX_ANGLE_DEG:
-            errors[k] = DIVERGED + (
-                f" (the molar would turn by {turned[k]:.3g} deg, beyond the "
-                f"small-rotation model's {MAX_ANGLE_DEG:g} deg)"
-            )
-        elif overshoot[k] > 1.0:
-            errors[k] = DIVERGED + f" (step overshoot factor {overshoot[k]:.3g} > 1)"
-    return errors
+    return [
+        divergence.verdict(
+            math.isfinite(checksum[k]),
+            float(turned[k]),
+            int(round(flips[k])),
+            int(round(done[k])),
+            float(overshoot[k]),
+        )
+        for k in range(n)
+    ]
 
 
 def final_records(
@@ -174,8 +257,7 @@ def final_records(
         raise ValueError(f"bends_rad must have {prm.N_BENDS} rows, got {bends.shape}")
     n = bends.shape[1]
     p = np.asarray(params, dtype=float)
-    p = np.repeat(p.reshape(-1, 1), n, axis=1) if p.ndim == 1 else p
-    if p.shape != (prm.N_PARAMS, n):
+    if p.shape not in ((prm.N_PARAMS,), (prm.N_PARAMS, n)):
         raise ValueError(
             f"params must be ({prm.N_PARAMS},) or ({prm.N_PARAMS}, {n}), got {p.shape}"
         )
@@ -187,19 +269,22 @@ def final_records(
     jacobians = np.empty((n, ro.N_STATE, ro.N_STATE))
     turned = np.empty(n)
     checksum = np.empty(n)
+    flips = np.empty(n)
     for start in range(0, n, chunk):
         stop = min(n, start + chunk)
         f = _mapped(int(n_steps), compiled, stop - start, threads)
-        out = f(p[:, start:stop], bends[:, start:stop])
+        piece = p if p.ndim == 1 else p[:, start:stop]
+        out = f(constants(piece, bends[:, start:stop], threads))
         records[:, start:stop] = out[0].full()
         done[start:stop] = out[1].full().ravel()
         turned[start:stop] = out[2].full().ravel()
         checksum[start:stop] = out[3].full().ravel()
+        flips[start:stop] = out[5].full().ravel()
         jac = out[4].full()  # (7, 7 * points): point k in columns 7k .. 7k + 6
         jacobians[start:stop] = jac.reshape(ro.N_STATE, stop - start, ro.N_STATE).transpose(1, 0, 2)
         if progress is not None:
             progress(stop, n)
-    errors = _verdicts(jacobians, turned, checksum)
+    errors = _verdicts(jacobians, turned, checksum, flips, done)
     bad = np.array([e is not None for e in errors], dtype=bool)
     named = {name: records[ro.OUTPUTS[name]].copy() for name in FIELDS}
     for values in named.values():
@@ -210,7 +295,7 @@ def final_records(
         steps_completed=steps_done,
         closed_space=steps_done < int(n_steps),
         error=errors,
-        compiled=compiled and is_compiled(ro.rollout_function(int(n_steps), True)),
+        compiled=compiled and is_compiled(_record_steps(int(n_steps), True)),
         threads=threads,
     )
 
@@ -219,3 +304,4 @@ def warm_up(n_steps: int, points: int, threads: int | None = None) -> None:
     """Build the mapped record function for ``points`` runs of ``n_steps`` (no evaluation)."""
     threads = default_threads() if threads is None else threads
     _mapped(int(n_steps), jit_available(), int(points), threads)
+    _mapped_constants(int(points), threads)

@@ -23,8 +23,8 @@ Space closure: a step whose result would put the bracket against the loop
 Per-step outputs: ``OUTPUTS`` (tabled below), after the update.
 
 Build: one SX step (about 400 instructions) on a constants vector computed once per
-evaluation (``derived_function``, layout ``constants_layout()``); ``mapaccum`` over chunks
-of ``CHUNK_STEPS`` steps, nested in a ``mapaccum`` over the chunks; cached per process and
+evaluation (``derived_function``, layout ``constants_layout()``); ``solver.steps.roll``
+(a ``mapaccum`` over chunks of steps, nested in one over the chunks); cached per process and
 step count. Compiled or not as ``solver.jit`` decides.
 """
 
@@ -37,6 +37,7 @@ import casadi as ca
 import numpy as np
 
 from solver import parameters as prm
+from solver import steps
 from solver.bends import bend_rotation_rad, unloaded_offset_mm
 from solver.bracket import friction_force, plane_loads
 from solver.centerline import flexibility_entries_general
@@ -445,45 +446,11 @@ def overshoot_factor(params: np.ndarray, bends_rad: np.ndarray, state: np.ndarra
     return float(np.abs(negative).max()) if negative.size else 0.0
 
 
-CHUNK_STEPS = 100
-"""Steps per inner ``mapaccum``: the constants are broadcast per chunk, not per step, so the
-work memory grows by ~15 doubles per step instead of ~180."""
-
-
-@lru_cache(maxsize=4)
-def _chunk_function(chunk: int) -> ca.Function:
-    """``(state, constants) -> (state after chunk steps, the chunk's outputs as one column)``."""
-    _, step, _, _ = _layout()
-    x = ca.MX.sym("state", STATE.size)
-    q = ca.MX.sym("constants", step.size1_in(1))
-    states, outputs = step.mapaccum("rollout_chunk_steps", chunk)(x, q)
-    return ca.Function(
-        "rollout_chunk",
-        [x, q],
-        [states[:, -1], ca.vec(outputs)],
-        ["state", "constants"],
-        ["state_end", "outputs"],
-    )
-
-
 def _symbolic_steps(n_steps: int, q: ca.MX) -> tuple[ca.MX, ca.MX]:
-    """Expressions (final state, outputs n_out x n_steps) of ``n_steps`` steps on ``q``."""
-    if n_steps < 1:
-        raise ValueError(f"n_steps must be >= 1, got {n_steps}")
+    """Expressions (final state, outputs n_out x n_steps) of ``n_steps`` steps on ``q``
+    (``solver.steps.roll``: the constants broadcast per chunk of steps, not per step)."""
     _, step, _, _ = _layout()
-    chunk = min(n_steps, CHUNK_STEPS)
-    n_chunks, rest = divmod(n_steps, chunk)
-    x = ca.MX(ca.DM.zeros(STATE.size))
-    pieces = []
-    if n_chunks:  # constants broadcast over the chunks (and, inside, over the steps)
-        ends, outs = _chunk_function(chunk).mapaccum("rollout_chunks", n_chunks)(x, q)
-        x = ends[:, -1]
-        pieces.append(ca.reshape(outs, OUTPUTS.size, chunk * n_chunks))
-    if rest:
-        states, outs = step.mapaccum("rollout_tail", rest)(x, q)
-        x = states[:, -1]
-        pieces.append(outs)
-    return x, ca.horzcat(*pieces)
+    return steps.roll(step, ca.MX(ca.DM.zeros(STATE.size)), q, n_steps, True)
 
 
 def _symbolic_rollout(n_steps: int) -> tuple[ca.MX, ca.MX, ca.MX, ca.MX]:

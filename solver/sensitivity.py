@@ -12,12 +12,14 @@ times more).
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 
 import casadi as ca
 
 from solver import parameters as prm
 from solver import rollout as ro
+from solver import steps
 from solver.jit import build_function, is_compiled, mark_compiled
 
 _ANGLES = [ro.OUTPUTS["tip_deg"], ro.OUTPUTS["rotation_deg"]]
@@ -89,6 +91,47 @@ def _angles_and_jacobian(n_steps: int, compiled: bool) -> ca.Function:
         [outputs[0:2, :], outputs[2:6, :]],
         (["constants"], ["angles", "jacobian"]),
         compiled,
+    )
+    p = ca.MX.sym("params", prm.PARAMS.size)
+    bends = ca.MX.sym("bends_rad", prm.BENDS.size)
+    angles, jac = core(ca.vertcat(ro.derived_function()(p, bends), dq_db_nz(p, bends)))
+    function = ca.Function(
+        name, [p, bends], [angles, jac], ["params", "bends_rad"], ["angles", "jacobian"]
+    )
+    if is_compiled(core):
+        mark_compiled(function)
+    return function
+
+
+_DEG = 180.0 / math.pi
+
+
+def final_angles_and_jacobian_function(n_steps: int, compiled: bool | None = None) -> ca.Function:
+    """``(params, bends_rad) -> (angles (2,), jacobian (4,))``: the last column of
+    :func:`angles_and_jacobian_function` (final tip and rotation, deg, and their derivatives
+    in the same order), from the final state and its tangent alone: no per-step outputs are
+    kept and the constants are broadcast per chunk of steps (``solver.steps.roll``)."""
+    if compiled is None:
+        compiled = ro.should_compile(n_steps)
+    return _final_angles_and_jacobian(int(n_steps), bool(compiled))
+
+
+@lru_cache(maxsize=16)
+def _final_angles_and_jacobian(n_steps: int, compiled: bool) -> ca.Function:
+    aug, dq_db_nz = _augmented_step()
+    n_x = ro.STATE.size
+    q = ca.MX.sym("constants", aug.size1_in(1))
+    x, _ = steps.roll(aug, ca.MX(ca.DM.zeros(aug.size1_in(0))), q, n_steps)
+    theta = ro.STATE["theta_rad"]
+    i_tip, i_rot = theta.start + 1, theta.start + 2
+    s = ca.reshape(x[n_x:], n_x, prm.BENDS.size)
+    angles = ca.vertcat(_DEG * x[i_tip], -_DEG * x[i_rot])
+    jac = ca.vertcat(
+        _DEG * s[i_tip, 0], -_DEG * s[i_rot, 0], _DEG * s[i_tip, 1], -_DEG * s[i_rot, 1]
+    )
+    name = f"final_angles_jacobian_{n_steps}" + ("_c" if compiled else "")
+    core = build_function(
+        name + "_steps", [q], [angles, jac], (["constants"], ["angles", "jacobian"]), compiled
     )
     p = ca.MX.sym("params", prm.PARAMS.size)
     bends = ca.MX.sym("bends_rad", prm.BENDS.size)

@@ -36,7 +36,7 @@ from functools import lru_cache
 
 import casadi as ca
 
-from solver import build_cache, jit
+from solver import build_cache, jit, steps
 from solver import parameters as prm
 from solver import rollout as ro
 from solver.jit import build_function, jit_available
@@ -47,7 +47,6 @@ QUANTITIES = ("tip_deg", "rotation_deg", "mesial_mm", "net_force_N")
 """Per-step outputs a calibration observes (``solver.rollout.OUTPUTS`` names)."""
 SELECT_COLUMNS = 16
 """Steps picked per call of ``outputs_function`` (more steps: several calls)."""
-CHUNK_STEPS = 100
 
 
 _HOT: set[int] = set()
@@ -110,33 +109,6 @@ def _constants(nd: int) -> tuple[ca.MX, ...]:
     q = ro.derived_function()(p, b)
     dq = ca.jtimes(q, ca.vertcat(p, b), ca.vertcat(dp, db))
     return p, b, dp, db, ca.vertcat(q, ca.vec(dq))
-
-
-def _roll(step: ca.Function, x0: ca.MX, c: ca.MX, n: int, with_outputs: bool) -> tuple:
-    """Chunked ``mapaccum`` (constants broadcast per chunk): final augmented state, outputs."""
-    chunk = min(n, CHUNK_STEPS)
-    n_chunks, rest = divmod(n, chunk)
-    xs = ca.MX.sym("xs", x0.shape[0])
-    cs = ca.MX.sym("cs", c.shape[0])
-    res = step.mapaccum(f"{step.name()}_chunk_steps", chunk)(xs, cs)
-    res = res if isinstance(res, (list, tuple)) else [res]
-    outs = [res[0][:, -1]] + ([ca.vec(res[1])] if with_outputs else [])
-    chunk_f = ca.Function(f"{step.name()}_chunk", [xs, cs], outs)
-    x, pieces = x0, []
-    n_y = step.size1_out(1) if with_outputs else 0
-    if n_chunks:
-        res = chunk_f.mapaccum(f"{step.name()}_chunks", n_chunks)(x, c)
-        res = res if isinstance(res, (list, tuple)) else [res]
-        x = res[0][:, -1]
-        if with_outputs:
-            pieces.append(ca.reshape(res[1], n_y, chunk * n_chunks))
-    if rest:
-        res = step.mapaccum(f"{step.name()}_tail", rest)(x, c)
-        res = res if isinstance(res, (list, tuple)) else [res]
-        x = res[0][:, -1]
-        if with_outputs:
-            pieces.append(res[1])
-    return x, (ca.horzcat(*pieces) if with_outputs else None)
 
 
 BACKGROUND_FLAGS = ["-O1", "-shared", "-fPIC"]
@@ -286,7 +258,7 @@ def _outputs(n_steps: int, nd: int, compiled: bool) -> ca.Function:
     p, b, dp, db, c = _constants(nd)
     step = _augmented_step(nd, True)
     x0 = ca.MX(ca.DM.zeros(ro.STATE.size * (1 + nd)))
-    _, out = _roll(step, x0, c, n_steps, True)
+    _, out = steps.roll(step, x0, c, n_steps, True)
     select = ca.MX.sym("select", n_steps, SELECT_COLUMNS)
     picked = ca.mtimes(out, select)
     n_q = len(QUANTITIES)
@@ -310,7 +282,7 @@ def _final(n_steps: int, nd: int, compiled: bool) -> ca.Function:
     p, b, dp, db, c = _constants(nd)
     step = _augmented_step(nd, False)
     x0 = ca.MX(ca.DM.zeros(ro.STATE.size * (1 + nd)))
-    x, _ = _roll(step, x0, c, n_steps, False)
+    x, _ = steps.roll(step, x0, c, n_steps, False)
     n_x = ro.STATE.size
     name = f"tangent_final_{n_steps}_{nd}" + ("_c" if compiled else "")
     return build_function(

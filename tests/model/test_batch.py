@@ -106,3 +106,14 @@ def test_bad_shapes_are_rejected():
         batch.final_records(prm.parameter_vector(Case()), np.zeros((3, 2)), 10)
     with pytest.raises(ValueError, match="params"):
         batch.final_records(np.zeros((5, 2)), np.zeros((2, 2)), 10)
+
+
+@pytest.mark.parametrize("bent_rest_shape", [False, True])
+def test_the_shared_constants_equal_the_derived_function_point_by_point(bent_rest_shape):
+    case = Case.model_validate({"mechanics": {"bent_rest_shape": bent_rest_shape}})
+    p = prm.parameter_vector(case)
+    bends = np.radians(np.array([[0.0, 11.5, 14.2, 25.0, -3.0], [0.0, 9.9, 18.7, 0.0, 7.0]]))
+    got = batch.constants(p, bends, threads=2)
+    derived = ro.derived_function()
+    for k in range(bends.shape[1]):
+        assert np.array_equal(got[:, k], derived(p, bends[:, k]).full().ravel())

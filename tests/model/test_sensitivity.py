@@ -58,3 +58,18 @@ def test_compiled_equals_virtual_machine():
     b = [np.asarray(x) for x in sensitivity.angles_and_jacobian_function(N, False)(params, bends)]
     for x, y in zip(a, b, strict=True):
         np.testing.assert_allclose(x, y, rtol=1e-12, atol=1e-12 * math.pi)
+
+
+@pytest.mark.parametrize("compiled", [False, True])
+@pytest.mark.parametrize("n_steps", [1, 250, 1500])
+def test_the_final_only_function_is_the_last_column_of_the_per_step_one(compiled, n_steps):
+    if compiled and not jit_available():
+        pytest.skip("no C compiler")
+    case = Case.model_validate({"steps": n_steps, "mechanics": {"bent_rest_shape": True}})
+    params = prm.parameter_vector(case)
+    for bends_deg in ((0.0, 0.0), (11.5, 9.9), (25.0, 3.0)):
+        bends = np.radians(bends_deg)
+        a, j = sensitivity.angles_and_jacobian_function(n_steps, compiled)(params, bends)
+        a_f, j_f = sensitivity.final_angles_and_jacobian_function(n_steps, compiled)(params, bends)
+        assert np.array_equal(a_f.full().ravel(), a.full()[:, -1])
+        assert np.array_equal(j_f.full().ravel(), j.full()[:, -1])
