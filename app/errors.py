@@ -53,6 +53,13 @@ class ServiceError(Exception):
         self.headers = headers
 
 
+def not_found(noun: str, ident: str) -> ServiceError:
+    """404 ``not_found`` for the ``noun`` of id ``ident`` (detail field ``path.<noun>_id``)."""
+    message = f"no {noun} {ident!r}"
+    detail = {"field": f"path.{noun}_id", "rule": "exists", "message": message}
+    return ServiceError(404, "not_found", message, [detail])
+
+
 def error_json(
     status: int,
     code: str,

@@ -8,36 +8,17 @@ from __future__ import annotations
 
 from typing import Any
 
-from sqlalchemy.exc import IntegrityError
-
-from app.db import idempotency as db_idempotency
+from app import errors
 from app.db import jobs as db_jobs
 from app.db.ids import new_id, utcnow
-from app.db.models import IdempotencyKey, Job
-from app.errors import ServiceError
+from app.db.models import Job
 from app.services import kinds, provenance
-from app.services.idempotency import KeyLocks, body_sha256, conflict
+from app.services.idempotency import KeyLocks, body_sha256, first_or_store
 from app.services.records import job_json
 from app.settings import Settings
 from app.storage import Storage
 
 SCOPE = "jobs"
-
-
-def not_found(job_id: str) -> ServiceError:
-    message = f"no job {job_id!r}"
-    return ServiceError(
-        404, "not_found", message, [{"field": "path.job_id", "rule": "exists", "message": message}]
-    )
-
-
-def _replay(session: Any, client: str, key: str, body_sha: str) -> Job | None:
-    record = db_idempotency.lookup(session, client, SCOPE, key)
-    if record is None:
-        return None
-    if record.request_sha256 != body_sha:
-        raise conflict(key)
-    return db_jobs.get(session, client, record.target_id)
 
 
 async def submit(
@@ -68,36 +49,28 @@ async def submit(
         created_at=now,
         updated_at=now,
     )
-    if idempotency_key is None:
-        await storage.call(db_jobs.insert, job, None)
-        return job, True
-    body_sha = body_sha256(kind=kind, request=data)
-    async with locks.hold((client, SCOPE, idempotency_key)):
-        first = await storage.call(_replay, client, idempotency_key, body_sha)
-        if first is not None:
-            return first, False
-        key = IdempotencyKey(
-            client=client,
-            scope=SCOPE,
-            key=idempotency_key,
-            request_sha256=body_sha,
-            target_id=job.id,
-            created_at=now,
-        )
-        try:
-            await storage.call(db_jobs.insert, job, key)
-        except IntegrityError:
-            first = await storage.call(_replay, client, idempotency_key, body_sha)
-            if first is None:
-                raise
-            return first, False
-    return job, True
+
+    async def queued() -> Job:
+        return job
+
+    return await first_or_store(
+        storage,
+        locks,
+        client=client,
+        scope=SCOPE,
+        key=idempotency_key,
+        body_sha=body_sha256(kind=kind, request=data),
+        make=queued,
+        get=db_jobs.get,
+        insert=db_jobs.insert,
+        created_at=now,
+    )
 
 
 async def read(storage: Storage, client: str, job_id: str) -> str:
     job = await storage.call(db_jobs.get, client, job_id)
     if job is None:
-        raise not_found(job_id)
+        raise errors.not_found("job", job_id)
     return job_json(job)
 
 
@@ -106,7 +79,7 @@ async def cancel(storage: Storage, runner: Any, client: str, job_id: str) -> str
     is left as it is. Answers the job."""
     job = await storage.call(db_jobs.cancel, client, job_id)
     if job is None:
-        raise not_found(job_id)
+        raise errors.not_found("job", job_id)
     if runner is not None and job.status == db_jobs.CANCELLED:
         runner.stop_local(job.id)
     return job_json(job)

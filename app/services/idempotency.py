@@ -9,11 +9,21 @@ from __future__ import annotations
 
 import asyncio
 from collections import Counter
-from collections.abc import AsyncIterator, Hashable
+from collections.abc import AsyncIterator, Awaitable, Callable, Hashable
 from contextlib import asynccontextmanager
+from datetime import datetime
+from typing import Any, TypeVar
 
+from sqlalchemy.exc import IntegrityError
+
+from app.db import idempotency as db_idempotency
+from app.db.ids import utcnow
+from app.db.models import IdempotencyKey
 from app.errors import ServiceError
 from app.services.provenance import compact_json, sha256_hex
+from app.storage import Storage
+
+T = TypeVar("T")
 
 HEADER = "Idempotency-Key"
 
@@ -56,3 +66,70 @@ def conflict(key: str) -> ServiceError:
         message,
         [{"field": "header.idempotency-key", "rule": "same_body", "message": message}],
     )
+
+
+def replay(
+    session: Any,
+    client: str,
+    scope: str,
+    key: str,
+    body_sha: str,
+    get: Callable[[Any, str, str], T | None],
+) -> T | None:
+    """The record first made with ``key`` in ``scope`` (409 if for another body), None if
+    none was; ``get(session, client, id)`` reads it."""
+    record = db_idempotency.lookup(session, client, scope, key)
+    if record is None:
+        return None
+    if record.request_sha256 != body_sha:
+        raise conflict(key)
+    target = get(session, client, record.target_id)
+    assert target is not None, "an idempotency key always names a stored record"
+    return target
+
+
+async def first_or_store(
+    storage: Storage,
+    locks: KeyLocks,
+    *,
+    client: str,
+    scope: str,
+    key: str | None,
+    body_sha: str,
+    make: Callable[[], Awaitable[T]],
+    get: Callable[[Any, str, str], T | None],
+    insert: Callable[[Any, T, IdempotencyKey | None], None],
+    created_at: datetime | None = None,
+) -> tuple[T, bool]:
+    """The record ``make()`` answers, stored by ``insert(session, record, key_record)``;
+    returns it and True. With an Idempotency-Key ``key`` the record first made with it
+    (read by ``get``) is answered instead, and False, if there is one (409 if it was made
+    for another body); the key's record is dated ``created_at`` (default: now, before
+    ``make`` runs)."""
+    if key is None:
+        record = await make()
+        await storage.call(insert, record, None)
+        return record, True
+    async with locks.hold((client, scope, key)):
+        first = await storage.call(replay, client, scope, key, body_sha, get)
+        if first is not None:
+            return first, False
+        key_created_at = created_at or utcnow()
+        record = await make()
+        key_record = IdempotencyKey(
+            client=client,
+            scope=scope,
+            key=key,
+            request_sha256=body_sha,
+            target_id=record.id,
+            created_at=key_created_at,
+        )
+        try:
+            await storage.call(insert, record, key_record)
+        except IntegrityError:
+            # another server process stored a record for this key first: answer that one
+            first = await storage.call(replay, client, scope, key, body_sha, get)
+            if first is None:
+                raise
+            return first, False
+    return record, True

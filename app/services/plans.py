@@ -12,40 +12,19 @@ import json
 from typing import Any
 
 from pydantic import BaseModel
-from sqlalchemy.exc import IntegrityError
 
-from app import __version__
-from app.db import idempotency as db_idempotency
+from app import __version__, errors
 from app.db import plans as db_plans
 from app.db.ids import iso, new_id, utcnow
-from app.db.models import IdempotencyKey, Plan
+from app.db.models import Plan
 from app.errors import ServiceError
 from app.services import diff, kinds, provenance
-from app.services.idempotency import KeyLocks, body_sha256, conflict
+from app.services.idempotency import KeyLocks, body_sha256, first_or_store
 from app.services.records import plan_json, plan_summary
 from app.settings import Settings
 from app.storage import Storage
 
 SCOPE = "plans"
-
-
-def not_found(plan_id: str) -> ServiceError:
-    message = f"no plan {plan_id!r}"
-    return ServiceError(
-        404, "not_found", message, [{"field": "path.plan_id", "rule": "exists", "message": message}]
-    )
-
-
-def _replay(session: Any, client: str, key: str, body_sha: str) -> Plan | None:
-    """The plan first made with ``key`` (409 if for another body), None if none was."""
-    record = db_idempotency.lookup(session, client, SCOPE, key)
-    if record is None:
-        return None
-    if record.request_sha256 != body_sha:
-        raise conflict(key)
-    plan = db_plans.get(session, client, record.target_id)
-    assert plan is not None, "an idempotency key always names a stored plan"
-    return plan
 
 
 async def create(
@@ -65,37 +44,31 @@ async def create(
     spec = kinds.resolve(kind, pool.jobs)
     validated = kinds.validate(spec, request, settings)
     data = validated.model_dump(mode="json")
-    if idempotency_key is None:
-        return await _run_and_store(storage, pool, spec, validated, data, client, reference, None)
-    body_sha = body_sha256(kind=kind, request=data, reference=reference)
-    async with locks.hold((client, SCOPE, idempotency_key)):
-        replay = await storage.call(_replay, client, idempotency_key, body_sha)
-        if replay is not None:
-            return replay, False
-        key = IdempotencyKey(
-            client=client,
-            scope=SCOPE,
-            key=idempotency_key,
-            request_sha256=body_sha,
-            target_id="",
-            created_at=utcnow(),
-        )
-        return await _run_and_store(storage, pool, spec, validated, data, client, reference, key)
+    return await first_or_store(
+        storage,
+        locks,
+        client=client,
+        scope=SCOPE,
+        key=idempotency_key,
+        body_sha=body_sha256(kind=kind, request=data, reference=reference),
+        make=lambda: _run(pool, spec, validated, data, client, reference),
+        get=db_plans.get,
+        insert=db_plans.insert,
+    )
 
 
-async def _run_and_store(
-    storage: Storage,
+async def _run(
     pool: Any,
     spec: kinds.Kind,
     validated: BaseModel,
     data: dict,
     client: str,
     reference: str | None,
-    key: IdempotencyKey | None,
-) -> tuple[Plan, bool]:
+) -> Plan:
+    """Run the request and make its plan (not stored yet)."""
     requested_at = utcnow()
     response = kinds.shape(spec, await pool.run(spec.name, data))
-    plan = Plan(
+    return Plan(
         id=new_id("pl"),
         client=client,
         kind=spec.name,
@@ -109,26 +82,13 @@ async def _run_and_store(
         requested_at=requested_at,
         created_at=utcnow(),
     )
-    if key is not None:
-        key.target_id = plan.id
-    try:
-        await storage.call(db_plans.insert, plan, key)
-    except IntegrityError:
-        if key is None:
-            raise
-        # another server process stored a plan for this key first: answer that one
-        replay = await storage.call(_replay, client, key.key, key.request_sha256)
-        if replay is None:
-            raise
-        return replay, False
-    return plan, True
 
 
 async def read(storage: Storage, client: str, plan_id: str) -> str:
     """The client's plan as JSON text; 404 if it has none of that id."""
     plan = await storage.call(db_plans.get, client, plan_id)
     if plan is None:
-        raise not_found(plan_id)
+        raise errors.not_found("plan", plan_id)
     return plan_json(plan)
 
 
@@ -158,7 +118,7 @@ async def rerun(
     the leaves that differ (nothing is stored)."""
     plan = await storage.call(db_plans.get, client, plan_id)
     if plan is None:
-        raise not_found(plan_id)
+        raise errors.not_found("plan", plan_id)
     spec = kinds.resolve(plan.kind, pool.jobs)
     stored_request = json.loads(plan.request_json)
     validated = kinds.validate(spec, stored_request, settings)
