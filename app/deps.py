@@ -32,6 +32,8 @@ from app.schemas import (
     SimulateRequest,
 )
 from app.security import OPEN_CLIENT
+from app.services.idempotency import KeyLocks
+from app.services.runner import JobRunner
 from app.settings import Settings
 from app.storage import Storage
 from app.sweep_schemas import SWEEP_EXAMPLES
@@ -118,7 +120,7 @@ MapBody = map_body(MapRequest, MAP_EXAMPLES)
 MapPlotBody = map_body(MapPlotRequest, MAP_PLOT_EXAMPLES)
 
 
-# ---- storage, the calling client, Idempotency-Key
+# ---- storage, the calling client, Idempotency-Key, the job runner
 
 
 def get_storage(request: Request, settings: SettingsDep) -> Storage:
@@ -143,6 +145,22 @@ def get_client(request: Request) -> str:
 
 
 ClientDep = Annotated[str, Depends(get_client)]
+
+
+def get_key_locks(request: Request) -> KeyLocks:
+    """The app's per-key locks: requests with the same Idempotency-Key wait for each other."""
+    return request.app.state.key_locks
+
+
+KeyLocksDep = Annotated[KeyLocks, Depends(get_key_locks)]
+
+
+def get_runner(request: Request) -> JobRunner | None:
+    """The app's job runner; None outside the lifespan (jobs then wait in the queue)."""
+    return getattr(request.app.state, "runner", None)
+
+
+RunnerDep = Annotated[JobRunner | None, Depends(get_runner)]
 
 IdempotencyKeyDep = Annotated[
     str | None,

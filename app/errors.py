@@ -188,6 +188,14 @@ ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
     422: {"model": ErrorResponse, "description": "A field broke a rule; details name it."},
 }
 
+# For routes that take an Idempotency-Key (app.deps.IdempotencyKeyDep).
+IDEMPOTENCY_RESPONSES: dict[int | str, dict[str, Any]] = {
+    409: {
+        "model": ErrorResponse,
+        "description": "The Idempotency-Key was used with another body (`idempotency_conflict`).",
+    },
+}
+
 # For routes that hand work to the solver pool (app.pool.SolverPool.run).
 SOLVER_RESPONSES: dict[int | str, dict[str, Any]] = {
     **ERROR_RESPONSES,

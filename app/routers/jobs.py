@@ -4,14 +4,22 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Body, Request
+from fastapi import APIRouter, Body
 from fastapi.responses import Response
 
-from app.deps import ClientDep, IdempotencyKeyDep, PoolDep, SettingsDep, StorageDep
-from app.errors import ERROR_RESPONSES, ErrorResponse
+from app.deps import (
+    ClientDep,
+    IdempotencyKeyDep,
+    KeyLocksDep,
+    PoolDep,
+    RunnerDep,
+    SettingsDep,
+    StorageDep,
+)
+from app.errors import ERROR_RESPONSES, IDEMPOTENCY_RESPONSES, ErrorResponse
 from app.schemas import JobCreate, JobRecord
 from app.services import background
-from app.services.records import job_json
+from app.services.records import job_json, json_response
 
 router = APIRouter(prefix="/v1", tags=["jobs"])
 
@@ -30,25 +38,12 @@ JOB_EXAMPLES = {
 }
 
 
-def _json(text: str, status: int = 200, headers: dict[str, str] | None = None) -> Response:
-    return Response(
-        content=text.encode("utf-8"),
-        status_code=status,
-        headers=headers,
-        media_type="application/json",
-    )
-
-
 @router.post(
     "/jobs",
     status_code=202,
     response_model=JobRecord,
     responses={
-        409: {
-            "model": ErrorResponse,
-            "description": "The Idempotency-Key was used with "
-            "another body (`idempotency_conflict`).",
-        },
+        **IDEMPOTENCY_RESPONSES,
         **ERROR_RESPONSES,
         503: {"model": ErrorResponse, "description": "The solver pool or database is not running."},
     },
@@ -67,23 +62,23 @@ async def post_job(
     pool: PoolDep,
     settings: SettingsDep,
     client: ClientDep,
-    request: Request,
+    locks: KeyLocksDep,
+    runner: RunnerDep,
     idempotency_key: IdempotencyKeyDep = None,
 ) -> Response:
     job, _ = await background.submit(
         storage,
         pool.jobs,
         settings,
-        request.app.state.key_locks,
+        locks,
         client=client,
         kind=body.kind,
         request=body.request,
         idempotency_key=idempotency_key,
     )
-    runner = getattr(request.app.state, "runner", None)
     if runner is not None:
         runner.wake()
-    return _json(job_json(job), 202, {"Location": f"/v1/jobs/{job.id}"})
+    return json_response(job_json(job), 202, {"Location": f"/v1/jobs/{job.id}"})
 
 
 @router.get(
@@ -98,7 +93,7 @@ async def post_job(
     ),
 )
 async def get_job(job_id: str, storage: StorageDep, client: ClientDep) -> Response:
-    return _json(await background.read(storage, client, job_id))
+    return json_response(await background.read(storage, client, job_id))
 
 
 @router.delete(
@@ -113,7 +108,6 @@ async def get_job(job_id: str, storage: StorageDep, client: ClientDep) -> Respon
     ),
 )
 async def cancel_job(
-    job_id: str, storage: StorageDep, client: ClientDep, request: Request
+    job_id: str, storage: StorageDep, client: ClientDep, runner: RunnerDep
 ) -> Response:
-    runner = getattr(request.app.state, "runner", None)
-    return _json(await background.cancel(storage, runner, client, job_id))
+    return json_response(await background.cancel(storage, runner, client, job_id))

@@ -4,14 +4,21 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Body, Query, Request
+from fastapi import APIRouter, Body, Query
 from fastapi.responses import Response
 
-from app.deps import ClientDep, IdempotencyKeyDep, PoolDep, SettingsDep, StorageDep
-from app.errors import SOLVER_RESPONSES, ErrorResponse
+from app.deps import (
+    ClientDep,
+    IdempotencyKeyDep,
+    KeyLocksDep,
+    PoolDep,
+    SettingsDep,
+    StorageDep,
+)
+from app.errors import IDEMPOTENCY_RESPONSES, SOLVER_RESPONSES, ErrorResponse
 from app.schemas import PlanCreate, PlanPage, PlanRecord, RerunReport
 from app.services import plans
-from app.services.records import plan_json
+from app.services.records import json_response, plan_json
 
 router = APIRouter(prefix="/v1", tags=["plans"])
 
@@ -33,15 +40,6 @@ PLAN_EXAMPLES = {
 }
 
 
-def _json(text: str, status: int = 200, headers: dict[str, str] | None = None) -> Response:
-    return Response(
-        content=text.encode("utf-8"),
-        status_code=status,
-        headers=headers,
-        media_type="application/json",
-    )
-
-
 @router.post(
     "/plans",
     status_code=201,
@@ -52,11 +50,7 @@ def _json(text: str, status: int = 200, headers: dict[str, str] | None = None) -
             "description": "A repeated Idempotency-Key with the same "
             "body: the plan first made with it.",
         },
-        409: {
-            "model": ErrorResponse,
-            "description": "The Idempotency-Key was used with "
-            "another body (`idempotency_conflict`).",
-        },
+        **IDEMPOTENCY_RESPONSES,
         **SOLVER_RESPONSES,
     },
     summary="Run a request and keep an immutable record of it",
@@ -76,21 +70,23 @@ async def post_plan(
     pool: PoolDep,
     settings: SettingsDep,
     client: ClientDep,
-    request: Request,
+    locks: KeyLocksDep,
     idempotency_key: IdempotencyKeyDep = None,
 ) -> Response:
     plan, created = await plans.create(
         storage,
         pool,
         settings,
-        request.app.state.key_locks,
+        locks,
         client=client,
         kind=body.kind,
         request=body.request,
         reference=body.reference,
         idempotency_key=idempotency_key,
     )
-    return _json(plan_json(plan), 201 if created else 200, {"Location": f"/v1/plans/{plan.id}"})
+    return json_response(
+        plan_json(plan), 201 if created else 200, {"Location": f"/v1/plans/{plan.id}"}
+    )
 
 
 @router.get(
@@ -127,7 +123,7 @@ async def list_plans(
     description="The plan exactly as stored (canonical JSON); another client's id is 404.",
 )
 async def get_plan(plan_id: str, storage: StorageDep, client: ClientDep) -> Response:
-    return _json(await plans.read(storage, client, plan_id))
+    return json_response(await plans.read(storage, client, plan_id))
 
 
 @router.post(

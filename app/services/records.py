@@ -7,8 +7,20 @@ from __future__ import annotations
 import json
 from typing import Any
 
+from fastapi.responses import Response
+
 from app.db.ids import iso
 from app.db.models import Job, Plan
+
+
+def json_response(text: str, status: int = 200, headers: dict[str, str] | None = None) -> Response:
+    """A record's JSON text answered as it is (no re-encoding: byte for byte as stored)."""
+    return Response(
+        content=text.encode("utf-8"),
+        status_code=status,
+        headers=headers,
+        media_type="application/json",
+    )
 
 
 def _object(fields: dict[str, str]) -> str:
