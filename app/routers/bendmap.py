@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import base64
-
 from fastapi import APIRouter
 from fastapi.responses import Response
 
 from app.deps import MapBody, MapPlotBody, PoolDep
 from app.errors import SOLVER_RESPONSES
 from app.map_schemas import MapResponse
+from app.services import figures
 
 router = APIRouter(prefix="/v1", tags=["bend map"])
 
@@ -41,10 +40,7 @@ async def post_map(body: MapBody, pool: PoolDep) -> dict:
     responses={
         200: {
             "description": "The map figure (image/png or image/svg+xml, as `format` asks).",
-            "content": {
-                "image/png": {"schema": {"type": "string", "format": "binary"}},
-                "image/svg+xml": {"schema": {"type": "string"}},
-            },
+            "content": figures.CONTENT,
         },
         **SOLVER_RESPONSES,
     },
@@ -60,9 +56,4 @@ async def post_map(body: MapBody, pool: PoolDep) -> dict:
     ),
 )
 async def post_map_plot(body: MapPlotBody, pool: PoolDep) -> Response:
-    result = await pool.run("map_plot", body.model_dump(mode="json"))
-    return Response(
-        content=base64.b64decode(result["data_b64"]),
-        media_type=result["content_type"],
-        headers={"cache-control": "no-store"},
-    )
+    return figures.response(await pool.run("map_plot", body.model_dump(mode="json")))

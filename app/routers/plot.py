@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import base64
-
 from fastapi import APIRouter
 from fastapi.responses import Response
 
 from app.deps import PlotBody, PoolDep
 from app.errors import SOLVER_RESPONSES
+from app.services import figures
 
 router = APIRouter(prefix="/v1", tags=["forward model"])
 
@@ -20,10 +19,7 @@ router = APIRouter(prefix="/v1", tags=["forward model"])
         200: {
             "description": "The figure: tip, rotation, mesial and vertical movement against "
             "step (image/png or image/svg+xml, as `format` asks).",
-            "content": {
-                "image/png": {"schema": {"type": "string", "format": "binary"}},
-                "image/svg+xml": {"schema": {"type": "string"}},
-            },
+            "content": figures.CONTENT,
         },
         **SOLVER_RESPONSES,
     },
@@ -39,9 +35,4 @@ router = APIRouter(prefix="/v1", tags=["forward model"])
     ),
 )
 async def post_simulate_plot(body: PlotBody, pool: PoolDep) -> Response:
-    result = await pool.run("plot", body.model_dump(mode="json"))
-    return Response(
-        content=base64.b64decode(result["data_b64"]),
-        media_type=result["content_type"],
-        headers={"cache-control": "no-store"},
-    )
+    return figures.response(await pool.run("plot", body.model_dump(mode="json")))

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import base64
 import math
 from collections.abc import Callable
 
 from app.map_schemas import MapPlotRequest, MapRequest
+from app.services import figures
 
 Progress = Callable[[int, int], None]
 
@@ -105,4 +105,4 @@ def _to_axes(req: MapRequest, tb_deg: float, ti_deg: float) -> tuple[float, floa
 def map_plot_job(payload: dict) -> dict:
     """Worker job: the map figure as ``{"content_type", "data_b64"}``."""
     data, content_type = render_map(payload)
-    return {"content_type": content_type, "data_b64": base64.b64encode(data).decode("ascii")}
+    return figures.encoded(data, content_type)

@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-import base64
-
 from app.schemas import PlotRequest
+from app.services import figures
 from app.services.simulate import simulate_job
 
 
@@ -41,4 +40,4 @@ def render_plot(payload: dict) -> tuple[bytes, str]:
 def plot_job(payload: dict) -> dict:
     """Worker job: the figure as ``{"content_type", "data_b64"}`` (JSON-able, picklable)."""
     data, content_type = render_plot(payload)
-    return {"content_type": content_type, "data_b64": base64.b64encode(data).decode("ascii")}
+    return figures.encoded(data, content_type)
