@@ -56,68 +56,46 @@ def get_pool(request: Request) -> SolverPool:
 PoolDep = Annotated[SolverPool, Depends(get_pool)]
 
 
-def limited_body(model: type[BaseModel], examples: dict[str, Any], *, history: bool) -> Any:
-    """``Annotated[model, Depends(...)]``: the JSON body as ``model``, with ``case.steps``
-    (and, if ``history``, the history rows ``history_every`` gives) within the app's limits
-    (422 ``limit_exceeded`` naming the field otherwise)."""
+def limited_body(model: type[BaseModel], examples: dict[str, Any], kind: str) -> Any:
+    """``Annotated[model, Depends(...)]``: the JSON body as ``model``, within the limits a
+    request of ``kind`` holds to (``app.limits.check_body``: 422 naming the field and the
+    rule otherwise)."""
 
     def within_limits(
         body: Annotated[model, Body(openapi_examples=examples)],  # type: ignore[valid-type]
         settings: SettingsDep,
     ) -> BaseModel:
-        limits.check_steps(body.case, settings)
-        if history:
-            limits.check_history(body.case.steps, body.history_every, settings)
+        limits.check_body(kind, body, settings)
         return body
 
     return Annotated[model, Depends(within_limits)]
 
 
-SimulateBody = limited_body(SimulateRequest, SIMULATE_EXAMPLES, history=True)
-PlotBody = limited_body(PlotRequest, PLOT_EXAMPLES, history=True)
+SimulateBody = limited_body(SimulateRequest, SIMULATE_EXAMPLES, "simulate")
+PlotBody = limited_body(PlotRequest, PLOT_EXAMPLES, "plot")
 # The beam estimate and the loop's force system run no steps, but their case is the same
 # Case whose schema shows the one step limit: they hold to it too.
-BeamBody = limited_body(BeamRequest, PAPER_CASE_EXAMPLES, history=False)
-LoopBody = limited_body(LoopRequest, PAPER_CASE_EXAMPLES, history=False)
+BeamBody = limited_body(BeamRequest, PAPER_CASE_EXAMPLES, "beam")
+LoopBody = limited_body(LoopRequest, PAPER_CASE_EXAMPLES, "loop")
+# objective 'robust': every scenario a valid case (422 naming ``scenarios.<i>.<field>``),
+# at most LOOPBEND_MAX_SCENARIOS of them
+OptimiseBody = limited_body(OptimiseRequest, OPTIMISE_EXAMPLES, "optimise")
+# the grid's points, and points times steps
+MapBody = limited_body(MapRequest, MAP_EXAMPLES, "map")
+MapPlotBody = limited_body(MapPlotRequest, MAP_PLOT_EXAMPLES, "map_plot")
+# the rules of ``app.services.calibrate.check_request``
+CalibrateBody = limited_body(CalibrateRequest, CALIBRATE_EXAMPLES, "calibrate")
 
 
-def optimise_body() -> Any:
-    """``Annotated[OptimiseRequest, Depends(...)]``: ``case.steps`` within the limits and, for
-    objective 'robust', every scenario a valid case (422 naming ``scenarios.<i>.<field>``)
-    and at most LOOPBEND_MAX_SCENARIOS of them."""
+def sweep_body() -> Any:
+    """``Annotated[SweepSpec, Depends(...)]``: a sweep within the request limits (rows, steps,
+    rows times steps; 422 ``limit_exceeded`` with the largest allowed)."""
+    from solver.sweep import SweepSpec
 
-    def within_limits(
-        body: Annotated[OptimiseRequest, Body(openapi_examples=OPTIMISE_EXAMPLES)],
-        settings: SettingsDep,
-    ) -> OptimiseRequest:
-        limits.check_steps(body.case, settings)
-        if body.objective == "robust":
-            limits.check_scenarios(body.case, body.scenario_overrides(), settings)
-        return body
-
-    return Annotated[OptimiseRequest, Depends(within_limits)]
+    return limited_body(SweepSpec, SWEEP_EXAMPLES, "sweep")
 
 
-OptimiseBody = optimise_body()
-
-
-def map_body(model: type[MapRequest], examples: dict[str, Any]) -> Any:
-    """``Annotated[model, Depends(...)]``: a bend-map body with ``case.steps``, the grid's
-    points and points times steps within the app's limits (422 ``limit_exceeded``)."""
-
-    def within_limits(
-        body: Annotated[model, Body(openapi_examples=examples)],  # type: ignore[valid-type]
-        settings: SettingsDep,
-    ) -> MapRequest:
-        limits.check_steps(body.case, settings)
-        limits.check_map_points(body.point_count(), body.case.steps, settings)
-        return body
-
-    return Annotated[model, Depends(within_limits)]
-
-
-MapBody = map_body(MapRequest, MAP_EXAMPLES)
-MapPlotBody = map_body(MapPlotRequest, MAP_PLOT_EXAMPLES)
+SweepBody = sweep_body()
 
 
 # ---- storage, the calling client, Idempotency-Key, the job runner
@@ -174,38 +152,3 @@ IdempotencyKeyDep = Annotated[
         "one with another body 409.",
     ),
 ]
-
-
-def sweep_body() -> Any:
-    """``Annotated[SweepSpec, Depends(...)]``: a sweep within the request limits (rows, steps,
-    rows times steps; 422 ``limit_exceeded`` with the largest allowed)."""
-    from solver.sweep import SweepSpec
-
-    def within_limits(
-        body: Annotated[SweepSpec, Body(openapi_examples=SWEEP_EXAMPLES)],
-        settings: SettingsDep,
-    ) -> SweepSpec:
-        limits.check_steps(body.case, settings)
-        limits.check_sweep(body, settings)
-        return body
-
-    return Annotated[SweepSpec, Depends(within_limits)]
-
-
-SweepBody = sweep_body()
-
-
-def _calibration_body(
-    body: Annotated[CalibrateRequest, Body(openapi_examples=CALIBRATE_EXAMPLES)],
-    settings: SettingsDep,
-) -> CalibrateRequest:
-    """The calibration body within the app's limits and the rules of
-    ``app.services.calibrate.check_request`` (422 naming the field and rule otherwise)."""
-    from app.services.calibrate import check_request
-
-    limits.check_steps(body.case, settings)
-    check_request(body, settings.max_steps)
-    return body
-
-
-CalibrateBody = Annotated[CalibrateRequest, Depends(_calibration_body)]

@@ -53,6 +53,15 @@ class ServiceError(Exception):
         self.headers = headers
 
 
+def field_error(
+    field: str, rule: str, message: str, code: str = "validation_error"
+) -> ServiceError:
+    """422 ``code`` for one broken rule: the message ``<field>: <message>``, one detail."""
+    return ServiceError(
+        422, code, f"{field}: {message}", [{"field": field, "rule": rule, "message": message}]
+    )
+
+
 def not_found(noun: str, ident: str) -> ServiceError:
     """404 ``not_found`` for the ``noun`` of id ``ident`` (detail field ``path.<noun>_id``)."""
     message = f"no {noun} {ident!r}"

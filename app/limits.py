@@ -2,24 +2,45 @@
 
 ``check_steps(case, settings)`` and ``check_history(steps, history_every, settings)`` raise
 a 422 ``ServiceError`` (code ``limit_exceeded``) whose detail names the field and the limit.
-Routes apply them through the dependencies of ``app.deps``, with the serving app's settings.
+``check_body`` applies every limit of a kind of request: routes through the dependencies
+of ``app.deps``, plans and jobs through ``app.services.kinds``, with the app's settings.
 """
 
 from __future__ import annotations
 
 import math
 
-from app.errors import ServiceError
+from app.errors import ServiceError, field_error
 from app.settings import Settings
 
 
 def _limit_error(field: str, rule: str, message: str) -> ServiceError:
-    return ServiceError(
-        422,
-        "limit_exceeded",
-        f"{field}: {message}",
-        [{"field": field, "rule": rule, "message": message}],
-    )
+    return field_error(field, rule, message, "limit_exceeded")
+
+
+def _check_batch(
+    field: str,
+    count: int,
+    unit: str,
+    steps: int,
+    limit: int,
+    settings: Settings,
+    *,
+    of: str,
+    per: str,
+) -> None:
+    """Reject ``count`` runs (points, rows) of ``steps`` steps above LOOPBEND_MAX_BATCH_STEPS;
+    the message gives the most runs allowed (at most ``limit``) at that many steps."""
+    budget = settings.max_batch_steps
+    if count * steps > budget:
+        largest = min(limit, max(1, budget // max(steps, 1)))
+        raise _limit_error(
+            field,
+            "max_batch_steps",
+            f"{count} {unit} {of} {steps} steps ({count * steps} steps in all) is above the "
+            f"limit of {budget} steps per request: at {steps} steps {per} may have at most "
+            f"{largest} {unit}",
+        )
 
 
 def check_steps(case: object, settings: Settings, field: str = "case.steps") -> int:
@@ -74,16 +95,7 @@ def check_map_points(points: int, steps: int, settings: Settings, field: str = "
         raise _limit_error(
             field, "max_map_points", f"{points} points is above the limit of {limit} points per map"
         )
-    budget = settings.max_batch_steps
-    if points * steps > budget:
-        largest = min(limit, max(1, budget // max(steps, 1)))
-        raise _limit_error(
-            field,
-            "max_batch_steps",
-            f"{points} points of {steps} steps ({points * steps} steps in all) is above the "
-            f"limit of {budget} steps per request: at {steps} steps a map may have at most "
-            f"{largest} points",
-        )
+    _check_batch(field, points, "points", steps, limit, settings, of="of", per="a map")
     return points
 
 
@@ -132,14 +144,30 @@ def check_sweep(spec: object, settings: Settings) -> int:
             "sweeps: `loopbend sweep`, locally or on Dask)",
         )
     check_steps(steps, settings, "vary.steps" if "steps" in spec.vary else "case.steps")
-    budget = settings.max_batch_steps
-    if rows * steps > budget:
-        largest = min(limit, max(1, budget // max(steps, 1)))
-        raise _limit_error(
-            field,
-            "max_batch_steps",
-            f"{rows} rows of up to {steps} steps ({rows * steps} steps in all) is above the "
-            f"limit of {budget} steps per request: at {steps} steps a sweep request may have "
-            f"at most {largest} rows",
-        )
+    _check_batch(field, rows, "rows", steps, limit, settings, of="of up to", per="a sweep request")
     return rows
+
+
+def check_body(kind: str, body: object, settings: Settings, prefix: str = "") -> None:
+    """Every limit a request of ``kind`` (a solver job's name) holds to, in one place for its
+    route (``app.deps``) and for plans and jobs (``app.services.kinds``, with ``prefix``
+    'request.' before the fields of the steps, history and grid limits): ``case.steps``;
+    ``history_every``, if the body has one; for 'optimise' with objective 'robust' the
+    scenarios; for 'map' and 'map_plot' the grid's points; for 'sweep' its rows; for
+    'calibrate' the rules of ``app.services.calibrate.check_request``."""
+    case = getattr(body, "case", None)
+    if case is not None and hasattr(case, "steps"):
+        check_steps(case, settings, field=f"{prefix}case.steps")
+        every = getattr(body, "history_every", None)
+        if every is not None:
+            check_history(case.steps, every, settings, field=f"{prefix}history_every")
+    if kind == "optimise" and getattr(body, "objective", None) == "robust":
+        check_scenarios(body.case, body.scenario_overrides(), settings)
+    if kind in ("map", "map_plot"):
+        check_map_points(body.point_count(), body.case.steps, settings, field=f"{prefix}grid")
+    if kind == "sweep":
+        check_sweep(body, settings)
+    if kind == "calibrate":
+        from app.services.calibrate import check_request
+
+        check_request(body, settings.max_steps)

@@ -7,16 +7,7 @@ residuals of ``final``); ``blocks`` adds the ``sensitivity`` and ``uncertainty``
 
 from __future__ import annotations
 
-from app.errors import ServiceError
-
-
-def _invalid(field: str, rule: str, message: str) -> ServiceError:
-    return ServiceError(
-        422,
-        "validation_error",
-        f"{field}: {message}",
-        [{"field": field, "rule": rule, "message": message}],
-    )
+from app.errors import field_error
 
 
 def check_request(req: object) -> None:
@@ -25,7 +16,7 @@ def check_request(req: object) -> None:
 
     asked = [f for f in ("sensitivity", "uncertainty") if getattr(req, f)]
     if asked and req.objective != "final":
-        raise _invalid(
+        raise field_error(
             asked[0],
             "needs_final_objective",
             f"{asked[0]} needs objective 'final' (the implicit-function rule "
@@ -34,14 +25,14 @@ def check_request(req: object) -> None:
     for name, rng in (req.uncertainty or {}).items():
         where = f"uncertainty.{name}"
         if not rng.low <= rng.high:
-            raise _invalid(
+            raise field_error(
                 where, "low_not_above_high", f"low {rng.low:g} must not exceed high {rng.high:g}"
             )
         lo, hi, lo_in, hi_in = cat.CATALOGUE[cat.INDEX[name]].schema_bounds()
         for side, v in (("low", rng.low), ("high", rng.high)):
             inside = (v >= lo if lo_in else v > lo) and (v <= hi if hi_in else v < hi)
             if not inside:
-                raise _invalid(
+                raise field_error(
                     f"{where}.{side}",
                     "within_case_limits",
                     f"{name} {side} {v:g} is outside the case's limits "

@@ -12,19 +12,13 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-from app.errors import ServiceError
+from app.errors import field_error
 from app.schemas import DEFAULT_SIGMA, BendMoments, CalibrateRequest, FitSpec, Measured
 
 MAX_OBSERVATIONS = 50
 """Most observations in one fit (422 ``limit_exceeded`` above)."""
 MAX_TOTAL_STEPS = 75_000
 """Most remodelling steps summed over the observations' runs (50 runs of 1500)."""
-
-
-def _invalid(field: str, rule: str, message: str, code: str = "validation_error") -> ServiceError:
-    return ServiceError(
-        422, code, f"{field}: {message}", [{"field": field, "rule": rule, "message": message}]
-    )
 
 
 def _bounds(spec: FitSpec) -> tuple[float, float]:
@@ -47,7 +41,7 @@ def check_request(req: CalibrateRequest, max_steps: int) -> None:
 
     n_obs = len(req.observations)
     if n_obs > MAX_OBSERVATIONS:
-        raise _invalid(
+        raise field_error(
             "observations",
             "max_observations",
             f"{n_obs} observations is above the limit of {MAX_OBSERVATIONS}",
@@ -57,7 +51,7 @@ def check_request(req: CalibrateRequest, max_steps: int) -> None:
     for i, o in enumerate(req.observations):
         steps = o.steps or req.case.steps
         if steps > max_steps:
-            raise _invalid(
+            raise field_error(
                 f"observations.{i}.steps",
                 "max_steps",
                 f"{steps} steps is above the limit of {max_steps} steps",
@@ -70,13 +64,13 @@ def check_request(req: CalibrateRequest, max_steps: int) -> None:
             for j, item in enumerate(items):
                 if isinstance(item, Measured) and item.step is not None and item.step > steps:
                     where = f"observations.{i}.{q}" + (f".{j}" if isinstance(values, list) else "")
-                    raise _invalid(
+                    raise field_error(
                         f"{where}.step",
                         "step_within_run",
                         f"step {item.step} is after the run's last step {steps}",
                     )
     if total > MAX_TOTAL_STEPS:
-        raise _invalid(
+        raise field_error(
             "observations",
             "max_total_steps",
             f"the runs add up to {total} steps, above the limit of {MAX_TOTAL_STEPS} steps",
@@ -87,7 +81,7 @@ def check_request(req: CalibrateRequest, max_steps: int) -> None:
     for j, spec in enumerate(specs(req)):
         where = f"fit.{j}"
         if spec.name in seen:
-            raise _invalid(where, "unique_parameters", f"{spec.name} is named twice")
+            raise field_error(where, "unique_parameters", f"{spec.name} is named twice")
         seen.add(spec.name)
         entry = cat.CATALOGUE[cat.INDEX[spec.name]]
         lo_lim, hi_lim, lo_in, hi_in = entry.schema_bounds()
@@ -96,7 +90,7 @@ def check_request(req: CalibrateRequest, max_steps: int) -> None:
             above = v >= lo_lim if lo_in else v > lo_lim
             inside = above and (v <= hi_lim if hi_in else v < hi_lim)
             if not inside:
-                raise _invalid(
+                raise field_error(
                     f"{where}.{side}",
                     "within_case_limits",
                     f"{spec.name} {side} {v:g} is outside the case's limits "
@@ -104,27 +98,27 @@ def check_request(req: CalibrateRequest, max_steps: int) -> None:
                     f"{']' if hi_in else ')'}",
                 )
         if not low < high:
-            raise _invalid(
+            raise field_error(
                 where, "low_below_high", f"{spec.name}: low {low:g} must be below high {high:g}"
             )
         start = values[cat.INDEX[spec.name]] if spec.start is None else spec.start
         origin = "the case's value" if spec.start is None else "start"
         if not low <= start <= high:
-            raise _invalid(
+            raise field_error(
                 where,
                 "bounds_contain_start",
                 f"{spec.name}: the bounds [{low:g}, {high:g}] exclude the start "
                 f"{start:g} ({origin})",
             )
         if not start > 0:
-            raise _invalid(
+            raise field_error(
                 where,
                 "positive_start",
                 f"{spec.name}: the start {start:g} "
                 f"({origin}) must be positive: the fit works on a log scale",
             )
         if spec.name == "pdl_youngs_modulus_MPa" and not cat.uses_pdl_film(req.case):
-            raise _invalid(
+            raise field_error(
                 f"{where}",
                 "parameter_enters_model",
                 "pdl_youngs_modulus_MPa does not enter a case with its own "
@@ -132,7 +126,7 @@ def check_request(req: CalibrateRequest, max_steps: int) -> None:
             )
     for name in req.priors:
         if name not in seen:
-            raise _invalid(
+            raise field_error(
                 f"priors.{name}",
                 "prior_on_fitted_parameter",
                 f"{name} carries a prior but is not fitted",

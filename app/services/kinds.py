@@ -83,25 +83,7 @@ def validate(kind: Kind, raw: Any, settings: Settings) -> BaseModel:
         details = validation_details(errors)
         summary = "; ".join(f"{d['field']}: {d['message']}" for d in details)
         raise ServiceError(422, "validation_error", summary, details) from None
-    case = getattr(request, "case", None)
-    if case is not None and hasattr(case, "steps"):
-        limits.check_steps(case, settings, field="request.case.steps")
-        every = getattr(request, "history_every", None)
-        if every is not None:
-            limits.check_history(case.steps, every, settings, field="request.history_every")
-    # the checks each kind's own route makes in app.deps
-    if kind.name == "optimise" and getattr(request, "objective", None) == "robust":
-        limits.check_scenarios(request.case, request.scenario_overrides(), settings)
-    if kind.name == "map":
-        limits.check_map_points(
-            request.point_count(), request.case.steps, settings, field="request.grid"
-        )
-    if kind.name == "sweep":
-        limits.check_sweep(request, settings)
-    if kind.name == "calibrate":
-        from app.services.calibrate import check_request
-
-        check_request(request, settings.max_steps)
+    limits.check_body(kind.name, request, settings, prefix="request.")
     return request
 
 
