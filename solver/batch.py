@@ -90,8 +90,16 @@ def _record_step() -> ca.Function:
 
 @lru_cache(maxsize=8)
 def _record_steps(n_steps: int, compiled: bool) -> ca.Function:
-    """``constants -> final carry`` of ``n_steps`` record steps from the unloaded start:
-    ``solver.steps.roll``; compiled when asked."""
+    """``constants -> final carry`` of ``n_steps`` record steps from the unloaded start
+    (``solver.steps.roll``); compiled when asked.
+
+    The record is the rollout's output column (``OUTPUTS`` layout) of the last completed
+    step, as ``simulate`` reports it: a step that would close the space is not taken and
+    sets ``closed`` from then on, so the last completed step is the one before the first
+    closed one. A run closed before its first step gives the start (zero displacement, zero
+    angles) with the first step's forces. The checksum (sum of every output, plus the final
+    state) is finite exactly when the whole run is.
+    """
     step = _record_step()
     q = ca.MX.sym("constants", step.size1_in(1))
     z, _ = steps.roll(step, ca.MX(ca.DM.zeros(step.size1_in(0))), q, n_steps)
@@ -99,44 +107,17 @@ def _record_steps(n_steps: int, compiled: bool) -> ca.Function:
     return build_function(name, [q], [z], (["constants"], ["carry"]), compiled)
 
 
-@lru_cache(maxsize=8)
-def steps_record_function(n_steps: int, compiled: bool) -> ca.Function:
-    """``constants -> (record, steps_completed, max_abs_angle_deg, checksum, step_jacobian,
-    reversals)`` of one forward run on the per-evaluation constants
-    (``solver.rollout.derived_function``).
-
-    ``record`` is the rollout's output column (``OUTPUTS`` layout) of the last completed step,
-    as ``simulate`` reports it: a step that would close the space is not taken and sets
-    ``closed`` from then on, so the last completed step is the one before the first closed
-    one. A run closed before its first step gives the start (zero displacement, zero angles)
-    with the first step's forces. ``checksum`` is the sum of every output and state entry:
-    finite exactly when the whole run is. ``step_jacobian`` (7x7) is the Jacobian of the
-    untaken step map at the final state, whose eigenvalues give the overshoot factor
-    (``solver.rollout.overshoot_factor``); ``reversals`` as ``solver.divergence``. The steps
-    carry the record instead of storing every step's outputs (``_record_step``) and run
-    compiled when ``compiled``.
-    """
-    q = ca.MX.sym("constants", ro.constants_layout().size)
-    z = _record_steps(int(n_steps), compiled and jit_available())(q)
-    n_x, n_y = ro.N_STATE, ro.N_OUTPUT
-    final, record = z[:n_x], z[n_x : n_x + n_y]
-    e = {name: z[n_x + n_y + k] for name, k in _AT.items()}
-    done = n_steps - e["closed_steps"]
-    checksum = e["total"] + ca.sum1(final)
-    flips = ca.fmax(e["tip_reversals"], e["rotation_reversals"])
-    jac = ro.step_jacobian_function()(final, q)
-    return ca.Function(
-        f"final_record_{n_steps}" + ("_c" if compiled else ""),
-        [q],
-        [record, done, e["turned_deg"], checksum, jac, flips],
-        ["constants"],
-        ["record", "steps_completed", "turned_deg", "checksum", "step_jacobian", "reversals"],
-    )
+@lru_cache(maxsize=32)
+def _mapped(n_steps: int, compiled: bool, points: int, threads: int) -> ca.Function:
+    """``_record_steps`` mapped over ``points`` runs (compiled code mapped directly: a map of
+    a wrapper around it shares the threads far worse)."""
+    f = _record_steps(n_steps, compiled and jit_available())
+    return f.map(points, "thread", threads) if threads > 1 else f.map(points)
 
 
 @lru_cache(maxsize=32)
-def _mapped(n_steps: int, compiled: bool, points: int, threads: int) -> ca.Function:
-    f = steps_record_function(n_steps, compiled)
+def _mapped_jacobian(points: int, threads: int) -> ca.Function:
+    f = ro.step_jacobian_function()
     return f.map(points, "thread", threads) if threads > 1 else f.map(points)
 
 
@@ -270,18 +251,25 @@ def final_records(
     turned = np.empty(n)
     checksum = np.empty(n)
     flips = np.empty(n)
+    n_x, n_y, at = (
+        ro.N_STATE,
+        ro.N_OUTPUT,
+        {k: ro.N_STATE + ro.N_OUTPUT + v for k, v in _AT.items()},
+    )
     for start in range(0, n, chunk):
         stop = min(n, start + chunk)
-        f = _mapped(int(n_steps), compiled, stop - start, threads)
         piece = p if p.ndim == 1 else p[:, start:stop]
-        out = f(constants(piece, bends[:, start:stop], threads))
-        records[:, start:stop] = out[0].full()
-        done[start:stop] = out[1].full().ravel()
-        turned[start:stop] = out[2].full().ravel()
-        checksum[start:stop] = out[3].full().ravel()
-        flips[start:stop] = out[5].full().ravel()
-        jac = out[4].full()  # (7, 7 * points): point k in columns 7k .. 7k + 6
-        jacobians[start:stop] = jac.reshape(ro.N_STATE, stop - start, ro.N_STATE).transpose(1, 0, 2)
+        q = constants(piece, bends[:, start:stop], threads)
+        z = _mapped(int(n_steps), compiled, stop - start, threads)(q).full()
+        final = z[:n_x]
+        records[:, start:stop] = z[n_x : n_x + n_y]
+        done[start:stop] = n_steps - z[at["closed_steps"]]
+        turned[start:stop] = z[at["turned_deg"]]
+        checksum[start:stop] = z[at["total"]] + final.sum(axis=0)
+        flips[start:stop] = np.maximum(z[at["tip_reversals"]], z[at["rotation_reversals"]])
+        # the step Jacobian at each final state: (7, 7 * points), point k in columns 7k..7k+6
+        jac = _mapped_jacobian(stop - start, threads)(final, q).full()
+        jacobians[start:stop] = jac.reshape(n_x, stop - start, n_x).transpose(1, 0, 2)
         if progress is not None:
             progress(stop, n)
     errors = _verdicts(jacobians, turned, checksum, flips, done)
@@ -304,4 +292,4 @@ def warm_up(n_steps: int, points: int, threads: int | None = None) -> None:
     """Build the mapped record function for ``points`` runs of ``n_steps`` (no evaluation)."""
     threads = default_threads() if threads is None else threads
     _mapped(int(n_steps), jit_available(), int(points), threads)
-    _mapped_constants(int(points), threads)
+    _mapped_jacobian(int(points), threads)

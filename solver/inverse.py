@@ -180,12 +180,15 @@ def _residual_expression(
 def _gauss_newton_terms(objective: Objective, n_steps: int, compiled: bool) -> ca.Function:
     """``(z, P) -> (f, grad f, Gauss-Newton Hessian 2 J^T J)`` from forward sensitivities."""
     z, p_nlp, params, bends, dbends_dz = _symbols()
-    angles, jac = sensitivity.angles_and_jacobian_function(n_steps, compiled)(params, bends)
     sw = _weights(p_nlp)
-    if objective == "final":
-        r = sw * angles[:, -1]
-        j = ca.diag(sw) @ ca.reshape(jac[:, -1], 2, 2) @ ca.diag(dbends_dz)
+    if objective == "final":  # the final state's tangent alone
+        angles, jac = sensitivity.final_angles_and_jacobian_function(n_steps, compiled)(
+            params, bends
+        )
+        r = sw * angles
+        j = ca.diag(sw) @ ca.reshape(jac, 2, 2) @ ca.diag(dbends_dz)
     else:
+        angles, jac = sensitivity.angles_and_jacobian_function(n_steps, compiled)(params, bends)
         scale = 1.0 / math.sqrt(n_steps)
         r = scale * ca.vertcat(sw[0] * angles[0, :].T, sw[1] * angles[1, :].T)
         j_tip = ca.horzcat(jac[0, :].T, jac[2, :].T)

@@ -60,6 +60,11 @@ DECISION = Layout(
 """Layout of the decision vector (``mean_square`` uses the first two entries)."""
 
 
+@lru_cache(maxsize=1)
+def _augmented_size() -> int:
+    return sensitivity.augmented_constants_function().size1_out(0)
+
+
 def nlp_parameters(n_scenarios: int) -> Layout:
     """Layout of the NLP parameter vector for ``n_scenarios`` scenarios."""
     return Layout(
@@ -70,6 +75,13 @@ def nlp_parameters(n_scenarios: int) -> Layout:
                 prm.PARAMS.size * n_scenarios,
                 "(PARAMS)",
                 "the scenarios' rollout parameters, PARAMS layout, one after the other",
+            ),
+            Entry(
+                "scenario_constants",
+                _augmented_size() * n_scenarios,
+                "(constants)",
+                "the scenarios' augmented rollout constants at zero bends "
+                "(solver.sensitivity.augmented_constants_function), one after the other",
             ),
             Entry("weight_tip", 1, "-", "weight of the tip residual"),
             Entry("weight_rotation", 1, "-", "weight of the rotation residual"),
@@ -196,22 +208,37 @@ class Result:
         return self
 
 
-def _scenario_terms(n_steps: int, n_scen: int, compiled: bool) -> ca.Function:
+def _scenario_terms(
+    n_steps: int, n_scen: int, compiled: bool, shared_constants: bool
+) -> ca.Function:
     """``(z (2), P) -> (r (2S), J (2S x 2))``: the weighted final residuals (tips then
     rotations, deg) of every scenario and their exact Jacobian d r / d z, from the
-    sensitivity rollout (``solver.sensitivity``) mapped over the scenarios on two threads."""
+    sensitivity rollout (``solver.sensitivity``) mapped over the scenarios on two threads.
+
+    ``shared_constants`` (every scenario's bent rest shape off): the scenarios' augmented
+    constants are computed once per solve, at zero bends, and only their two bend rows set
+    from ``z`` (``solver.sensitivity.bends_enter_as_entries``), so an iteration runs the
+    compiled steps alone; otherwise the constants are computed from the parameters."""
     layout = nlp_parameters(n_scen)
     z = ca.MX.sym("z", 2)
     p = ca.MX.sym("p", layout.size)
     v = layout.unpack(p)
-    params = ca.reshape(v.scenario_params, prm.PARAMS.size, n_scen)
     bends = ca.repmat(z * _DEG_PER_Z_RAD, 1, n_scen)
     sw_tip, sw_rot = ca.sqrt(v.weight_tip), ca.sqrt(v.weight_rotation)
-    sens = sensitivity.angles_and_jacobian_function(n_steps, compiled)
-    sens = sens.map(n_scen, "thread", 2) if n_scen > 1 else sens.map(1)
-    angles, jac = sens(params, bends)
-    last = [n_steps * (s + 1) - 1 for s in range(n_scen)]
-    a, j = angles[:, last], jac[:, last]  # (2, S), (4, S): dtip/dtb, drot/dtb, dtip/dti, drot/dti
+    if shared_constants:
+        row_tb, row_ti = sensitivity.bend_rows()
+        assert row_ti == row_tb + 1, "the bend rows of the constants must be adjacent"
+        q = ca.reshape(v.scenario_constants, _augmented_size(), n_scen)
+        q = ca.vertcat(q[:row_tb, :], bends, q[row_ti + 1 :, :])
+        sens = sensitivity.final_core(n_steps, compiled)
+        sens = sens.map(n_scen, "thread", 2) if n_scen > 1 else sens.map(1)
+        a, j = sens(q)
+    else:
+        params = ca.reshape(v.scenario_params, prm.PARAMS.size, n_scen)
+        sens = sensitivity.final_angles_and_jacobian_function(n_steps, compiled)
+        sens = sens.map(n_scen, "thread", 2) if n_scen > 1 else sens.map(1)
+        a, j = sens(params, bends)
+    # a (2, S); j (4, S): dtip/dtb, drot/dtb, dtip/dti, drot/dti
     r = ca.vertcat(sw_tip * a[0, :].T, sw_rot * a[1, :].T)
     j_tip = sw_tip * ca.horzcat(j[0, :].T, j[2, :].T) * _DEG_PER_Z_RAD
     j_rot = sw_rot * ca.horzcat(j[1, :].T, j[3, :].T) * _DEG_PER_Z_RAD
@@ -325,10 +352,11 @@ def _solver(
     max_wall_s: float,
     max_iterations: int,
     compiled: bool,
+    shared_constants: bool = True,
 ) -> _Solver:
     """The IPOPT solver for one measure, step count and scenario count (built once)."""
     plain = _scenario_residuals(n_steps, n_scen, compiled) if measure == "mean_square" else None
-    shared = _Shared(_scenario_terms(n_steps, n_scen, compiled), plain)
+    shared = _Shared(_scenario_terms(n_steps, n_scen, compiled, shared_constants), plain)
     n_p, m = nlp_parameters(n_scen).size, 2 * n_scen
     limits = {"max_iter": max_iterations, "max_wall_time": max_wall_s}
     # no multipliers of p, no nlp_grad: they would need derivatives of the callbacks
@@ -479,8 +507,14 @@ def optimise(
     )
     start_figures = _verify(scenarios, [(nominal.tip_back_deg, nominal.toe_in_deg)])
     layout = nlp_parameters(n_scen)
+    params = [prm.parameter_vector(c) for c in scenarios]
+    shared_constants = all(sensitivity.bends_enter_as_entries(v) for v in params)
+    constants = sensitivity.augmented_constants_function()
     p = layout.pack(
-        scenario_params=np.concatenate([prm.parameter_vector(c) for c in scenarios]),
+        scenario_params=np.concatenate(params),
+        scenario_constants=np.concatenate(
+            [constants(v, np.zeros(prm.N_BENDS)).full().ravel() for v in params]
+        ),
         weight_tip=options.weight_tip,
         weight_rotation=options.weight_rotation,
     )
@@ -495,6 +529,7 @@ def optimise(
         options.max_wall_s,
         options.max_iterations,
         ro.should_compile(n_steps),
+        shared_constants,
     ).nlpsol
     m = 2 * n_scen
     start = time.perf_counter()
@@ -528,8 +563,8 @@ def optimise(
         base.mechanics.h_tip_mm(),
         base.mechanics.h_toe_mm(),
     )
-    figures = _verify(scenarios, [(tb_deg, ti_deg), (nominal.tip_back_deg, nominal.toe_in_deg)])
-    robust_figures, nominal_figures = figures[:n_scen], figures[n_scen:]
+    robust_figures = _verify(scenarios, [(tb_deg, ti_deg)])
+    nominal_figures = start_figures  # the nominal bends' runs, made before the solve
     if labels is None:
         labels = [_differences(base, c) for c in scenarios]
     est = beam.estimate(base)

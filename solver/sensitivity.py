@@ -117,8 +117,11 @@ def final_angles_and_jacobian_function(n_steps: int, compiled: bool | None = Non
 
 
 @lru_cache(maxsize=16)
-def _final_angles_and_jacobian(n_steps: int, compiled: bool) -> ca.Function:
-    aug, dq_db_nz = _augmented_step()
+def final_core(n_steps: int, compiled: bool) -> ca.Function:
+    """``augmented constants -> (angles (2,), jacobian (4,))``: the steps of
+    :func:`final_angles_and_jacobian_function` on ``augmented_constants(params, bends)``
+    (compiled when ``compiled``; map it directly over runs, it shares threads well)."""
+    aug, _ = _augmented_step()
     n_x = ro.STATE.size
     q = ca.MX.sym("constants", aug.size1_in(1))
     x, _ = steps.roll(aug, ca.MX(ca.DM.zeros(aug.size1_in(0))), q, n_steps)
@@ -130,12 +133,48 @@ def _final_angles_and_jacobian(n_steps: int, compiled: bool) -> ca.Function:
         _DEG * s[i_tip, 0], -_DEG * s[i_rot, 0], _DEG * s[i_tip, 1], -_DEG * s[i_rot, 1]
     )
     name = f"final_angles_jacobian_{n_steps}" + ("_c" if compiled else "")
-    core = build_function(
+    return build_function(
         name + "_steps", [q], [angles, jac], (["constants"], ["angles", "jacobian"]), compiled
     )
+
+
+def augmented_constants_function() -> ca.Function:
+    """``(params, bends_rad) -> augmented constants``: the rollout's constants
+    (``solver.rollout.derived_function``) followed by the non-zeros of their bend
+    derivatives, the input of :func:`final_core`."""
+    return _augmented_constants()
+
+
+@lru_cache(maxsize=1)
+def _augmented_constants() -> ca.Function:
+    _, dq_db_nz = _augmented_step()
     p = ca.MX.sym("params", prm.PARAMS.size)
     bends = ca.MX.sym("bends_rad", prm.BENDS.size)
-    angles, jac = core(ca.vertcat(ro.derived_function()(p, bends), dq_db_nz(p, bends)))
+    q = ca.vertcat(ro.derived_function()(p, bends), dq_db_nz(p, bends))
+    return ca.Function("augmented_constants", [p, bends], [q], ["params", "bends_rad"], ["q"])
+
+
+def bend_rows() -> tuple[int, int]:
+    """Rows of the tip-back and toe-in angles (rad) in the augmented constants."""
+    layout = ro.constants_layout()
+    return layout["tip_back_rad"], layout["toe_in_rad"]
+
+
+def bends_enter_as_entries(params) -> bool:
+    """True when the augmented constants depend on the bends only through their two bend
+    rows (:func:`bend_rows`): the bent rest shape is off, so the centerline correction and
+    its bend derivatives are multiplied by zero. The constants at any bends are then those
+    at zero bends with the two rows set."""
+    return float(params[prm.PARAMS["bent_rest_shape"]]) == 0.0
+
+
+@lru_cache(maxsize=16)
+def _final_angles_and_jacobian(n_steps: int, compiled: bool) -> ca.Function:
+    core = final_core(n_steps, compiled)
+    name = f"final_angles_jacobian_{n_steps}" + ("_c" if compiled else "")
+    p = ca.MX.sym("params", prm.PARAMS.size)
+    bends = ca.MX.sym("bends_rad", prm.BENDS.size)
+    angles, jac = core(_augmented_constants()(p, bends))
     function = ca.Function(
         name, [p, bends], [angles, jac], ["params", "bends_rad"], ["angles", "jacobian"]
     )

@@ -114,3 +114,26 @@ def test_a_single_scenario_is_the_nominal_problem():
     assert r.robust.worst_robust.abs_max_deg < 1e-6
     assert r.tip_back_deg == pytest.approx(r.robust.nominal_bends.tip_back_deg, abs=1e-4)
     assert r.robust.scenarios[0].scenario == {}
+
+
+def test_shared_constants_give_the_same_terms_as_the_parameters():
+    """The per-solve constants with only the bend rows set per iteration are the derived
+    constants at those bends: the terms agree bit for bit with the parameter path."""
+    from solver import sensitivity
+
+    scenarios = [robust.scenario_case(BASE, o) for o in robust.default_scenarios()]
+    params = [prm.parameter_vector(c) for c in scenarios]
+    constants = sensitivity.augmented_constants_function()
+    p = robust.nlp_parameters(len(params)).pack(
+        scenario_params=np.concatenate(params),
+        scenario_constants=np.concatenate(
+            [constants(v, np.zeros(2)).full().ravel() for v in params]
+        ),
+        weight_tip=1.0,
+        weight_rotation=2.0,
+    )
+    for z in (np.array([0.0, 0.0]), np.array([1.15, 0.99]), np.array([2.5, -0.3])):
+        fast = robust._scenario_terms(BASE.steps, len(params), False, True)(z, p)
+        plain = robust._scenario_terms(BASE.steps, len(params), False, False)(z, p)
+        for a, b in zip(fast, plain, strict=True):
+            assert np.array_equal(np.asarray(a), np.asarray(b))
