@@ -34,6 +34,7 @@ from scipy.special import stdtrit  # t quantile (scipy.stats imports for seconds
 from solver import catalogue as cat
 from solver import rollout as ro
 from solver import tangent
+from solver.callbacks import Callback, dense
 from solver.case import Case
 
 Status = Literal["converged", "bound_limited", "max_iterations", "time_limit", "failed"]
@@ -347,35 +348,19 @@ class _Gradient(ca.Callback):
         return [ca.DM(2.0 * jr.T @ r).T]
 
 
-class _Hessian(ca.Callback):
+def _hessian(problem: _Problem, n: int) -> Callback:
     """hess_lag: upper triangle of lam_f * 2 J^T J (Gauss-Newton)."""
 
-    def __init__(self, problem: _Problem, n: int) -> None:
-        ca.Callback.__init__(self)
-        self._p, self._n = problem, n
-        self.construct("calibration_hessian", {})
-
-    def get_n_in(self) -> int:
-        return 4
-
-    def get_n_out(self) -> int:
-        return 1
-
-    def get_name_in(self, i: int) -> str:
-        return ("x", "p", "lam_f", "lam_g")[i]
-
-    def get_name_out(self, i: int) -> str:
-        return "triu_hess_gamma_x_x"
-
-    def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.dense((self._n, 0, 1, 0)[i], 1)
-
-    def get_sparsity_out(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.upper(self._n)
-
-    def eval(self, args: list) -> list:
-        _, jr, _ = self._p.residuals(np.asarray(args[0]))
+    def upper(args: list) -> list:
+        _, jr, _ = problem.residuals(np.asarray(args[0]))
         return [ca.DM(ca.triu(ca.DM(float(args[2]) * 2.0 * jr.T @ jr)))]
+
+    return Callback(
+        "calibration_hessian",
+        [("x", dense(n)), ("p", dense(0)), ("lam_f", dense(1)), ("lam_g", dense(0))],
+        [("triu_hess_gamma_x_x", ca.Sparsity.upper(n))],
+        upper,
+    )
 
 
 def _status(ipopt_status: str, active: list[str]) -> Status:
@@ -453,7 +438,7 @@ def fit(
             "is not finite for this case): no fit can be made"
         )
     n = len(parameters)
-    objective, hessian = _Objective(problem, n), _Hessian(problem, n)
+    objective, hessian = _Objective(problem, n), _hessian(problem, n)
     z = ca.MX.sym("z", n)
     solver = ca.nlpsol(
         "calibration",

@@ -28,6 +28,7 @@ from solver import beam, sensitivity
 from solver import parameters as prm
 from solver import rollout as ro
 from solver.bends import BendAngles, BendPair, angles_from_moments, moments_from_angles
+from solver.callbacks import Callback, LastPoint, Solver, dense
 from solver.case import BendBounds, Case
 from solver.layout import Entry, Layout
 
@@ -55,14 +56,6 @@ NLP_PARAMS = Layout(
 __doc__ = NLP_PARAMS.document(__doc__)
 
 _CONVERGED = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
-
-
-@dataclass(frozen=True)
-class _Solver:
-    """An IPOPT solver and the callbacks it calls (which must live as long as it does)."""
-
-    nlpsol: ca.Function
-    callbacks: tuple
 
 
 @dataclass(frozen=True)
@@ -201,96 +194,25 @@ def _gauss_newton_terms(objective: Objective, n_steps: int, compiled: bool) -> c
     )
 
 
-class _SharedTerms:
-    """Evaluates the Gauss-Newton terms once per point: IPOPT asks for the gradient and
-    the Hessian at the same iterate, and each costs one sensitivity rollout."""
-
-    def __init__(self, terms: ca.Function) -> None:
-        self._terms = terms
-        self._key: bytes | None = None
-        self._value: tuple[float, np.ndarray, np.ndarray] = (0.0, np.zeros(2), np.zeros((2, 2)))
-
-    def __call__(self, z: ca.DM, p_nlp: ca.DM) -> tuple[float, np.ndarray, np.ndarray]:
-        z_np, p_np = np.asarray(z).ravel(), np.asarray(p_nlp).ravel()
-        key = z_np.tobytes() + p_np.tobytes()
-        if key != self._key:
-            f, g, h = self._terms(z_np, p_np)
-            self._value = (float(f), np.asarray(g).ravel(), np.asarray(h))
-            self._key = key
-        return self._value
-
-
-class _GradF(ca.Callback):
-    """nlpsol ``grad_f``: (x, p) -> (f, grad_f_x)."""
-
-    def __init__(self, shared: _SharedTerms) -> None:
-        ca.Callback.__init__(self)
-        self._shared = shared
-        self.construct("nlp_grad_f", {})
-
-    def get_n_in(self) -> int:
-        return 2
-
-    def get_n_out(self) -> int:
-        return 2
-
-    def get_name_in(self, i: int) -> str:
-        return ("x", "p")[i]
-
-    def get_name_out(self, i: int) -> str:
-        return ("f", "grad_f_x")[i]
-
-    def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.dense(2, 1) if i == 0 else ca.Sparsity.dense(NLP_PARAMS.size, 1)
-
-    def get_sparsity_out(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.dense(1, 1) if i == 0 else ca.Sparsity.dense(2, 1)
-
-    def eval(self, args: list) -> list:
-        f, g, _ = self._shared(args[0], args[1])
-        return [ca.DM(f), ca.DM(g)]
-
-
-class _HessL(ca.Callback):
-    """nlpsol ``hess_lag``: (x, p, lam_f, lam_g) -> upper triangle of lam_f * 2 J^T J."""
-
-    def __init__(self, shared: _SharedTerms) -> None:
-        ca.Callback.__init__(self)
-        self._shared = shared
-        self.construct("nlp_hess_l", {})
-
-    def get_n_in(self) -> int:
-        return 4
-
-    def get_n_out(self) -> int:
-        return 1
-
-    def get_name_in(self, i: int) -> str:
-        return ("x", "p", "lam_f", "lam_g")[i]
-
-    def get_name_out(self, i: int) -> str:
-        return "triu_hess_gamma_x_x"
-
-    def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        sizes = (2, NLP_PARAMS.size, 1, 0)
-        return ca.Sparsity.dense(sizes[i], 1)
-
-    def get_sparsity_out(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.upper(2)
-
-    def eval(self, args: list) -> list:
-        _, _, h = self._shared(args[0], args[1])
-        lam_f = float(args[2])
-        return [ca.DM(ca.triu(ca.DM(lam_f * h)))]
-
-
 @lru_cache(maxsize=16)
 def _solver(
     objective: Objective, n_steps: int, max_wall_s: float, max_iterations: int, compiled: bool
-) -> _Solver:
+) -> Solver:
     """The IPOPT solver for one objective, step count and limit pair (built once, cached)."""
-    shared = _SharedTerms(_gauss_newton_terms(objective, n_steps, compiled))
-    grad_f, hess = _GradF(shared), _HessL(shared)
+    shared = LastPoint(_gauss_newton_terms(objective, n_steps, compiled))  # (f, grad, 2 J^T J)
+    ins = [("x", dense(2)), ("p", dense(NLP_PARAMS.size))]
+    grad_f = Callback(
+        "nlp_grad_f",
+        ins,
+        [("f", dense(1)), ("grad_f_x", dense(2))],
+        lambda args: [ca.DM(shared(args[0], args[1])[0]), ca.DM(shared(args[0], args[1])[1])],
+    )
+    hess = Callback(  # upper triangle of lam_f * 2 J^T J
+        "nlp_hess_l",
+        [*ins, ("lam_f", dense(1)), ("lam_g", dense(0))],
+        [("triu_hess_gamma_x_x", ca.Sparsity.upper(2))],
+        lambda args: [ca.DM(ca.triu(ca.DM(float(args[2]) * shared(args[0], args[1])[2])))],
+    )
     z, p_nlp, res = _residual_expression(objective, n_steps, compiled)
     nlp = {"x": z, "p": p_nlp, "f": ca.sumsqr(res)}
     options = {
@@ -308,7 +230,7 @@ def _solver(
         },
     }
     solver = ca.nlpsol(f"bends_{objective}_{n_steps}", "ipopt", nlp, options)
-    return _Solver(solver, (grad_f, hess))
+    return Solver(solver, (grad_f, hess))
 
 
 def warm_up(n_steps: int = 1500, max_wall_s: float = 5.0) -> None:

@@ -33,6 +33,7 @@ from solver import batch, beam, inverse, sensitivity
 from solver import parameters as prm
 from solver import rollout as ro
 from solver.bends import BendAngles, BendPair, moments_from_angles
+from solver.callbacks import Callback, LastPoint, Solver, dense
 from solver.case import BendBounds, Case
 from solver.jit import jit_available
 from solver.layout import Entry, Layout
@@ -266,82 +267,25 @@ def _scenario_residuals(n_steps: int, n_scen: int, compiled: bool) -> ca.Functio
 
 
 class _Shared:
-    """The residuals and their Jacobian at one iterate, computed once: IPOPT asks for the
-    constraints (or objective), their Jacobian (or gradient) and the Hessian at the same
-    point, and each would cost one sensitivity rollout per scenario."""
+    """The residuals and their Jacobian at one iterate, computed once (``LastPoint``); the
+    residuals alone at other points from the plain rollout (line searches try many)."""
 
     def __init__(self, terms: ca.Function, plain: ca.Function | None = None) -> None:
-        self._terms = terms
+        self._terms = LastPoint(terms)
         self._plain = plain
-        self._key: bytes | None = None
-        self._value: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros((0, 2)))
 
     def __call__(self, z: object, p: object) -> tuple[np.ndarray, np.ndarray]:
-        z_np, p_np = np.asarray(z, dtype=float).ravel(), np.asarray(p, dtype=float).ravel()
-        key = z_np.tobytes() + p_np.tobytes()
-        if key != self._key:
-            r, j = self._terms(z_np, p_np)
-            self._value = (np.asarray(r).ravel(), np.asarray(j))
-            self._key = key
-        return self._value
+        r, j = self._terms(z, p)
+        return r.ravel(), j
 
     def residuals(self, z: object, p: object) -> np.ndarray:
         """The residuals alone: from the cache if this is the iterate, else the plain rollout."""
-        z_np, p_np = np.asarray(z, dtype=float).ravel(), np.asarray(p, dtype=float).ravel()
-        if self._plain is None or z_np.tobytes() + p_np.tobytes() == self._key:
-            return self(z_np, p_np)[0]
-        return np.asarray(self._plain(z_np, p_np)).ravel()
-
-
-class _Callback(ca.Callback):
-    """A CasADi function computed in Python (named, dense or given sparsities)."""
-
-    def __init__(
-        self,
-        name: str,
-        ins: list[tuple[str, ca.Sparsity]],
-        outs: list[tuple[str, ca.Sparsity]],
-        fn: object,
-    ) -> None:
-        ca.Callback.__init__(self)
-        self._ins, self._outs, self._fn = ins, outs, fn
-        self.construct(name, {})
-
-    def get_n_in(self) -> int:
-        return len(self._ins)
-
-    def get_n_out(self) -> int:
-        return len(self._outs)
-
-    def get_name_in(self, i: int) -> str:
-        return self._ins[i][0]
-
-    def get_name_out(self, i: int) -> str:
-        return self._outs[i][0]
-
-    def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        return self._ins[i][1]
-
-    def get_sparsity_out(self, i: int) -> ca.Sparsity:
-        return self._outs[i][1]
-
-    def eval(self, args: list) -> list:
-        return self._fn(args)
-
-
-@dataclass(frozen=True)
-class _Solver:
-    """An IPOPT solver and the callbacks it calls (which must live as long as it does)."""
-
-    nlpsol: ca.Function
-    callbacks: tuple
+        if self._plain is None or self._terms.holds(z, p):
+            return self(z, p)[0]
+        return np.asarray(self._plain(z, p)).ravel()
 
 
 _IPOPT = {"print_level": 0, "sb": "yes"}
-
-
-def _dense(n: int, m: int = 1) -> ca.Sparsity:
-    return ca.Sparsity.dense(n, m)
 
 
 @lru_cache(maxsize=16)
@@ -353,7 +297,7 @@ def _solver(
     max_iterations: int,
     compiled: bool,
     shared_constants: bool = True,
-) -> _Solver:
+) -> Solver:
     """The IPOPT solver for one measure, step count and scenario count (built once)."""
     plain = _scenario_residuals(n_steps, n_scen, compiled) if measure == "mean_square" else None
     shared = _Shared(_scenario_terms(n_steps, n_scen, compiled, shared_constants), plain)
@@ -376,10 +320,10 @@ def _solver(
             jac = np.vstack([np.hstack([j, -ones]), np.hstack([j, ones])])
             return [ca.DM(np.concatenate([r - t, r + t])), ca.DM(jac)]
 
-        ins = [("x", _dense(3)), ("p", _dense(n_p))]
-        g_cb = _Callback("robust_g", ins, [("g", _dense(2 * m))], g_of)
-        jac_cb = _Callback(
-            "robust_jac_g", ins, [("g", _dense(2 * m)), ("jac_g_x", _dense(2 * m, 3))], jac_of
+        ins = [("x", dense(3)), ("p", dense(n_p))]
+        g_cb = Callback("robust_g", ins, [("g", dense(2 * m))], g_of)
+        jac_cb = Callback(
+            "robust_jac_g", ins, [("g", dense(2 * m)), ("jac_g_x", dense(2 * m, 3))], jac_of
         )
         x = ca.MX.sym("x", 3)
         options = {
@@ -395,7 +339,7 @@ def _solver(
         }
         nlp = {"x": x, "p": p, "f": x[2], "g": g_cb(x, p)}
         solver = ca.nlpsol(f"robust_worst_{n_steps}_{n_scen}", "ipopt", nlp, options)
-        return _Solver(solver, (g_cb, jac_cb))
+        return Solver(solver, (g_cb, jac_cb))
     scale = 1.0 / n_scen
 
     def f_of(args: list) -> list:  # trial points: the plain rollout (line searches try many)
@@ -411,12 +355,12 @@ def _solver(
         lam_f = float(args[2])
         return [ca.DM(ca.triu(ca.DM(lam_f * 2.0 * scale * (j.T @ j))))]
 
-    ins = [("x", _dense(2)), ("p", _dense(n_p))]
-    f_cb = _Callback("robust_f", ins, [("f", _dense(1))], f_of)
-    grad_cb = _Callback("robust_grad_f", ins, [("f", _dense(1)), ("grad_f_x", _dense(2))], grad_of)
-    hess_cb = _Callback(
+    ins = [("x", dense(2)), ("p", dense(n_p))]
+    f_cb = Callback("robust_f", ins, [("f", dense(1))], f_of)
+    grad_cb = Callback("robust_grad_f", ins, [("f", dense(1)), ("grad_f_x", dense(2))], grad_of)
+    hess_cb = Callback(
         "robust_hess_lag",
-        [*ins, ("lam_f", _dense(1)), ("lam_g", _dense(0))],
+        [*ins, ("lam_f", dense(1)), ("lam_g", dense(0))],
         [("triu_hess_gamma_x_x", ca.Sparsity.upper(2))],
         hess_of,
     )
@@ -430,7 +374,7 @@ def _solver(
     }
     nlp = {"x": z, "p": p, "f": f_cb(z, p)}
     solver = ca.nlpsol(f"robust_mean_square_{n_steps}_{n_scen}", "ipopt", nlp, options)
-    return _Solver(solver, (f_cb, grad_cb, hess_cb))
+    return Solver(solver, (f_cb, grad_cb, hess_cb))
 
 
 def _verify(cases: list[Case], bends_deg: list[tuple[float, float]]) -> list[ScenarioFigures]:

@@ -1,0 +1,91 @@
+"""What the IPOPT problems of the inverse solve, the robust solve and the calibration share:
+Python callbacks that hand IPOPT derivatives computed elsewhere, the cache that computes
+them once per iterate, and the solver together with the callbacks it must keep alive."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+
+def dense(n: int, m: int = 1) -> ca.Sparsity:
+    """A dense ``n`` x ``m`` sparsity."""
+    return ca.Sparsity.dense(n, m)
+
+
+class Callback(ca.Callback):
+    """A CasADi function computed in Python: named inputs and outputs with their
+    sparsities, ``fn(args) -> outputs`` (lists of DM)."""
+
+    def __init__(
+        self,
+        name: str,
+        ins: list[tuple[str, ca.Sparsity]],
+        outs: list[tuple[str, ca.Sparsity]],
+        fn: Callable[[list], list],
+    ) -> None:
+        ca.Callback.__init__(self)
+        self._ins, self._outs, self._fn = ins, outs, fn
+        self.construct(name, {})
+
+    def get_n_in(self) -> int:
+        return len(self._ins)
+
+    def get_n_out(self) -> int:
+        return len(self._outs)
+
+    def get_name_in(self, i: int) -> str:
+        return self._ins[i][0]
+
+    def get_name_out(self, i: int) -> str:
+        return self._outs[i][0]
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return self._ins[i][1]
+
+    def get_sparsity_out(self, i: int) -> ca.Sparsity:
+        return self._outs[i][1]
+
+    def eval(self, args: list) -> list:
+        return self._fn(args)
+
+
+class LastPoint:
+    """``fn``'s outputs (as NumPy arrays) at the last point it was called at: IPOPT asks
+    for the objective or constraints, their derivatives and the Hessian at one iterate,
+    and each would otherwise cost one rollout."""
+
+    def __init__(self, fn: Callable[..., object]) -> None:
+        self._fn = fn
+        self._key: bytes | None = None
+        self._value: tuple[np.ndarray, ...] = ()
+
+    @staticmethod
+    def key(*args: object) -> bytes:
+        """The cache key of a point: the bytes of its arguments as float arrays."""
+        return b"".join(np.asarray(a, dtype=float).ravel().tobytes() for a in args)
+
+    def holds(self, *args: object) -> bool:
+        """True when ``args`` is the point held."""
+        return self.key(*args) == self._key
+
+    def __call__(self, *args: object) -> tuple[np.ndarray, ...]:
+        key = self.key(*args)
+        if key != self._key:
+            arrays = [np.asarray(a, dtype=float).ravel() for a in args]
+            out = self._fn(*arrays)
+            out = out if isinstance(out, (list, tuple)) else [out]
+            self._value = tuple(np.asarray(v) for v in out)
+            self._key = key
+        return self._value
+
+
+@dataclass(frozen=True)
+class Solver:
+    """An IPOPT solver and the callbacks it calls (which must live as long as it does)."""
+
+    nlpsol: ca.Function
+    callbacks: tuple
