@@ -156,15 +156,7 @@ class JobRunner:
                 "status": 500,
             }
             with contextlib.suppress(Exception):
-                await self.storage.call(
-                    lambda s: db_jobs.finish(
-                        s,
-                        self.name,
-                        job.id,
-                        db_jobs.FAILED,
-                        error_json=provenance.canonical_json(error),
-                    )
-                )
+                await self._fail(job, error)
         finally:
             self._running.pop(job.id, None)
             self._progress.pop(job.id, None)
@@ -197,25 +189,20 @@ class JobRunner:
                 "message": exc.message,
                 "details": exc.details,
             }
-            await self.storage.call(
-                lambda s: db_jobs.finish(
-                    s,
-                    self.name,
-                    job.id,
-                    db_jobs.FAILED,
-                    error_json=provenance.canonical_json(error),
-                )
-            )
+            await self._fail(job, error)
             return
-        await self.storage.call(
-            lambda s: db_jobs.finish(
-                s,
-                self.name,
-                job.id,
-                db_jobs.SUCCEEDED,
-                result_json=provenance.canonical_json(response),
-                package_version=__version__,
-                model_version=provenance.model_version(),
-                model_fingerprint=provenance.model_fingerprint(),
-            )
+        await self._finish(
+            job,
+            db_jobs.SUCCEEDED,
+            result_json=provenance.canonical_json(response),
+            package_version=__version__,
+            model_version=provenance.model_version(),
+            model_fingerprint=provenance.model_fingerprint(),
         )
+
+    async def _fail(self, job: Job, error: dict) -> None:
+        await self._finish(job, db_jobs.FAILED, error_json=provenance.canonical_json(error))
+
+    async def _finish(self, job: Job, status: str, **outcome: str | None) -> None:
+        """Record the job's outcome (ignored by the database if this runner lost it)."""
+        await self.storage.call(lambda s: db_jobs.finish(s, self.name, job.id, status, **outcome))
