@@ -16,6 +16,7 @@ from datetime import datetime, timedelta
 from sqlalchemy import select, update
 from sqlalchemy.orm import Session
 
+from app.db import owned
 from app.db.ids import utcnow
 from app.db.models import IdempotencyKey, Job
 
@@ -31,16 +32,12 @@ FINISHED = (SUCCEEDED, FAILED, CANCELLED)
 
 def insert(session: Session, job: Job, idempotency: IdempotencyKey | None) -> None:
     """Store a new job and its key in one transaction (IntegrityError if the key exists)."""
-    with session.begin():
-        session.add(job)
-        if idempotency is not None:
-            session.add(idempotency)
+    owned.insert(session, job, idempotency)
 
 
 def get(session: Session, client: str, job_id: str) -> Job | None:
     """The client's job ``job_id``; None for another client's or no job."""
-    job = session.get(Job, job_id)
-    return job if job is not None and job.client == client else None
+    return owned.get(session, Job, client, job_id)
 
 
 def cancel(session: Session, client: str, job_id: str) -> Job | None:

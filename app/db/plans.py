@@ -7,22 +7,19 @@ from datetime import datetime
 from sqlalchemy import and_, or_, select
 from sqlalchemy.orm import Session
 
+from app.db import owned
 from app.db.ids import decode_cursor, encode_cursor
 from app.db.models import IdempotencyKey, Plan
 
 
 def insert(session: Session, plan: Plan, idempotency: IdempotencyKey | None) -> None:
     """Store ``plan`` and its key in one transaction (IntegrityError if the key exists)."""
-    with session.begin():
-        session.add(plan)
-        if idempotency is not None:
-            session.add(idempotency)
+    owned.insert(session, plan, idempotency)
 
 
 def get(session: Session, client: str, plan_id: str) -> Plan | None:
     """The client's plan ``plan_id``; None for another client's or no plan."""
-    plan = session.get(Plan, plan_id)
-    return plan if plan is not None and plan.client == client else None
+    return owned.get(session, Plan, client, plan_id)
 
 
 def page(
