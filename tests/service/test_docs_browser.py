@@ -8,20 +8,11 @@ the test. Needs Debian's /usr/bin/chromium and the playwright package, else skip
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 from urllib.parse import urlsplit
 
 import pytest
 
-from tests.service.test_page_browser import (
-    CHROMIUM,
-    CHROMIUM_ARGS,
-    ROOT,
-    _free_port,
-    _wait_until_ready,
-)
+from tests.service.browser import CHROMIUM, CHROMIUM_ARGS, served_app, sync_playwright_or_skip
 
 INTRANET_HOST = "loopbend.clinic.test"
 READY = {"/docs": ".swagger-ui .info .title", "/redoc": ".api-content h1"}
@@ -29,45 +20,13 @@ READY = {"/docs": ".swagger-ui .info .title", "/redoc": ".api-content h1"}
 
 @pytest.fixture(scope="module")
 def docs_origin():
-    port = _free_port()
-    env = {**os.environ, "LOOPBEND_SOLVER_PROCESSES": "1"}
-    env.pop("LOOPBEND_API_KEY", None)
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "uvicorn",
-            "app.main:app",
-            "--host",
-            "127.0.0.1",
-            "--port",
-            str(port),
-            "--log-level",
-            "warning",
-        ],
-        cwd=ROOT,
-        env=env,
-    )
-    try:
-        _wait_until_ready(f"http://127.0.0.1:{port}", proc)
+    with served_app(LOOPBEND_SOLVER_PROCESSES="1") as port:
         yield f"http://{INTRANET_HOST}:{port}"
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=10)
 
 
 @pytest.fixture(scope="module")
 def browser():
-    if not CHROMIUM.exists():
-        pytest.skip(f"{CHROMIUM} not found: install Debian's chromium (apt-get install chromium)")
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError as exc:
-        pytest.skip(f"the playwright package is not installed ({exc})")
+    sync_playwright = sync_playwright_or_skip()
     rules = f"--host-resolver-rules=MAP {INTRANET_HOST} 127.0.0.1"
     with sync_playwright() as pw:
         chromium = pw.chromium.launch(

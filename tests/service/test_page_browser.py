@@ -12,33 +12,17 @@ from __future__ import annotations
 import json
 import os
 import re
-import socket
-import subprocess
-import sys
-import time
-from pathlib import Path
 
 import httpx
 import pytest
 
 from solver.case import DEFAULT_CASE, Case
 from solver.plot import format_value
+from tests.service.browser import CHROMIUM, CHROMIUM_ARGS, served_app, sync_playwright_or_skip
 
-ROOT = Path(__file__).resolve().parents[2]
-CHROMIUM = Path(os.environ.get("LOOPBEND_CHROMIUM", "/usr/bin/chromium"))
 SCREENSHOT_ENV = "LOOPBEND_SCREENSHOT"
 """Set to a path (e.g. docs/page.png) to keep the page screenshot the test takes."""
 EXTERNAL = re.compile(r"""(?:src|href|url)\s*[=(]\s*["']?(?:https?:)?//""", re.I)
-CHROMIUM_ARGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-]
 SOLVE_TIMEOUT_MS = 180_000
 
 FORM_FIELDS = [  # (input id, dotted field the API names in its errors)
@@ -99,75 +83,15 @@ def test_js_and_css_content_types(client):
 # --------------------------------------------------------------------- with a browser
 
 
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _wait_until_ready(base: str, proc: subprocess.Popen, timeout_s: float = 180.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    last = "no answer"
-    while time.monotonic() < deadline:
-        if proc.poll() is not None:
-            raise RuntimeError(f"uvicorn exited with code {proc.returncode}")
-        try:
-            r = httpx.get(f"{base}/readyz", timeout=2.0)
-            if r.status_code == 200:
-                return
-            if r.status_code == 404:  # no readiness route: liveness must do
-                if httpx.get(f"{base}/healthz", timeout=2.0).status_code == 200:
-                    return
-            last = f"HTTP {r.status_code}"
-        except httpx.HTTPError as exc:
-            last = repr(exc)
-        time.sleep(0.25)
-    raise RuntimeError(f"the app did not become ready within {timeout_s:g} s ({last})")
-
-
 @pytest.fixture(scope="module")
 def live_server():
-    port = _free_port()
-    base = f"http://127.0.0.1:{port}"
-    env = dict(os.environ)
-    env.update({"LOOPBEND_SOLVER_PROCESSES": "1", "LOOPBEND_REQUEST_TIMEOUT_S": "120"})
-    env.pop("LOOPBEND_API_KEY", None)  # the page is tested without authentication
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "uvicorn",
-            "app.main:app",
-            "--host",
-            "127.0.0.1",
-            "--port",
-            str(port),
-            "--log-level",
-            "warning",
-        ],
-        cwd=ROOT,
-        env=env,
-    )
-    try:
-        _wait_until_ready(base, proc)
-        yield base
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=10)
+    with served_app(LOOPBEND_SOLVER_PROCESSES="1", LOOPBEND_REQUEST_TIMEOUT_S="120") as port:
+        yield f"http://127.0.0.1:{port}"
 
 
 @pytest.fixture(scope="module")
 def browser_context(tmp_path_factory):
-    if not CHROMIUM.exists():
-        pytest.skip(f"{CHROMIUM} not found: install Debian's chromium (apt-get install chromium)")
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError as exc:
-        pytest.skip(f"the playwright package is not installed ({exc})")
+    sync_playwright = sync_playwright_or_skip()
     profile = tmp_path_factory.mktemp("chromium-profile")  # a fresh --user-data-dir
     with sync_playwright() as pw:
         context = pw.chromium.launch_persistent_context(
