@@ -2,33 +2,19 @@
 
 from __future__ import annotations
 
+import copy
 import time
 
 import pytest
 
+from app.schemas import CALIBRATE_EXAMPLES
 from app.services.calibrate import MAX_OBSERVATIONS
 
+PAPER_FE = CALIBRATE_EXAMPLES["paper_fe_moments"]["value"]
 FE_BODY = {
-    "observations": [
-        {
-            "label": "FE 0/0",
-            "bends": {"m1_Nmm": 0.0, "m2_Nmm": 0.0},
-            "tip_deg": 9.6,
-            "rotation_deg": 5.4,
-            "mesial_mm": {"value": 4.6, "sigma": 0.2},
-        },
-        {
-            "label": "FE 320/50",
-            "bends": {"m1_Nmm": 320.0, "m2_Nmm": 50.0},
-            "tip_deg": -4.9,
-            "rotation_deg": -1.5,
-        },
-    ],
-    "fit": [
-        "friction_coefficient",
-        "bend_element_length_tip_mm",
-        {"name": "bend_element_length_toe_mm", "low": 0.1, "high": 10.0},
-    ],
+    **copy.deepcopy(PAPER_FE),
+    # the last parameter in the object form of ``fit``, with bounds
+    "fit": [*PAPER_FE["fit"][:2], {"name": "bend_element_length_toe_mm", "low": 0.1, "high": 10.0}],
 }
 
 
@@ -70,6 +56,7 @@ def test_calibration_answer_is_complete(calibrated):
 
 
 def test_calibrated_case_is_accepted_unchanged_and_reproduces_the_residuals(client, calibrated):
+    assert FE_BODY["observations"][1]["bends"] == {"m1_Nmm": 320.0, "m2_Nmm": 50.0}
     case = calibrated["case"]
     fitted = {p["name"]: p["value"] for p in calibrated["parameters"]}
     assert case["mechanics"]["bend_element_length_toe_mm"] == fitted["bend_element_length_toe_mm"]

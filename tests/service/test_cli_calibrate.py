@@ -2,36 +2,22 @@
 
 from __future__ import annotations
 
+import copy
 import json
 
 import pytest
 
 from app.cli import main
+from app.schemas import CALIBRATE_EXAMPLES
 from solver import catalogue as cat
 from solver.case import Case
 from solver.simulate import simulate
 
-BODY = {
-    "observations": [
-        {
-            "label": "FE 0/0",
-            "bends": {"m1_Nmm": 0.0, "m2_Nmm": 0.0},
-            "tip_deg": 9.6,
-            "rotation_deg": 5.4,
-            "mesial_mm": {"value": 4.6, "sigma": 0.2},
-        },
-        {
-            "label": "FE 320/50",
-            "bends": {"m1_Nmm": 320.0, "m2_Nmm": 50.0},
-            "tip_deg": -4.9,
-            "rotation_deg": -1.5,
-        },
-    ],
-    "fit": ["friction_coefficient", "bend_element_length_tip_mm", "bend_element_length_toe_mm"],
-}
+BODY = copy.deepcopy(CALIBRATE_EXAMPLES["paper_fe_moments"]["value"])
 
 
 def test_calibrate_command_prints_json_and_writes_the_case(tmp_path, capsys):
+    assert BODY["observations"][1]["bends"] == {"m1_Nmm": 320.0, "m2_Nmm": 50.0}
     path = tmp_path / "observations.json"
     path.write_text(json.dumps(BODY))
     out_case = tmp_path / "case.json"
