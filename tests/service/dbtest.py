@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import os
 import secrets
+import subprocess
+import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -18,6 +20,21 @@ PG_SKIP = (
     "starts a throwaway server for these tests)"
 )
 BACKENDS = ["sqlite", "postgresql"]
+
+
+def run_cli(settings: object, *args: str) -> subprocess.CompletedProcess[str]:
+    """``python -m app.cli ARGS`` on the database of ``settings`` (its data directory or
+    database URL), output captured as text, 120 s at most."""
+    env = {"PATH": "/usr/bin:/bin", "LOOPBEND_DATA_DIR": str(settings.data_dir)}
+    if settings.database_url is not None:
+        env["LOOPBEND_DATABASE_URL"] = settings.database_url.get_secret_value()
+    return subprocess.run(
+        [sys.executable, "-m", "app.cli", *args],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
 
 
 @contextmanager

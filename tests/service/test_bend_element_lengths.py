@@ -16,37 +16,24 @@ def ready(client):
         time.sleep(0.2)
 
 
+def _bends(client, mechanics: dict) -> dict:
+    """The bends /v1/simulate answers for moment pairs of 100 N mm under ``mechanics``."""
+    r = client.post(
+        "/v1/simulate",
+        json={
+            "case": {"mechanics": mechanics},
+            "bends": {"m1_Nmm": 100.0, "m2_Nmm": 100.0},
+            "history_every": 1500,
+        },
+    )
+    assert r.status_code == 200, r.text
+    return r.json()["bends"]
+
+
 def test_old_bodies_with_one_element_length_set_both_planes(client):
-    one = client.post(
-        "/v1/simulate",
-        json={
-            "case": {"mechanics": {"bend_element_length_mm": 2.0}},
-            "bends": {"m1_Nmm": 100.0, "m2_Nmm": 100.0},
-            "history_every": 1500,
-        },
-    )
-    both = client.post(
-        "/v1/simulate",
-        json={
-            "case": {
-                "mechanics": {"bend_element_length_tip_mm": 2.0, "bend_element_length_toe_mm": 2.0}
-            },
-            "bends": {"m1_Nmm": 100.0, "m2_Nmm": 100.0},
-            "history_every": 1500,
-        },
-    )
-    mixed = client.post(
-        "/v1/simulate",
-        json={
-            "case": {
-                "mechanics": {"bend_element_length_mm": 2.0, "bend_element_length_toe_mm": 1.0}
-            },
-            "bends": {"m1_Nmm": 100.0, "m2_Nmm": 100.0},
-            "history_every": 1500,
-        },
-    )
-    assert one.status_code == both.status_code == mixed.status_code == 200
-    a, b, c = one.json()["bends"], both.json()["bends"], mixed.json()["bends"]
+    a = _bends(client, {"bend_element_length_mm": 2.0})
+    b = _bends(client, {"bend_element_length_tip_mm": 2.0, "bend_element_length_toe_mm": 2.0})
+    c = _bends(client, {"bend_element_length_mm": 2.0, "bend_element_length_toe_mm": 1.0})
     assert a == b
     # m h / (E Iy), Iy = b w^3 / 12 of the 0.018 x 0.025 in steel wire (E = 200 GPa)
     eiy = 200e3 * (0.025 * 25.4) * (0.018 * 25.4) ** 3 / 12.0

@@ -4,13 +4,12 @@ no key; a key added with ``loopbend keys add`` works without a restart."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
 import time
 
 from sqlalchemy import inspect, text
 
 from tests.service.conftest import AS_A, AS_B, KEY_A, KEY_B
+from tests.service.dbtest import run_cli
 
 
 def test_another_clients_records_do_not_exist_for_it(api):
@@ -64,27 +63,12 @@ def test_no_stored_record_holds_a_key(api):
 
 def test_a_key_added_on_the_command_line_works_without_a_restart(api, tmp_path):
     settings = api.client.app.state.settings
-    env = {"PATH": "/usr/bin:/bin", "LOOPBEND_DATA_DIR": str(settings.data_dir)}
-    if settings.database_url is not None:
-        env["LOOPBEND_DATABASE_URL"] = settings.database_url.get_secret_value()
     name = f"carol{time.monotonic_ns() % 10**6}"
-    out = subprocess.run(
-        [sys.executable, "-m", "app.cli", "keys", "add", name],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    out = run_cli(settings, "keys", "add", name)
     assert out.returncode == 0, out.stderr
     key = out.stdout.strip()
     assert len(key) >= 32 and "api_keys table" in out.stderr
-    listed = subprocess.run(
-        [sys.executable, "-m", "app.cli", "keys", "list"],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    listed = run_cli(settings, "keys", "list")
     assert name in listed.stdout and key not in listed.stdout
     headers = {"Authorization": f"Bearer {key}"}
     deadline = time.monotonic() + 15
@@ -96,13 +80,7 @@ def test_a_key_added_on_the_command_line_works_without_a_restart(api, tmp_path):
     ).json()
     assert made["client"] == name
     assert api.get(f"/v1/plans/{made['id']}", AS_A).status_code == 404
-    removed = subprocess.run(
-        [sys.executable, "-m", "app.cli", "keys", "remove", name],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    removed = run_cli(settings, "keys", "remove", name)
     assert removed.returncode == 0
 
 

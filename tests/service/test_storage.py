@@ -3,9 +3,6 @@ SQLite runs in WAL mode under the data directory; ``loopbend db upgrade`` does t
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import pytest
 from alembic.autogenerate import compare_metadata
 from alembic.runtime.migration import MigrationContext
@@ -14,7 +11,7 @@ from app.db import migrate
 from app.db.models import Base
 from app.settings import Settings
 from app.storage import Storage
-from tests.service.dbtest import BACKENDS, fresh_database
+from tests.service.dbtest import BACKENDS, fresh_database, run_cli
 
 
 @pytest.fixture(params=BACKENDS)
@@ -48,24 +45,9 @@ def test_sqlite_lives_in_the_data_directory_in_wal_mode(tmp_path):
 
 
 def test_db_upgrade_on_the_command_line(settings):
-    env = {"PATH": "/usr/bin:/bin", "LOOPBEND_DATA_DIR": str(settings.data_dir)}
-    if settings.database_url is not None:
-        env["LOOPBEND_DATABASE_URL"] = settings.database_url.get_secret_value()
-    before = subprocess.run(
-        [sys.executable, "-m", "app.cli", "db", "current"],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    before = run_cli(settings, "db", "current")
     assert before.returncode == 0 and "revision None" in before.stdout, before
-    up = subprocess.run(
-        [sys.executable, "-m", "app.cli", "db", "upgrade"],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    up = run_cli(settings, "db", "upgrade")
     assert up.returncode == 0, up.stderr
     assert f"revision {migrate.head_revision()}" in up.stdout
     if settings.database_url is not None:  # the password never reaches the terminal
