@@ -4,26 +4,13 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Request
 from fastapi.responses import JSONResponse, Response
-from pydantic import BaseModel, Field
 
 from app import metrics
 from app.deps import PoolDep
 from app.errors import ErrorResponse, error_json
+from app.schemas import Readiness
 
 router = APIRouter(tags=["operations"])
-
-
-class Readiness(BaseModel):
-    """Readiness answer with the solver pool's counts."""
-
-    status: str = Field(description="'ready' when solver workers are built and accepting.")
-    processes: int = Field(description="Configured solver worker processes.")
-    idle: int = Field(description="Warmed-up workers waiting for a job.")
-    busy: int = Field(description="Workers running a job.")
-    starting: int = Field(description="Workers being started or warmed up.")
-    in_flight: int = Field(description="Solver requests admitted and not yet answered.")
-    max_in_flight: int = Field(description="Bound on in-flight solver requests (then 503).")
-    restarts: int = Field(description="Workers killed and replaced since start.")
 
 
 @router.get(
