@@ -38,7 +38,7 @@ def _time(fn) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--runs", type=int, default=15)
-    ap.add_argument("--loop-runs", type=int, default=3)
+    ap.add_argument("--loop-runs", type=int, default=5)
     args = ap.parse_args()
 
     case = Case()
