@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import AsyncIterator, Callable, Mapping
 from contextlib import asynccontextmanager
 from typing import Any
@@ -16,7 +17,7 @@ from app.routers import ALL_ROUTERS
 from app.services import jobs as service_jobs
 from app.services.idempotency import KeyLocks
 from app.services.lifespan import storage_lifespan
-from app.settings import Settings, get_settings
+from app.settings import Settings, get_settings, install
 from app.worker import Job
 
 DESCRIPTION = """
@@ -36,6 +37,14 @@ with `loopbend keys add`), every `/v1` route needs `Authorization: Bearer <key>`
 solver work past its wall-clock limit answers 504, and 503 with `Retry-After` when too
 many solves are in flight.
 """
+
+
+def start_worker(settings: Settings, warm_up: Callable[[], None] | None) -> None:
+    """A solver worker's start: the application's settings (not the worker's environment)
+    become the worker's, then ``warm_up`` runs."""
+    install(settings)
+    if warm_up is not None:
+        warm_up()
 
 
 def create_app(
@@ -62,7 +71,7 @@ def create_app(
             startup_timeout_s=settings.worker_startup_timeout_s,
             retry_after_s=settings.retry_after_s,
             jobs=service_jobs.JOBS if jobs is None else jobs,
-            warm_up=warm_up,
+            warm_up=functools.partial(start_worker, settings, warm_up),
         )
 
     @asynccontextmanager

@@ -236,7 +236,9 @@ class SolverPool:
             except ServiceError:
                 metrics.observe_job(job, "busy")
                 raise
-            return await self._execute(worker, job, payload, deadline, limit, on_progress)
+            return await self._execute(
+                worker, job, payload, deadline, limit, on_progress, background
+            )
         finally:
             self._inflight -= 1
 
@@ -298,11 +300,12 @@ class SolverPool:
         deadline: float,
         limit: float,
         on_progress: Callable[[float], None] | None = None,
+        background: bool = False,
     ) -> dict:
         loop = asyncio.get_running_loop()
         seq = next(self._seq)
         try:
-            worker.conn.send(Task(seq, job, payload))
+            worker.conn.send(Task(seq, job, payload, background))
         except (OSError, EOFError):
             self._retire(worker, "died", "pipe broken")
             raise self._unavailable("a solver worker stopped; retry the request") from None

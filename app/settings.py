@@ -50,6 +50,9 @@ class Settings(BaseSettings):
     )
     retry_after_s: int = Field(1, ge=1, le=3600, description="Retry-After sent with a 503, s.")
     ipopt_max_wall_s: float = Field(5.0, gt=0, description="IPOPT wall-time limit per solve, s.")
+    job_ipopt_max_wall_s: float = Field(
+        300.0, gt=0, description="IPOPT wall-time limit per solve inside a background job, s."
+    )
     api_key: SecretStr | None = Field(
         None, description="When set, every /v1 route requires 'Authorization: Bearer <key>'."
     )
@@ -122,7 +125,25 @@ class Settings(BaseSettings):
         return [origin.strip().rstrip("/") for origin in value if origin.strip()]
 
 
-@lru_cache(maxsize=1)
+_INSTALLED: list[Settings] = []
+
+
 def get_settings() -> Settings:
-    """The process-wide settings (read once)."""
+    """The process-wide settings: those installed by :func:`install` (a solver worker gets
+    its application's), else the LOOPBEND_* environment, read once."""
+    return _INSTALLED[-1] if _INSTALLED else _from_environment()
+
+
+@lru_cache(maxsize=1)
+def _from_environment() -> Settings:
     return Settings()
+
+
+def reread_environment() -> None:
+    """Forget the environment read by :func:`get_settings` (it is read again on next use)."""
+    _from_environment.cache_clear()
+
+
+def install(settings: Settings) -> None:
+    """Make ``settings`` this process's settings (a solver worker, before its warm-up)."""
+    _INSTALLED[:] = [settings]

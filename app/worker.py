@@ -17,7 +17,7 @@ from collections.abc import Callable, Mapping
 from multiprocessing.connection import Connection
 from typing import Any, Literal, NamedTuple
 
-from app import progress
+from app import budget, progress
 from app.errors import ServiceError
 
 Job = Callable[[dict], dict]
@@ -41,11 +41,13 @@ class Hello(NamedTuple):
 
 
 class Task(NamedTuple):
-    """Parent to worker: run ``job`` on ``payload``; ``seq`` pairs it with its reply."""
+    """Parent to worker: run ``job`` on ``payload``; ``seq`` pairs it with its reply;
+    ``background``: a background job's limits (``app.budget``)."""
 
     seq: int
     job: str
     payload: dict
+    background: bool = False
 
 
 class Failure(NamedTuple):
@@ -139,7 +141,7 @@ def run_task(
     ``app.progress.report`` calls go to ``reporter``."""
     started = time.perf_counter()
     try:
-        with progress.reporting_to(reporter):
+        with progress.reporting_to(reporter), budget.running(task.background):
             result = jobs[task.job](task.payload)
     except ServiceError as exc:
         failure = Failure(exc.status, exc.code, exc.message, exc.details, exc.headers)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
+from app import budget
 from app.errors import field_error
 from app.schemas import DEFAULT_SIGMA, BendMoments, CalibrateRequest, FitSpec, Measured
 
@@ -284,4 +285,4 @@ def calibrate_job(payload: dict) -> dict:
     settings = get_settings()
     for o in req.observations:
         rollout.note_request(o.steps or req.case.steps)
-    return calibrate(req, settings.max_steps, settings.ipopt_max_wall_s)
+    return calibrate(req, settings.max_steps, budget.ipopt_max_wall_s())

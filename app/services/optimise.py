@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from app import budget
 from app.schemas import OptimiseRequest, OptimiseResponse
 from app.services import answer_checks
 from app.services.provenance import Stamped, stamp
@@ -9,14 +10,13 @@ from app.services.provenance import Stamped, stamp
 
 def optimise_job(payload: dict) -> dict:
     """Worker job: an OptimiseRequest as JSON in, the OptimiseResponse as JSON out."""
-    from app.settings import get_settings
     from solver import inverse, rollout
 
     req = OptimiseRequest.model_validate(payload)
     answer_checks.check_request(req)
     rollout.note_request(req.case.steps)
     if req.objective == "robust":
-        stamped = Stamped(_robust(req, get_settings().ipopt_max_wall_s), stamp(req.case))
+        stamped = Stamped(_robust(req, budget.ipopt_max_wall_s()), stamp(req.case))
         return OptimiseResponse.model_validate(stamped, from_attributes=True).model_dump(
             mode="json"
         )
@@ -27,7 +27,7 @@ def optimise_job(payload: dict) -> dict:
         weight_rotation=req.weights.rotation,
         bounds=req.bounds,
         initial_guess_deg=None if guess is None else (guess.tip_back_deg, guess.toe_in_deg),
-        max_wall_s=get_settings().ipopt_max_wall_s,
+        max_wall_s=budget.ipopt_max_wall_s(),
     )
     result = inverse.optimise(req.case, options)
     stamped = Stamped(result, stamp(req.case))

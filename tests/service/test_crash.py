@@ -25,7 +25,7 @@ import pytest
 
 from app.services import diff
 from app.services.jobs import JOBS
-from app.settings import get_settings
+from app.settings import reread_environment
 
 pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parents[2]
@@ -190,12 +190,12 @@ def test_jobs_and_plans_survive_kill_9(tmp_path):
     assert any(r["attempts"] >= 2 for r in records)  # some ran again after the restart
     exact = 0
     os.environ["LOOPBEND_IPOPT_MAX_WALL_S"] = str(IPOPT_WALL_S)
-    get_settings.cache_clear()
+    reread_environment()
     try:
         directs = [JOBS[kind](request) for kind, request in requests]
     finally:
         os.environ.pop("LOOPBEND_IPOPT_MAX_WALL_S")
-        get_settings.cache_clear()
+        reread_environment()
     for direct, record in zip(directs, records, strict=True):
         assert diff.differences(answer(direct), answer(record["result"])) == [], record["request"]
         exact += diff.strip_volatile(answer(direct)) == diff.strip_volatile(
