@@ -69,6 +69,12 @@ def not_found(noun: str, ident: str) -> ServiceError:
     return ServiceError(404, "not_found", message, [detail])
 
 
+def bad_cursor(exc: Exception) -> ServiceError:
+    """422 for a list's ``cursor`` that the list did not make."""
+    detail = {"field": "query.cursor", "rule": "cursor", "message": str(exc)}
+    return ServiceError(422, "validation_error", f"cursor: {exc}", [detail])
+
+
 def error_json(
     status: int,
     code: str,

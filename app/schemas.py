@@ -699,8 +699,8 @@ class JobError(BaseModel):
     details: list[dict[str, Any]]
 
 
-class JobRecord(BaseModel):
-    """A background job: its state, progress and, when finished, its result or error."""
+class JobSummary(BaseModel):
+    """A background job's state and progress, without its request, result or error."""
 
     id: str
     kind: str
@@ -712,9 +712,6 @@ class JobRecord(BaseModel):
     attempts: int = Field(
         description="Times a server has started the job (a restart or a lost worker runs it again)."
     )
-    request: dict[str, Any] = Field(description="The full request, defaults filled in.")
-    result: dict[str, Any] | None = Field(description="The answer when succeeded.")
-    error: JobError | None = Field(description="Why it failed.")
     case_sha256: str
     package_version: str | None = Field(description="Set when it succeeded.")
     model_version: str | None = Field(description="Set when it succeeded.")
@@ -723,6 +720,23 @@ class JobRecord(BaseModel):
     started_at: str | None
     finished_at: str | None
     updated_at: str
+
+
+class JobRecord(JobSummary):
+    """A background job: its state, progress and, when finished, its result or error."""
+
+    request: dict[str, Any] = Field(description="The full request, defaults filled in.")
+    result: dict[str, Any] | None = Field(description="The answer when succeeded.")
+    error: JobError | None = Field(description="Why it failed.")
+
+
+class JobPage(BaseModel):
+    """A page of jobs, newest first."""
+
+    items: list[JobSummary]
+    next_cursor: str | None = Field(
+        description="Pass as `cursor` for the next page; null at the end."
+    )
 
 
 # ----------------------------------------------------------------------------- calibration

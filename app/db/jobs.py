@@ -40,6 +40,22 @@ def get(session: Session, client: str, job_id: str) -> Job | None:
     return owned.get(session, Job, client, job_id)
 
 
+def page(
+    session: Session,
+    client: str,
+    *,
+    status: str | None,
+    kind: str | None,
+    limit: int,
+    cursor: str | None,
+) -> tuple[list[Job], str | None]:
+    """Up to ``limit`` of the client's jobs (only those of ``status`` and ``kind``, if
+    given), newest first, after ``cursor``; and the next page's cursor (``owned.page``)."""
+    return owned.page(
+        session, Job, client, where={"status": status, "kind": kind}, limit=limit, cursor=cursor
+    )
+
+
 def cancel(session: Session, client: str, job_id: str) -> Job | None:
     """Mark the client's job cancelled unless it has finished; return it (None: no such)."""
     now = utcnow()

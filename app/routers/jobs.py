@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Body
+from fastapi import APIRouter, Body, Query
 from fastapi.responses import Response
 
 from app.deps import (
@@ -17,7 +17,7 @@ from app.deps import (
     StorageDep,
 )
 from app.errors import ERROR_RESPONSES, IDEMPOTENCY_RESPONSES, ErrorResponse
-from app.schemas import JobCreate, JobRecord
+from app.schemas import JobCreate, JobPage, JobRecord, JobStatus
 from app.services import background
 from app.services.records import job_json, json_response
 
@@ -79,6 +79,36 @@ async def post_job(
     if runner is not None:
         runner.wake()
     return json_response(job_json(job), 202, {"Location": f"/v1/jobs/{job.id}"})
+
+
+@router.get(
+    "/jobs",
+    response_model=JobPage,
+    responses={422: {"model": ErrorResponse, "description": "A bad filter, limit or cursor."}},
+    summary="The client's jobs, newest first",
+    description=(
+        "Jobs of the calling client only, newest first, `limit` at a time (1 to 100, "
+        "default 20), optionally only those of one `status` or `kind`. `next_cursor` "
+        "fetches the next page; null at the end. Entries leave out the request, result and "
+        "error (GET /v1/jobs/{id} has them)."
+    ),
+)
+async def list_jobs(
+    storage: StorageDep,
+    client: ClientDep,
+    status: Annotated[JobStatus | None, Query(description="Only jobs in this state.")] = None,
+    kind: Annotated[
+        str | None,
+        Query(min_length=1, max_length=32, description="Only jobs of this kind."),
+    ] = None,
+    limit: Annotated[int, Query(ge=1, le=100, description="Jobs per page.")] = 20,
+    cursor: Annotated[
+        str | None, Query(max_length=512, description="`next_cursor` of the previous page.")
+    ] = None,
+) -> dict:
+    return await background.listing(
+        storage, client, status=status, kind=kind, limit=limit, cursor=cursor
+    )
 
 
 @router.get(

@@ -14,7 +14,7 @@ from app.db.ids import new_id, utcnow
 from app.db.models import Job
 from app.services import kinds, provenance
 from app.services.idempotency import KeyLocks, body_sha256, first_or_store
-from app.services.records import job_json
+from app.services.records import job_json, job_summary
 from app.settings import Settings
 from app.storage import Storage
 
@@ -72,6 +72,25 @@ async def read(storage: Storage, client: str, job_id: str) -> str:
     if job is None:
         raise errors.not_found("job", job_id)
     return job_json(job)
+
+
+async def listing(
+    storage: Storage,
+    client: str,
+    *,
+    status: str | None,
+    kind: str | None,
+    limit: int,
+    cursor: str | None,
+) -> dict[str, Any]:
+    """A page of the client's jobs, newest first, and the next page's cursor."""
+    try:
+        rows, next_cursor = await storage.call(
+            lambda s: db_jobs.page(s, client, status=status, kind=kind, limit=limit, cursor=cursor)
+        )
+    except ValueError as exc:
+        raise errors.bad_cursor(exc) from None
+    return {"items": [job_summary(j) for j in rows], "next_cursor": next_cursor}
 
 
 async def cancel(storage: Storage, runner: Any, client: str, job_id: str) -> str:

@@ -17,7 +17,6 @@ from app import __version__, errors
 from app.db import plans as db_plans
 from app.db.ids import iso, new_id, utcnow
 from app.db.models import Plan
-from app.errors import ServiceError
 from app.services import diff, kinds, provenance
 from app.services.idempotency import KeyLocks, body_sha256, first_or_store
 from app.services.records import plan_json, plan_summary
@@ -101,13 +100,7 @@ async def listing(
             lambda s: db_plans.page(s, client, reference=reference, limit=limit, cursor=cursor)
         )
     except ValueError as exc:
-        message = f"cursor: {exc}"
-        raise ServiceError(
-            422,
-            "validation_error",
-            message,
-            [{"field": "query.cursor", "rule": "cursor", "message": str(exc)}],
-        ) from None
+        raise errors.bad_cursor(exc) from None
     return {"items": [plan_summary(p) for p in rows], "next_cursor": next_cursor}
 
 

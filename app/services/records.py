@@ -56,27 +56,29 @@ def plan_json(plan: Plan) -> str:
     return _object(fields)
 
 
+def job_summary(job: Job) -> dict[str, Any]:
+    """The job without its request, result and error (list entries)."""
+    return {
+        "id": job.id,
+        "kind": job.kind,
+        "client": job.client,
+        "status": job.status,
+        "progress": job.progress,
+        "attempts": job.attempts,
+        "case_sha256": job.case_sha256,
+        "package_version": job.package_version,
+        "model_version": job.model_version,
+        "model_fingerprint": job.model_fingerprint,
+        "created_at": iso(job.created_at),
+        "started_at": iso(job.started_at) if job.started_at else None,
+        "finished_at": iso(job.finished_at) if job.finished_at else None,
+        "updated_at": iso(job.updated_at),
+    }
+
+
 def job_json(job: Job) -> str:
     """The job record as canonical JSON text (result or error when finished)."""
-    fields = {
-        k: _text(v)
-        for k, v in {
-            "id": job.id,
-            "kind": job.kind,
-            "client": job.client,
-            "status": job.status,
-            "progress": job.progress,
-            "attempts": job.attempts,
-            "case_sha256": job.case_sha256,
-            "package_version": job.package_version,
-            "model_version": job.model_version,
-            "model_fingerprint": job.model_fingerprint,
-            "created_at": iso(job.created_at),
-            "started_at": iso(job.started_at) if job.started_at else None,
-            "finished_at": iso(job.finished_at) if job.finished_at else None,
-            "updated_at": iso(job.updated_at),
-        }.items()
-    }
+    fields = {k: _text(v) for k, v in job_summary(job).items()}
     fields["request"] = job.request_json
     fields["result"] = job.result_json or "null"
     fields["error"] = job.error_json or "null"

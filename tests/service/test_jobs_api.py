@@ -60,3 +60,36 @@ def api_auth(api) -> str:
     from tests.service.conftest import AS_A
 
     return AS_A["Authorization"]
+
+
+def test_jobs_are_listed_newest_first_per_client_by_status_and_kind(api):
+    from tests.service.conftest import AS_B
+
+    body = {"kind": "simulate", "request": {"history_every": 1500}}
+    made = [api.post("/v1/jobs", body).json()["id"] for _ in range(3)]
+    for job_id in made:
+        assert api.wait_job(job_id)["status"] == "succeeded"
+    seen, cursor, sizes = [], None, []
+    while True:
+        params = {"kind": "simulate", "limit": 2, **({"cursor": cursor} if cursor else {})}
+        page = api.get("/v1/jobs", **params).json()
+        sizes.append(len(page["items"]))
+        assert all(item["kind"] == "simulate" for item in page["items"])
+        assert all("result" not in item and "request" not in item for item in page["items"])
+        seen += [item["id"] for item in page["items"]]
+        cursor = page["next_cursor"]
+        if cursor is None:
+            break
+    assert [i for i in seen if i in made] == made[::-1]  # newest first
+    assert max(sizes) <= 2 and len(seen) == len(set(seen))
+    succeeded = {
+        i["id"] for i in api.get("/v1/jobs", status="succeeded", limit=100).json()["items"]
+    }
+    queued = {i["id"] for i in api.get("/v1/jobs", status="queued", limit=100).json()["items"]}
+    assert set(made) <= succeeded and not set(made) & queued
+    others = {i["id"] for i in api.get("/v1/jobs", who=AS_B, limit=100).json()["items"]}
+    assert not set(made) & others
+    bad = api.get("/v1/jobs", cursor="not-a-cursor")
+    assert bad.status_code == 422 and bad.json()["details"][0]["field"] == "query.cursor"
+    bad = api.get("/v1/jobs", status="done")
+    assert bad.status_code == 422 and bad.json()["details"][0]["field"] == "query.status"
