@@ -50,6 +50,9 @@ class Settings(BaseSettings):
     )
     retry_after_s: int = Field(1, ge=1, le=3600, description="Retry-After sent with a 503, s.")
     ipopt_max_wall_s: float = Field(5.0, gt=0, description="IPOPT wall-time limit per solve, s.")
+    idempotency_ttl_h: float = Field(
+        24.0, gt=0, description="Hours an Idempotency-Key answers its first record; then new."
+    )
     job_ipopt_max_wall_s: float = Field(
         300.0, gt=0, description="IPOPT wall-time limit per solve inside a background job, s."
     )

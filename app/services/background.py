@@ -64,6 +64,7 @@ async def submit(
         get=db_jobs.get,
         insert=db_jobs.insert,
         created_at=now,
+        ttl_s=3600.0 * settings.idempotency_ttl_h,
     )
 
 

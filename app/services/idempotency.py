@@ -75,11 +75,16 @@ def replay(
     key: str,
     body_sha: str,
     get: Callable[[Any, str, str], T | None],
+    ttl_s: float | None = None,
 ) -> T | None:
     """The record first made with ``key`` in ``scope`` (409 if for another body), None if
-    none was; ``get(session, client, id)`` reads it."""
+    none was or the key is older than ``ttl_s`` (its record is then forgotten, so the key
+    starts afresh); ``get(session, client, id)`` reads it."""
     record = db_idempotency.lookup(session, client, scope, key)
     if record is None:
+        return None
+    if ttl_s is not None and (utcnow() - record.created_at).total_seconds() > ttl_s:
+        db_idempotency.forget(session, record)
         return None
     if record.request_sha256 != body_sha:
         raise conflict(key)
@@ -100,18 +105,19 @@ async def first_or_store(
     get: Callable[[Any, str, str], T | None],
     insert: Callable[[Any, T, IdempotencyKey | None], None],
     created_at: datetime | None = None,
+    ttl_s: float | None = None,
 ) -> tuple[T, bool]:
     """The record ``make()`` answers, stored by ``insert(session, record, key_record)``;
     returns it and True. With an Idempotency-Key ``key`` the record first made with it
     (read by ``get``) is answered instead, and False, if there is one (409 if it was made
     for another body); the key's record is dated ``created_at`` (default: now, before
-    ``make`` runs)."""
+    ``make`` runs). A key older than ``ttl_s`` counts as new."""
     if key is None:
         record = await make()
         await storage.call(insert, record, None)
         return record, True
     async with locks.hold((client, scope, key)):
-        first = await storage.call(replay, client, scope, key, body_sha, get)
+        first = await storage.call(replay, client, scope, key, body_sha, get, ttl_s)
         if first is not None:
             return first, False
         key_created_at = created_at or utcnow()

@@ -53,6 +53,7 @@ async def create(
         make=lambda: _run(pool, spec, validated, data, client, reference),
         get=db_plans.get,
         insert=db_plans.insert,
+        ttl_s=3600.0 * settings.idempotency_ttl_h,
     )
 
 

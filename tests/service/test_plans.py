@@ -200,6 +200,33 @@ def test_an_idempotency_key_returns_the_first_plan(api):
     assert other.status_code == 409 and other.json()["error"] == "idempotency_conflict"
 
 
+def test_an_idempotency_key_older_than_its_lifetime_starts_afresh(api):
+    from datetime import timedelta
+
+    from app.db.models import IdempotencyKey
+
+    key = f"old-{uuid.uuid4().hex}"
+    body = {"kind": "simulate", "request": {"history_every": 1500}}
+    first = api.post("/v1/plans", body, **{"Idempotency-Key": key}).json()
+    hours = api.client.app.state.settings.idempotency_ttl_h
+
+    def age(session, by_hours: float) -> None:
+        with session.begin():
+            row = session.get(IdempotencyKey, (OWNER_A, "plans", key))
+            row.created_at = row.created_at - timedelta(hours=by_hours)
+
+    api.storage.run(lambda s: age(s, 0.9 * hours))  # still within its lifetime: the first
+    other = api.post("/v1/plans", {**body, "reference": "x"}, **{"Idempotency-Key": key})
+    assert other.status_code == 409
+    api.storage.run(lambda s: age(s, 0.2 * hours))  # now 1.1 lifetimes old: a new key
+    fresh = api.post("/v1/plans", {**body, "reference": "x"}, **{"Idempotency-Key": key})
+    assert fresh.status_code == 201 and fresh.json()["id"] != first["id"]
+    assert fresh.json()["reference"] == "x"
+    again = api.post("/v1/plans", {**body, "reference": "x"}, **{"Idempotency-Key": key})
+    assert again.status_code == 200 and again.json()["id"] == fresh.json()["id"]
+    assert api.get(f"/v1/plans/{first['id']}").status_code == 200  # the old plan stays
+
+
 def test_fifty_concurrent_retries_with_ten_keys_make_ten_plans(api):
     reference = f"burst-{uuid.uuid4().hex[:8]}"
     keys = [f"{reference}-{i}" for i in range(10)]
