@@ -42,6 +42,21 @@ def client():
         yield c
 
 
+def wait_ready(client, timeout_s: float = 120.0) -> None:
+    """Wait until /readyz answers 200: the workers warm up again after a test restarted
+    one, which a loaded machine slows down."""
+    deadline = time.monotonic() + timeout_s
+    while client.get("/readyz").status_code != 200 and time.monotonic() < deadline:
+        time.sleep(0.1)
+
+
+@pytest.fixture(scope="module")
+def ready_client(client):
+    """The session's client, its workers ready at the start of the module."""
+    wait_ready(client)
+    return client
+
+
 # ---- the whole API on a real database
 
 KEY_A = "alice-key-0123456789abcdef"

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import io
-import time
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -19,12 +18,7 @@ SVG = "{http://www.w3.org/2000/svg}"
 TOL = 1e-9
 
 
-@pytest.fixture(scope="module", autouse=True)
-def ready(client):
-    """Wait for the workers' warm-up (compilation), which a loaded machine slows down."""
-    deadline = time.monotonic() + 120
-    while client.get("/readyz").status_code != 200 and time.monotonic() < deadline:
-        time.sleep(0.1)
+pytestmark = pytest.mark.usefixtures("ready_client")
 
 
 @pytest.fixture(scope="module")

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import pytest
 from fastapi.testclient import TestClient
 
@@ -14,12 +12,7 @@ TOL = 1e-9
 FRICTIONS = (0.10, 0.15, 0.20, 0.25, 0.30)
 
 
-@pytest.fixture(scope="module", autouse=True)
-def ready(client):
-    """Wait for the workers' warm-up (compilation), which a loaded machine slows down."""
-    deadline = time.monotonic() + 120
-    while client.get("/readyz").status_code != 200 and time.monotonic() < deadline:
-        time.sleep(0.1)
+pytestmark = pytest.mark.usefixtures("ready_client")
 
 
 def _final(client, case: dict, bends: dict) -> dict:

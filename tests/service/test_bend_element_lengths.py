@@ -3,17 +3,10 @@
 from __future__ import annotations
 
 import math
-import time
 
 import pytest
 
-
-@pytest.fixture(scope="module", autouse=True)
-def ready(client):
-    """Wait for the solver workers (they warm up for several seconds on a loaded machine)."""
-    deadline = time.monotonic() + 120
-    while client.get("/readyz").status_code != 200 and time.monotonic() < deadline:
-        time.sleep(0.2)
+pytestmark = pytest.mark.usefixtures("ready_client")
 
 
 def _bends(client, mechanics: dict) -> dict:

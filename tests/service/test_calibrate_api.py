@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import copy
-import time
 
 import pytest
 
@@ -24,12 +23,7 @@ def _error(response, status=422):
     return body["error"], {(d["field"], d["rule"]) for d in body["details"]}
 
 
-@pytest.fixture(scope="module", autouse=True)
-def ready(client):
-    """Wait for the solver workers (the first fit in a worker also compiles, about 3 s)."""
-    deadline = time.monotonic() + 120
-    while client.get("/readyz").status_code != 200 and time.monotonic() < deadline:
-        time.sleep(0.2)
+pytestmark = pytest.mark.usefixtures("ready_client")
 
 
 @pytest.fixture(scope="module")

@@ -6,10 +6,8 @@ from __future__ import annotations
 import json
 import logging
 import re
-import time
 from pathlib import Path
 
-import pytest
 from fastapi.testclient import TestClient
 
 from app import metrics
@@ -30,14 +28,6 @@ def _sample(text: str, name: str, **labels: str) -> float | None:
     return None
 
 
-@pytest.fixture(scope="module")
-def ready(client):
-    deadline = time.monotonic() + 60
-    while client.get("/readyz").status_code != 200 and time.monotonic() < deadline:
-        time.sleep(0.05)
-    return client
-
-
 def test_healthz_is_alive_without_workers():
     r = TestClient(create_app()).get("/healthz")
     assert r.status_code == 200 and r.json()["status"] == "ok"
@@ -49,17 +39,17 @@ def test_readyz_is_503_until_workers_are_up():
     assert r.json()["error"] == "not_ready" and r.headers["retry-after"]
 
 
-def test_readyz_reports_the_pool(ready):
-    body = ready.get("/readyz").json()
+def test_readyz_reports_the_pool(ready_client):
+    body = ready_client.get("/readyz").json()
     assert body["status"] == "ready"
     assert body["idle"] + body["busy"] >= 1 and body["processes"] >= 1
 
 
-def test_metrics_count_requests_per_route_and_status(ready):
-    ready.post("/v1/beam", json={})
-    ready.post("/v1/beam", json={"case": {"wire": {"height_in": 1}}})
-    ready.get("/v1/does-not-exist")
-    r = ready.get("/metrics")
+def test_metrics_count_requests_per_route_and_status(ready_client):
+    ready_client.post("/v1/beam", json={})
+    ready_client.post("/v1/beam", json={"case": {"wire": {"height_in": 1}}})
+    ready_client.get("/v1/does-not-exist")
+    r = ready_client.get("/metrics")
     assert r.status_code == 200 and r.headers["content-type"].startswith("text/plain")
     text = r.text
     assert _sample(text, "loopbend_http_requests_total", route="/v1/beam", status="200") >= 1
@@ -76,12 +66,12 @@ def test_metrics_count_requests_per_route_and_status(ready):
     assert _sample(text, "process_resident_memory_bytes") > 0
 
 
-def test_metrics_record_solver_outcomes_and_iterations(ready):
-    before = _sample(ready.get("/metrics").text, "loopbend_solver_iterations_count") or 0.0
-    r = ready.post("/v1/optimise", json={})
+def test_metrics_record_solver_outcomes_and_iterations(ready_client):
+    before = _sample(ready_client.get("/metrics").text, "loopbend_solver_iterations_count") or 0.0
+    r = ready_client.post("/v1/optimise", json={})
     assert r.status_code == 200, r.text
     status = r.json()["solver"]["status"]
-    text = ready.get("/metrics").text
+    text = ready_client.get("/metrics").text
     assert _sample(text, "loopbend_solver_iterations_count") == before + 1
     assert _sample(text, "loopbend_solver_runs_total", status=status) >= 1
     assert _sample(text, "loopbend_jobs_total", job="optimise", outcome="ok") >= 1

@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 import json
 import math
-import time
 
 import pyarrow.parquet as pq
 import pytest
@@ -27,11 +26,7 @@ SPEC = {
 }
 
 
-@pytest.fixture(scope="module", autouse=True)
-def ready(client):
-    deadline = time.monotonic() + 120
-    while client.get("/readyz").status_code != 200 and time.monotonic() < deadline:
-        time.sleep(0.1)
+pytestmark = pytest.mark.usefixtures("ready_client")
 
 
 def test_the_sweep_table_is_the_forward_runs(client):
