@@ -15,50 +15,19 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import socket
 import statistics
 import subprocess
 import sys
 import tempfile
-import time
-import urllib.request
 from pathlib import Path
+
+from http_client import free_port, post, wait_ready
 
 ROOT = Path(__file__).resolve().parents[1]
 PAIRS = [
     ("/v1/optimise", {}, {"kind": "optimise", "request": {}}),
     ("/v1/simulate", {}, {"kind": "simulate", "request": {}}),
 ]
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def post(url: str, body: dict) -> float:
-    """Round trip in ms."""
-    req = urllib.request.Request(
-        url, data=json.dumps(body).encode(), headers={"content-type": "application/json"}
-    )
-    started = time.perf_counter()
-    with urllib.request.urlopen(req, timeout=30) as r:
-        r.read()
-    return 1e3 * (time.perf_counter() - started)
-
-
-def wait_ready(base: str, timeout_s: float = 240.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        try:
-            with urllib.request.urlopen(base + "/readyz", timeout=2) as r:
-                if r.status == 200:
-                    return
-        except OSError:
-            pass
-        time.sleep(0.2)
-    raise RuntimeError("server did not become ready")
 
 
 def p90(values: list[float]) -> float:

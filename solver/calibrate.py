@@ -25,19 +25,16 @@ import time
 from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal
 
 import casadi as ca
 import numpy as np
 from scipy.special import stdtrit  # t quantile (scipy.stats imports for seconds)
 
+from solver import callbacks, tangent
 from solver import catalogue as cat
 from solver import rollout as ro
-from solver import tangent
-from solver.callbacks import Callback, dense
+from solver.callbacks import Callback, Status, dense
 from solver.case import Case
-
-Status = Literal["converged", "bound_limited", "max_iterations", "time_limit", "failed"]
 
 MAX_OBSERVATIONS = 50
 """Most observations in one fit (the HTTP layer answers 422 above)."""
@@ -363,16 +360,6 @@ def _hessian(problem: _Problem, n: int) -> Callback:
     )
 
 
-def _status(ipopt_status: str, active: list[str]) -> Status:
-    if ipopt_status in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
-        return "bound_limited" if active else "converged"
-    if ipopt_status == "Maximum_Iterations_Exceeded":
-        return "max_iterations"
-    if ipopt_status == "Maximum_WallTime_Exceeded":
-        return "time_limit"
-    return "failed"
-
-
 _MESSAGES = {
     "converged": "IPOPT converged; the fitted values minimise the weighted squared residuals.",
     "bound_limited": "The best fit sits on a bound ({bounds}); widen it if that bound is not a "
@@ -570,7 +557,7 @@ def _summarise(
     ]
     calibrated = cat.with_values(case, dict(zip(names, theta.tolist(), strict=True)))
     runs = _runs(calibrated, problem)
-    status = _status(ipopt_status, active)
+    status = callbacks.status(ipopt_status, active)
     assumptions = []
     if not scaled:
         assumptions.append(

@@ -1,14 +1,34 @@
 """What the IPOPT problems of the inverse solve, the robust solve and the calibration share:
 Python callbacks that hand IPOPT derivatives computed elsewhere, the cache that computes
-them once per iterate, and the solver together with the callbacks it must keep alive."""
+them once per iterate, the solver together with the callbacks it must keep alive, and
+what IPOPT's return status means for an answer."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Literal
 
 import casadi as ca
 import numpy as np
+
+Status = Literal["converged", "bound_limited", "max_iterations", "time_limit", "failed"]
+"""An answer's solver status (the API's ``solver.status``)."""
+
+CONVERGED = frozenset({"Solve_Succeeded", "Solved_To_Acceptable_Level"})
+"""IPOPT return statuses that count as converged."""
+
+
+def status(ipopt_status: str, active_bounds: list[str]) -> Status:
+    """The answer's status for IPOPT's ``ipopt_status``: converged (or bound_limited when a
+    bound is active), max_iterations, time_limit, else failed."""
+    if ipopt_status in CONVERGED:
+        return "bound_limited" if active_bounds else "converged"
+    if ipopt_status == "Maximum_Iterations_Exceeded":
+        return "max_iterations"
+    if ipopt_status == "Maximum_WallTime_Exceeded":
+        return "time_limit"
+    return "failed"
 
 
 def dense(n: int, m: int = 1) -> ca.Sparsity:

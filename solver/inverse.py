@@ -24,11 +24,11 @@ from typing import TYPE_CHECKING, Literal
 import casadi as ca
 import numpy as np
 
-from solver import beam, sensitivity
+from solver import beam, callbacks, sensitivity
 from solver import parameters as prm
 from solver import rollout as ro
 from solver.bends import BendAngles, BendPair, angles_from_moments, moments_from_angles
-from solver.callbacks import Callback, LastPoint, Solver, dense
+from solver.callbacks import Callback, LastPoint, Solver, Status, dense
 from solver.case import BendBounds, Case
 from solver.layout import Entry, Layout
 
@@ -39,7 +39,6 @@ M_SCALE_NMM = 100.0
 """Scale of the decision variables: z = m / 100 N mm is of order one."""
 
 Objective = Literal["final", "trajectory"]
-Status = Literal["converged", "bound_limited", "max_iterations", "time_limit", "failed"]
 
 NLP_PARAMS = Layout(
     "NLP parameters",
@@ -54,8 +53,6 @@ NLP_PARAMS = Layout(
 """Layout of the NLP parameter vector (the case and the objective's weights)."""
 
 __doc__ = NLP_PARAMS.document(__doc__)
-
-_CONVERGED = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
 
 
 @dataclass(frozen=True)
@@ -251,16 +248,6 @@ def _moment_bounds(case: Case, bounds: BendBounds) -> tuple[np.ndarray, np.ndarr
     return np.array(lo) / M_SCALE_NMM, np.array(hi) / M_SCALE_NMM
 
 
-def _status(ipopt_status: str, active: list[str]) -> Status:
-    if ipopt_status in _CONVERGED:
-        return "bound_limited" if active else "converged"
-    if ipopt_status == "Maximum_Iterations_Exceeded":
-        return "max_iterations"
-    if ipopt_status == "Maximum_WallTime_Exceeded":
-        return "time_limit"
-    return "failed"
-
-
 _MESSAGES = {
     "converged": "IPOPT converged; the bends below were verified by a forward run.",
     "bound_limited": "The best bends sit on a bound: {bounds}. Widen it to reach bodily movement.",
@@ -342,7 +329,7 @@ def optimise(case: Case, options: Options | None = None) -> Result:
     lam_x = np.asarray(sol["lam_x"]).ravel()
     active = _active_bounds(z, lam_x, lo, hi, options.bounds)
     ipopt_status = str(stats.get("return_status", "unknown"))
-    status = _status(ipopt_status, active)
+    status = callbacks.status(ipopt_status, active)
     m1, m2 = (M_SCALE_NMM * z).tolist()
     tb_deg, ti_deg = angles_from_moments(m1, m2, s.eiy_Nmm2, s.eiz_Nmm2, *h)
     check = simulate(case, tip_back_deg=tb_deg, toe_in_deg=ti_deg, history_every=case.steps)

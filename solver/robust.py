@@ -29,11 +29,11 @@ from typing import TYPE_CHECKING, Literal
 import casadi as ca
 import numpy as np
 
-from solver import batch, beam, inverse, sensitivity
+from solver import batch, beam, callbacks, inverse, sensitivity
 from solver import parameters as prm
 from solver import rollout as ro
 from solver.bends import BendAngles, BendPair, moments_from_angles
-from solver.callbacks import Callback, LastPoint, Solver, dense
+from solver.callbacks import Callback, LastPoint, Solver, Status, dense
 from solver.case import BendBounds, Case
 from solver.jit import jit_available
 from solver.layout import Entry, Layout
@@ -178,7 +178,7 @@ class Result:
     toe_in_deg: float
     m1_Nmm: float
     m2_Nmm: float
-    status: inverse.Status
+    status: Status
     success: bool
     iterations: int
     wall_ms: float
@@ -496,7 +496,7 @@ def optimise(
     lam_x = np.asarray(sol["lam_x"]).ravel()
     active = inverse._active_bounds(x[:2], lam_x[:2], lo, hi, b)  # the nominal solve's rules
     ipopt_status = str(stats.get("return_status", "unknown"))
-    status = inverse._status(ipopt_status, active)
+    status = callbacks.status(ipopt_status, active)
     tb_deg, ti_deg = (BEND_SCALE_DEG * x[:2]).tolist()
     s = base.section()
     m1, m2 = moments_from_angles(

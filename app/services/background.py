@@ -14,7 +14,7 @@ from app.db.ids import new_id, utcnow
 from app.db.models import Job
 from app.services import kinds, provenance
 from app.services.idempotency import KeyLocks, body_sha256, first_or_store
-from app.services.records import job_json, job_summary
+from app.services.records import job_json, job_summary, page_of, read_owned
 from app.settings import Settings
 from app.storage import Storage
 
@@ -69,10 +69,8 @@ async def submit(
 
 
 async def read(storage: Storage, client: str, job_id: str) -> str:
-    job = await storage.call(db_jobs.get, client, job_id)
-    if job is None:
-        raise errors.not_found("job", job_id)
-    return job_json(job)
+    """The client's job as JSON text; 404 if it has none of that id."""
+    return await read_owned(storage, db_jobs.get, client, "job", job_id, job_json)
 
 
 async def listing(
@@ -85,13 +83,11 @@ async def listing(
     cursor: str | None,
 ) -> dict[str, Any]:
     """A page of the client's jobs, newest first, and the next page's cursor."""
-    try:
-        rows, next_cursor = await storage.call(
-            lambda s: db_jobs.page(s, client, status=status, kind=kind, limit=limit, cursor=cursor)
-        )
-    except ValueError as exc:
-        raise errors.bad_cursor(exc) from None
-    return {"items": [job_summary(j) for j in rows], "next_cursor": next_cursor}
+    return await page_of(
+        storage,
+        lambda s: db_jobs.page(s, client, status=status, kind=kind, limit=limit, cursor=cursor),
+        job_summary,
+    )
 
 
 async def cancel(storage: Storage, runner: Any, client: str, job_id: str) -> str:

@@ -19,7 +19,7 @@ from app.db.ids import iso, new_id, utcnow
 from app.db.models import Plan
 from app.services import diff, kinds, provenance
 from app.services.idempotency import KeyLocks, body_sha256, first_or_store
-from app.services.records import plan_json, plan_summary
+from app.services.records import page_of, plan_json, plan_summary, read_owned
 from app.settings import Settings
 from app.storage import Storage
 
@@ -86,23 +86,18 @@ async def _run(
 
 async def read(storage: Storage, client: str, plan_id: str) -> str:
     """The client's plan as JSON text; 404 if it has none of that id."""
-    plan = await storage.call(db_plans.get, client, plan_id)
-    if plan is None:
-        raise errors.not_found("plan", plan_id)
-    return plan_json(plan)
+    return await read_owned(storage, db_plans.get, client, "plan", plan_id, plan_json)
 
 
 async def listing(
     storage: Storage, client: str, *, reference: str | None, limit: int, cursor: str | None
 ) -> dict[str, Any]:
     """A page of the client's plans, newest first, and the next page's cursor."""
-    try:
-        rows, next_cursor = await storage.call(
-            lambda s: db_plans.page(s, client, reference=reference, limit=limit, cursor=cursor)
-        )
-    except ValueError as exc:
-        raise errors.bad_cursor(exc) from None
-    return {"items": [plan_summary(p) for p in rows], "next_cursor": next_cursor}
+    return await page_of(
+        storage,
+        lambda s: db_plans.page(s, client, reference=reference, limit=limit, cursor=cursor),
+        plan_summary,
+    )
 
 
 async def rerun(

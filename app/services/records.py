@@ -5,10 +5,12 @@ read answers, byte for byte."""
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from typing import Any
 
 from fastapi.responses import Response
 
+from app import errors
 from app.db.ids import iso
 from app.db.models import Job, Plan
 
@@ -83,3 +85,26 @@ def job_json(job: Job) -> str:
     fields["result"] = job.result_json or "null"
     fields["error"] = job.error_json or "null"
     return _object(fields)
+
+
+async def read_owned(
+    storage: Any, get: Callable[..., Any], client: str, noun: str, ident: str, text: Callable
+) -> str:
+    """The client's record ``ident`` (``get(session, client, ident)``) as ``text(record)``;
+    404 naming the ``noun`` if the client has none of that id."""
+    record = await storage.call(get, client, ident)
+    if record is None:
+        raise errors.not_found(noun, ident)
+    return text(record)
+
+
+async def page_of(
+    storage: Any, query: Callable[[Any], tuple[list, str | None]], summary: Callable
+) -> dict[str, Any]:
+    """One page of a list: ``query(session)`` gives the rows and the next cursor; each row
+    is answered as ``summary(row)``; 422 for a cursor the list did not make."""
+    try:
+        rows, next_cursor = await storage.call(query)
+    except ValueError as exc:
+        raise errors.bad_cursor(exc) from None
+    return {"items": [summary(r) for r in rows], "next_cursor": next_cursor}
