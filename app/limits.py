@@ -148,23 +148,23 @@ def check_sweep(spec: object, settings: Settings) -> int:
     return rows
 
 
-def check_body(kind: str, body: object, settings: Settings, prefix: str = "") -> None:
+def check_body(kind: str, body: object, settings: Settings) -> None:
     """Every limit a request of ``kind`` (a solver job's name) holds to, in one place for its
-    route (``app.deps``) and for plans and jobs (``app.services.kinds``, with ``prefix``
-    'request.' before the fields of the steps, history and grid limits): ``case.steps``;
+    route (``app.deps``) and for plans and jobs (``app.services.kinds``, which puts the
+    fields under ``request.``): ``case.steps``;
     ``history_every``, if the body has one; for 'optimise' with objective 'robust' the
     scenarios; for 'map' and 'map_plot' the grid's points; for 'sweep' its rows; for
     'calibrate' the rules of ``app.services.calibrate.check_request``."""
     case = getattr(body, "case", None)
     if case is not None and hasattr(case, "steps"):
-        check_steps(case, settings, field=f"{prefix}case.steps")
+        check_steps(case, settings, field="case.steps")
         every = getattr(body, "history_every", None)
         if every is not None:
-            check_history(case.steps, every, settings, field=f"{prefix}history_every")
+            check_history(case.steps, every, settings, field="history_every")
     if kind == "optimise" and getattr(body, "objective", None) == "robust":
         check_scenarios(body.case, body.scenario_overrides(), settings)
     if kind in ("map", "map_plot"):
-        check_map_points(body.point_count(), body.case.steps, settings, field=f"{prefix}grid")
+        check_map_points(body.point_count(), body.case.steps, settings, field="grid")
     if kind == "sweep":
         check_sweep(body, settings)
     if kind == "calibrate":

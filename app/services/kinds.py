@@ -83,8 +83,20 @@ def validate(kind: Kind, raw: Any, settings: Settings) -> BaseModel:
         details = validation_details(errors)
         summary = "; ".join(f"{d['field']}: {d['message']}" for d in details)
         raise ServiceError(422, "validation_error", summary, details) from None
-    limits.check_body(kind.name, request, settings, prefix="request.")
+    try:
+        limits.check_body(kind.name, request, settings)
+    except ServiceError as exc:
+        raise _under_request(exc) from None
     return request
+
+
+def _under_request(exc: ServiceError) -> ServiceError:
+    """The route's error for a plan's or job's ``request``: every field under ``request.``."""
+    details = [
+        {**d, "field": f"request.{d['field']}"} if d.get("field") else d for d in exc.details
+    ]
+    message = "; ".join(f"{d['field']}: {d['message']}" for d in details) or exc.message
+    return ServiceError(exc.status, exc.code, message, details, exc.headers)
 
 
 def shape(kind: Kind, result: dict) -> dict:

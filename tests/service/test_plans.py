@@ -173,6 +173,32 @@ def test_bad_plans_are_named_422s(api):
     assert r.status_code == 422 and r.json()["details"][0]["field"] == "reference"
     r = api.post("/v1/plans", {"kind": "fit", "request": {}})
     assert r.status_code == 422 and r.json()["details"][0]["field"] == "kind"
+    # the route's own rules beyond the schema name their fields under request. as well
+    scenarios = [{"mechanics": {"friction_coefficient": 0.1}}] * (
+        api.client.app.state.settings.max_scenarios + 1
+    )
+    r = api.post(
+        "/v1/plans",
+        {"kind": "optimise", "request": {"objective": "robust", "scenarios": scenarios}},
+    )
+    assert r.status_code == 422 and r.json()["details"][0]["field"] == "request.scenarios"
+    assert r.json()["message"].startswith("request.scenarios: ")
+    r = api.post(
+        "/v1/plans",
+        {
+            "kind": "optimise",
+            "request": {"objective": "robust", "scenarios": [{"loop": {"diameter_mm": 11.0}}]},
+        },
+    )
+    assert r.status_code == 422
+    assert r.json()["details"][0]["field"].startswith("request.scenarios.0.loop")
+    from app.schemas import CALIBRATE_EXAMPLES
+
+    twice = dict(next(iter(CALIBRATE_EXAMPLES.values()))["value"])
+    twice["fit"] = ["friction_coefficient", "friction_coefficient"]
+    r = api.post("/v1/plans", {"kind": "calibrate", "request": twice})
+    assert r.status_code == 422 and r.json()["details"][0]["field"] == "request.fit.1"
+    assert r.json()["details"][0]["rule"] == "unique_parameters"
     assert api.get("/v1/plans/pl_000000000000000000000000").status_code == 404
 
 
