@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import time
 
+import pytest
 from sqlalchemy import inspect, text
 
 from tests.service.conftest import AS_A, AS_B, KEY_A, KEY_B
@@ -61,6 +62,7 @@ def test_no_stored_record_holds_a_key(api):
     assert "Bearer" not in everything
 
 
+@pytest.mark.slow  # runs the command line in a subprocess
 def test_a_key_added_on_the_command_line_works_without_a_restart(api, tmp_path):
     settings = api.client.app.state.settings
     name = f"carol{time.monotonic_ns() % 10**6}"

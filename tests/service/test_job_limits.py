@@ -45,6 +45,7 @@ def hurried(tmp_path_factory):
         yield client
 
 
+@pytest.mark.slow  # starts a server of its own
 def test_a_job_is_not_cut_short_by_the_interactive_limit(hurried):
     request = {"case": {"mechanics": {"friction_coefficient": 0.2}}}
     live = hurried.post("/v1/optimise", json=request).json()

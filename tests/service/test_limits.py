@@ -199,6 +199,7 @@ def test_in_flight_bound_answers_503_with_retry_after(service):
     assert after.status_code == 200
 
 
+@pytest.mark.slow  # waits out request time limits
 @pytest.mark.parametrize(
     "route,body",
     [

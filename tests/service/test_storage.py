@@ -44,6 +44,7 @@ def test_sqlite_lives_in_the_data_directory_in_wal_mode(tmp_path):
     storage.close()
 
 
+@pytest.mark.slow  # runs the command line in subprocesses
 def test_db_upgrade_on_the_command_line(settings):
     before = run_cli(settings, "db", "current")
     assert before.returncode == 0 and "revision None" in before.stdout, before
