@@ -28,6 +28,7 @@ from solver import divergence, steps
 from solver import parameters as prm
 from solver import rollout as ro
 from solver.jit import build_function, is_compiled, jit_available
+from solver.points import library as points_library
 
 Progress = Callable[[int, int], None]
 """``progress(points_done, points_total)``, called after every chunk."""
@@ -98,13 +99,17 @@ def _record_steps(n_steps: int, compiled: bool) -> ca.Function:
     sets ``closed`` from then on, so the last completed step is the one before the first
     closed one. A run closed before its first step gives the start (zero displacement, zero
     angles) with the first step's forces. The checksum (sum of every output, plus the final
-    state) is finite exactly when the whole run is.
+    state) is finite exactly when the whole run is. After the carry: the step Jacobian at
+    the final state (7 x 7, column-major), for the overshoot factor.
     """
     step = _record_step()
     q = ca.MX.sym("constants", step.size1_in(1))
     z, _ = steps.roll(step, ca.MX(ca.DM.zeros(step.size1_in(0))), q, n_steps)
+    jac = ro.step_jacobian_function()(z[: ro.N_STATE], q)
     name = f"record_steps_{n_steps}" + ("_c" if compiled else "")
-    return build_function(name, [q], [z], (["constants"], ["carry"]), compiled)
+    return build_function(
+        name, [q], [ca.vertcat(z, ca.vec(jac))], (["constants"], ["carry"]), compiled
+    )
 
 
 @lru_cache(maxsize=32)
@@ -115,10 +120,13 @@ def _mapped(n_steps: int, compiled: bool, points: int, threads: int) -> ca.Funct
     return f.map(points, "thread", threads) if threads > 1 else f.map(points)
 
 
-@lru_cache(maxsize=32)
-def _mapped_jacobian(points: int, threads: int) -> ca.Function:
-    f = ro.step_jacobian_function()
-    return f.map(points, "thread", threads) if threads > 1 else f.map(points)
+def _run_steps(n_steps: int, compiled: bool, q: np.ndarray, threads: int) -> np.ndarray:
+    """The final carry of every run (columns of ``q``): through the compiled points library
+    on ``threads`` threads once it is built (``solver.points``), else CasADi's map."""
+    lib = points_library(_record_steps(n_steps, False)) if compiled else None
+    if lib is not None and lib.ready:
+        return lib.run(q, threads)
+    return _mapped(n_steps, compiled, q.shape[1], threads)(q).full()
 
 
 @lru_cache(maxsize=32)
@@ -260,16 +268,16 @@ def final_records(
         stop = min(n, start + chunk)
         piece = p if p.ndim == 1 else p[:, start:stop]
         q = constants(piece, bends[:, start:stop], threads)
-        z = _mapped(int(n_steps), compiled, stop - start, threads)(q).full()
+        z = _run_steps(int(n_steps), compiled, q, threads)
         final = z[:n_x]
         records[:, start:stop] = z[n_x : n_x + n_y]
         done[start:stop] = n_steps - z[at["closed_steps"]]
         turned[start:stop] = z[at["turned_deg"]]
         checksum[start:stop] = z[at["total"]] + final.sum(axis=0)
         flips[start:stop] = np.maximum(z[at["tip_reversals"]], z[at["rotation_reversals"]])
-        # the step Jacobian at each final state: (7, 7 * points), point k in columns 7k..7k+6
-        jac = _mapped_jacobian(stop - start, threads)(final, q).full()
-        jacobians[start:stop] = jac.reshape(n_x, stop - start, n_x).transpose(1, 0, 2)
+        # the step Jacobian at each final state, column-major after the carry
+        jac = z[n_x + n_y + len(_EXTRA) :]
+        jacobians[start:stop] = jac.T.reshape(stop - start, n_x, n_x).transpose(0, 2, 1)
         if progress is not None:
             progress(stop, n)
     errors = _verdicts(jacobians, turned, checksum, flips, done)
@@ -292,4 +300,5 @@ def warm_up(n_steps: int, points: int, threads: int | None = None) -> None:
     """Build the mapped record function for ``points`` runs of ``n_steps`` (no evaluation)."""
     threads = default_threads() if threads is None else threads
     _mapped(int(n_steps), jit_available(), int(points), threads)
-    _mapped_jacobian(int(points), threads)
+    if jit_available():
+        points_library(_record_steps(int(n_steps), False))  # built in the background

@@ -12,7 +12,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from solver import build_cache, jit, tangent
+from solver import background_build, build_cache, jit
+from solver.background_build import Background
 
 pytestmark = pytest.mark.skipif(not jit.jit_available(), reason="no C compiler")
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -23,7 +24,7 @@ def _function(name: str = "cache_probe") -> ca.Function:
     return ca.Function(name, [x], [ca.sin(x) * ca.exp(x[0]) + ca.sumsqr(x)])
 
 
-def _wait_ready(background: tangent._Background, timeout_s: float = 120.0) -> None:
+def _wait_ready(background: Background, timeout_s: float = 120.0) -> None:
     deadline = time.monotonic() + timeout_s
     while not background.ready:
         assert time.monotonic() < deadline, "the library never became ready"
@@ -33,8 +34,8 @@ def _wait_ready(background: tangent._Background, timeout_s: float = 120.0) -> No
 def _in_another_process(cache: str, name: str) -> list[str]:
     probe = (
         "from tests.model.test_build_cache import _function\n"
-        "from solver import tangent\n"
-        f"b = tangent._Background(_function({name!r}))\n"
+        "from solver.background_build import Background\n"
+        f"b = Background(_function({name!r}))\n"
         "print(int(b._process is None), int(b.ready), b.get().class_name())\n"
     )
     return subprocess.run(
@@ -49,7 +50,7 @@ def _in_another_process(cache: str, name: str) -> list[str]:
 
 def test_a_second_process_loads_the_library_the_first_built(tmp_path, monkeypatch):
     monkeypatch.setenv(build_cache.CACHE_ENV, str(tmp_path))
-    first = tangent._Background(_function())
+    first = Background(_function())
     assert first.compiling, "nothing cached: this process compiles"
     _wait_ready(first)
     assert [p.name for p in tmp_path.iterdir()] == [os.path.basename(first.path)]
@@ -62,9 +63,9 @@ def test_a_second_process_loads_the_library_the_first_built(tmp_path, monkeypatc
 
 def test_a_changed_function_gets_its_own_library(tmp_path, monkeypatch):
     monkeypatch.setenv(build_cache.CACHE_ENV, str(tmp_path))
-    a = tangent._Background(_function("cache_probe_v"))
+    a = Background(_function("cache_probe_v"))
     x = ca.SX.sym("x", 3)
-    b = tangent._Background(ca.Function("cache_probe_v", [x], [ca.cos(x)]))
+    b = Background(ca.Function("cache_probe_v", [x], [ca.cos(x)]))
     assert a.path != b.path and b.compiling
     _wait_ready(a)
     _wait_ready(b)
@@ -75,13 +76,13 @@ def test_a_lock_of_a_dead_process_is_taken_over(tmp_path, monkeypatch):
     monkeypatch.setenv(build_cache.CACHE_ENV, str(tmp_path))
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
     dead.wait()
-    first = tangent._Background(_function("cache_probe_locked"))
+    first = Background(_function("cache_probe_locked"))
     _wait_ready(first)
     path = first.path
     os.unlink(path)
     with open(path + ".lock", "w") as f:
         f.write(str(os.getpid()))  # a live holder: a second one waits, compiles nothing
-    waiting = tangent._Background(_function("cache_probe_locked"))
+    waiting = Background(_function("cache_probe_locked"))
     assert not waiting.compiling and not waiting.ready
     with open(path + ".lock", "w") as f:
         f.write(str(dead.pid))  # the holder died mid-build: the waiting one takes over
@@ -92,8 +93,10 @@ def test_a_lock_of_a_dead_process_is_taken_over(tmp_path, monkeypatch):
 
 def test_a_failed_build_leaves_no_lock_and_no_partial_file(tmp_path, monkeypatch):
     monkeypatch.setenv(build_cache.CACHE_ENV, str(tmp_path))
-    monkeypatch.setattr(tangent, "BACKGROUND_FLAGS", ["-O1", "-shared", "-fPIC", "-fno-such"])
-    broken = tangent._Background(_function("cache_probe_broken"))
+    monkeypatch.setattr(
+        background_build, "BACKGROUND_FLAGS", ["-O1", "-shared", "-fPIC", "-fno-such"]
+    )
+    broken = Background(_function("cache_probe_broken"))
     assert broken.compiling
     broken._process.wait(timeout=60)
     assert broken.ready and broken.get().class_name() != "External"  # stays on the VM
