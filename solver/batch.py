@@ -2,8 +2,9 @@
 
 ``final_records(params, bends_rad, n_steps)`` runs the rollout of ``solver.rollout`` for every
 column of ``params`` (the ``solver.parameters.PARAMS`` layout; one column is broadcast) and
-``bends_rad`` (``BENDS`` layout) with the rollout function mapped over the columns
-(CasADi ``map``, ``thread`` mode: the points are shared by ``threads`` system threads). Each
+``bends_rad`` (``BENDS`` layout): the compiled record steps over all columns at once,
+through ``solver.points`` on ``threads`` threads (CasADi's ``map`` in ``thread`` mode until
+that library is built, or without a C compiler). Each
 point gives what ``solver.simulate.simulate`` reports as its final record: the rollout
 outputs (``OUTPUTS`` layout) at the last completed step, the steps completed, whether the
 space closed, and the same divergence verdict (``solver.divergence``). Signs as MODEL.md 1.

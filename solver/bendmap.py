@@ -3,8 +3,8 @@
 The grid is the Cartesian product of the tip-back and toe-in values (angles, deg), or of
 the paper's moment pairs m1 and m2 (N mm, converted with the case's ``h`` and ``E I``:
 ``beta = m h / (E I)``, so a moment grid is an angle grid too). Every point is one forward
-run of ``case.steps`` steps; all of them are one mapped CasADi evaluation
-(``solver.batch.final_records``), never a Python loop of rollouts. Arrays are indexed
+run of ``case.steps`` steps; all of them are one compiled evaluation over the grid on
+two threads (``solver.batch.final_records``), never a Python loop of rollouts. Arrays are indexed
 ``[i][j]`` with ``i`` along tip-back (m1) and ``j`` along toe-in (m2). Signs as MODEL.md 1:
 tip > 0 mesial crown, rotation > 0 mesial-in, mesial > 0 towards the premolar.
 """
