@@ -13,14 +13,10 @@ import argparse
 import json
 import os
 import statistics
-import subprocess
-import sys
 import time
-from pathlib import Path
 
-from http_client import free_port, post, wait_ready
+from http_client import post, served
 
-ROOT = Path(__file__).resolve().parents[1]
 CASES = [
     ("/v1/beam", {}),
     ("/v1/simulate", {"history_every": 1500}),
@@ -34,18 +30,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--runs", type=int, default=200)
     args = ap.parse_args()
-    port = free_port()
-    base = f"http://127.0.0.1:{port}"
     env = dict(os.environ, LOOPBEND_LOG_LEVEL="warning")
-    server = subprocess.Popen(
-        [sys.executable, "-m", "app.cli", "serve", "--host", "127.0.0.1", "--port", str(port)],
-        cwd=ROOT,
-        env=env,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    try:
-        wait_ready(base)
+    with served(env) as base:
         print(f"N = 1500 steps, {args.runs} sequential requests per row, loopback")
         for path, body in CASES:
             for _ in range(5):
@@ -61,9 +47,6 @@ def main() -> None:
                 f"  POST {path:<13} {json.dumps(body):<24} median {statistics.median(times):7.2f}"
                 f" ms  p90 {p90:7.2f} ms"
             )
-    finally:
-        server.terminate()
-        server.wait(timeout=20)
 
 
 if __name__ == "__main__":

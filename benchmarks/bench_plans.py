@@ -16,14 +16,10 @@ import argparse
 import json
 import os
 import statistics
-import subprocess
-import sys
 import tempfile
-from pathlib import Path
 
-from http_client import free_port, post, wait_ready
+from http_client import post, served
 
-ROOT = Path(__file__).resolve().parents[1]
 PAIRS = [
     ("/v1/optimise", {}, {"kind": "optimise", "request": {}}),
     ("/v1/simulate", {}, {"kind": "simulate", "request": {}}),
@@ -40,22 +36,12 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=300)
     ap.add_argument("--database-url", help="PostgreSQL instead of a temporary SQLite file")
     args = ap.parse_args()
-    port = free_port()
-    base = f"http://127.0.0.1:{port}"
     with tempfile.TemporaryDirectory(prefix="loopbend-bench-") as data_dir:
         env = {k: v for k, v in os.environ.items() if not k.startswith("LOOPBEND_")}
         env.update(LOOPBEND_LOG_LEVEL="warning", LOOPBEND_DATA_DIR=data_dir)
         if args.database_url:
             env["LOOPBEND_DATABASE_URL"] = args.database_url
-        server = subprocess.Popen(
-            [sys.executable, "-m", "app.cli", "serve", "--host", "127.0.0.1", "--port", str(port)],
-            cwd=ROOT,
-            env=env,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-        )
-        try:
-            wait_ready(base)
+        with served(env) as base:
             backend = "PostgreSQL" if args.database_url else "SQLite (WAL)"
             print(f"{backend}, {args.runs} alternating pairs per row, one client, loopback")
             print("| request | median (ms) | p90 (ms) | plan minus route, median of pairs (ms) |")
@@ -80,9 +66,6 @@ def main() -> None:
                     f"| POST /v1/plans {json.dumps(plan)} | {statistics.median(kept):.2f} | "
                     f"{p90(kept):.2f} | {statistics.median(deltas):+.2f} |"
                 )
-        finally:
-            server.terminate()
-            server.wait(timeout=30)
 
 
 if __name__ == "__main__":

@@ -1,11 +1,19 @@
-"""What the HTTP benchmarks share: a free local port, a timed JSON POST, a readiness wait."""
+"""What the HTTP benchmarks share: the service started on a free local port, a timed
+JSON POST, a readiness wait."""
 
 from __future__ import annotations
 
 import json
 import socket
+import subprocess
+import sys
 import time
 import urllib.request
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def free_port() -> int:
@@ -38,3 +46,24 @@ def wait_ready(base: str, timeout_s: float = 240.0) -> None:
             pass
         time.sleep(0.2)
     raise RuntimeError("server did not become ready")
+
+
+@contextmanager
+def served(env: dict[str, str]) -> Iterator[str]:
+    """``loopbend serve`` on a free 127.0.0.1 port with environment ``env``, ready; yields
+    its base URL and stops it at the end."""
+    port = free_port()
+    base = f"http://127.0.0.1:{port}"
+    server = subprocess.Popen(
+        [sys.executable, "-m", "app.cli", "serve", "--host", "127.0.0.1", "--port", str(port)],
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        wait_ready(base)
+        yield base
+    finally:
+        server.terminate()
+        server.wait(timeout=30)

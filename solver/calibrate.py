@@ -33,7 +33,7 @@ from scipy.special import stdtrit  # t quantile (scipy.stats imports for seconds
 from solver import callbacks, tangent
 from solver import catalogue as cat
 from solver import rollout as ro
-from solver.callbacks import Callback, Status, dense
+from solver.callbacks import Callback, Outcome, dense
 from solver.case import Case
 
 MAX_OBSERVATIONS = 50
@@ -151,20 +151,12 @@ class ObservationRun:
 
 
 @dataclass(frozen=True)
-class Result:
+class Result(Outcome):
     parameters: list[FittedParameter]
     correlation: list[list[float | None]] | None
     residuals: list[Residual]
     runs: list[ObservationRun]
     identifiability: Identifiability
-    status: Status
-    success: bool
-    iterations: int
-    wall_ms: float
-    message: str
-    ipopt_status: str
-    objective_value: float
-    active_bounds: list[str]
     n_residuals: int
     degrees_of_freedom: int
     residual_scale: float
@@ -557,7 +549,9 @@ def _summarise(
     ]
     calibrated = cat.with_values(case, dict(zip(names, theta.tolist(), strict=True)))
     runs = _runs(calibrated, problem)
-    status = callbacks.status(ipopt_status, active)
+    solved = callbacks.outcome(
+        ipopt_status, active, iterations, wall_ms, objective_value, _MESSAGES
+    )
     assumptions = []
     if not scaled:
         assumptions.append(
@@ -585,14 +579,7 @@ def _summarise(
         residuals=residuals,
         runs=runs,
         identifiability=ident,
-        status=status,
-        success=status == "converged",
-        iterations=iterations,
-        wall_ms=wall_ms,
-        message=_MESSAGES[status].format(bounds=", ".join(active), ipopt=ipopt_status),
-        ipopt_status=ipopt_status,
-        objective_value=objective_value,
-        active_bounds=active,
+        **solved,
         n_residuals=n_res,
         degrees_of_freedom=dof,
         residual_scale=math.sqrt(s2),

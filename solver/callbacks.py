@@ -19,6 +19,44 @@ CONVERGED = frozenset({"Solve_Succeeded", "Solved_To_Acceptable_Level"})
 """IPOPT return statuses that count as converged."""
 
 
+@dataclass(frozen=True)
+class Outcome:
+    """What an IPOPT solve says of itself: the answer's ``solver`` block (the results of the
+    inverse, robust and calibration solves extend it)."""
+
+    status: Status
+    success: bool
+    iterations: int
+    wall_ms: float
+    message: str
+    ipopt_status: str
+    objective_value: float
+    active_bounds: list[str]
+
+
+def outcome(
+    ipopt_status: str,
+    active_bounds: list[str],
+    iterations: int,
+    wall_ms: float,
+    objective_value: float,
+    messages: dict[str, str],
+) -> dict:
+    """The fields of an ``Outcome`` for IPOPT's ``ipopt_status``: the status (``status``),
+    success, and the message ``messages[status]`` with ``{bounds}`` and ``{ipopt}`` filled."""
+    st = status(ipopt_status, active_bounds)
+    return {
+        "status": st,
+        "success": st == "converged",
+        "iterations": int(iterations),
+        "wall_ms": wall_ms,
+        "message": messages[st].format(bounds=", ".join(active_bounds), ipopt=ipopt_status),
+        "ipopt_status": ipopt_status,
+        "objective_value": float(objective_value),
+        "active_bounds": active_bounds,
+    }
+
+
 def status(ipopt_status: str, active_bounds: list[str]) -> Status:
     """The answer's status for IPOPT's ``ipopt_status``: converged (or bound_limited when a
     bound is active), max_iterations, time_limit, else failed."""

@@ -28,7 +28,7 @@ from solver import beam, callbacks, sensitivity
 from solver import parameters as prm
 from solver import rollout as ro
 from solver.bends import BendAngles, BendPair, angles_from_moments, moments_from_angles
-from solver.callbacks import Callback, LastPoint, Solver, Status, dense
+from solver.callbacks import Callback, LastPoint, Outcome, Solver, dense
 from solver.case import BendBounds, Case
 from solver.layout import Entry, Layout
 
@@ -70,21 +70,13 @@ class Options:
 
 
 @dataclass(frozen=True)
-class Result:
+class Result(Outcome):
     """Bends, solver outcome and the verified final state."""
 
     tip_back_deg: float
     toe_in_deg: float
     m1_Nmm: float
     m2_Nmm: float
-    status: Status
-    success: bool
-    iterations: int
-    wall_ms: float
-    message: str
-    ipopt_status: str
-    objective_value: float
-    active_bounds: list[str]
     verified: StepRecord
     """The last step of the independent forward run of the returned bends."""
     steps_completed: int
@@ -329,14 +321,15 @@ def optimise(case: Case, options: Options | None = None) -> Result:
     lam_x = np.asarray(sol["lam_x"]).ravel()
     active = _active_bounds(z, lam_x, lo, hi, options.bounds)
     ipopt_status = str(stats.get("return_status", "unknown"))
-    status = callbacks.status(ipopt_status, active)
+    solved = callbacks.outcome(
+        ipopt_status, active, stats.get("iter_count", 0), wall_ms, sol["f"], _MESSAGES
+    )
     m1, m2 = (M_SCALE_NMM * z).tolist()
     tb_deg, ti_deg = angles_from_moments(m1, m2, s.eiy_Nmm2, s.eiz_Nmm2, *h)
     check = simulate(case, tip_back_deg=tb_deg, toe_in_deg=ti_deg, history_every=case.steps)
-    message = _MESSAGES[status].format(bounds=", ".join(active), ipopt=ipopt_status)
     warnings = closure_warnings(check, options.objective)
     if warnings:
-        message += (
+        solved["message"] += (
             f" But the space closed at step {check.closed_at_step} of {case.steps}: these "
             "bends are for the molar when its bracket meets the loop (see warnings)."
         )
@@ -345,14 +338,7 @@ def optimise(case: Case, options: Options | None = None) -> Result:
         toe_in_deg=ti_deg,
         m1_Nmm=m1,
         m2_Nmm=m2,
-        status=status,
-        success=status == "converged",
-        iterations=int(stats.get("iter_count", 0)),
-        wall_ms=wall_ms,
-        message=message,
-        ipopt_status=ipopt_status,
-        objective_value=float(sol["f"]),
-        active_bounds=active,
+        **solved,
         verified=check.final,
         steps_completed=check.steps_completed,
         closed_space=check.closed_space,

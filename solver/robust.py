@@ -33,7 +33,7 @@ from solver import batch, beam, callbacks, inverse, sensitivity
 from solver import parameters as prm
 from solver import rollout as ro
 from solver.bends import BendAngles, BendPair, moments_from_angles
-from solver.callbacks import Callback, LastPoint, Solver, Status, dense
+from solver.callbacks import Callback, LastPoint, Outcome, Solver, dense
 from solver.case import BendBounds, Case
 from solver.jit import jit_available
 from solver.layout import Entry, Layout
@@ -165,7 +165,7 @@ class Report:
 
 
 @dataclass(frozen=True)
-class Result:
+class Result(Outcome):
     """The robust bends, the solver outcome, the base case verified at the robust bends, and
     every scenario verified at the robust and at the nominal bends.
 
@@ -178,14 +178,6 @@ class Result:
     toe_in_deg: float
     m1_Nmm: float
     m2_Nmm: float
-    status: Status
-    success: bool
-    iterations: int
-    wall_ms: float
-    message: str
-    ipopt_status: str
-    objective_value: float
-    active_bounds: list[str]
     final: StepRecord
     """The base case's forward run at the robust bends, last completed step."""
     beam_theory: BendAngles
@@ -496,7 +488,9 @@ def optimise(
     lam_x = np.asarray(sol["lam_x"]).ravel()
     active = inverse._active_bounds(x[:2], lam_x[:2], lo, hi, b)  # the nominal solve's rules
     ipopt_status = str(stats.get("return_status", "unknown"))
-    status = callbacks.status(ipopt_status, active)
+    solved = callbacks.outcome(
+        ipopt_status, active, stats.get("iter_count", 0), wall_ms, sol["f"], _MESSAGES
+    )
     tb_deg, ti_deg = (BEND_SCALE_DEG * x[:2]).tolist()
     s = base.section()
     m1, m2 = moments_from_angles(
@@ -529,14 +523,7 @@ def optimise(
         toe_in_deg=ti_deg,
         m1_Nmm=m1,
         m2_Nmm=m2,
-        status=status,
-        success=status == "converged",
-        iterations=int(stats.get("iter_count", 0)),
-        wall_ms=wall_ms,
-        message=_MESSAGES[status].format(bounds=", ".join(active), ipopt=ipopt_status),
-        ipopt_status=ipopt_status,
-        objective_value=float(sol["f"]),
-        active_bounds=active,
+        **solved,
         final=check.final,
         beam_theory=BendAngles(est.suggested_tip_back_deg, est.suggested_toe_in_deg),
         robust=report,

@@ -13,12 +13,13 @@ from app.db import jobs as db_jobs
 from app.db.ids import new_id, utcnow
 from app.db.models import Job
 from app.services import kinds, provenance
-from app.services.idempotency import KeyLocks, body_sha256, first_or_store
+from app.services.idempotency import KeyLocks, Table, body_sha256, first_or_store
 from app.services.records import job_json, job_summary, page_of, read_owned
 from app.settings import Settings
 from app.storage import Storage
 
 SCOPE = "jobs"
+TABLE = Table(SCOPE, db_jobs.get, db_jobs.insert)
 
 
 async def submit(
@@ -56,13 +57,11 @@ async def submit(
     return await first_or_store(
         storage,
         locks,
+        TABLE,
         client=client,
-        scope=SCOPE,
         key=idempotency_key,
         body_sha=body_sha256(kind=kind, request=data),
         make=queued,
-        get=db_jobs.get,
-        insert=db_jobs.insert,
         created_at=now,
         ttl_s=3600.0 * settings.idempotency_ttl_h,
     )

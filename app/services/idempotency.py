@@ -11,6 +11,7 @@ import asyncio
 from collections import Counter
 from collections.abc import AsyncIterator, Awaitable, Callable, Hashable
 from contextlib import asynccontextmanager
+from dataclasses import dataclass
 from datetime import datetime
 from typing import Any, TypeVar
 
@@ -93,25 +94,35 @@ def replay(
     return target
 
 
+@dataclass(frozen=True)
+class Table:
+    """Where a route keeps its records: the key ``scope`` (the route), how to read one
+    (``get(session, client, id)``) and how to store one with its key record."""
+
+    scope: str
+    get: Callable[[Any, str, str], Any]
+    insert: Callable[[Any, Any, IdempotencyKey | None], None]
+
+
 async def first_or_store(
     storage: Storage,
     locks: KeyLocks,
+    table: Table,
     *,
     client: str,
-    scope: str,
     key: str | None,
     body_sha: str,
     make: Callable[[], Awaitable[T]],
-    get: Callable[[Any, str, str], T | None],
-    insert: Callable[[Any, T, IdempotencyKey | None], None],
     created_at: datetime | None = None,
     ttl_s: float | None = None,
 ) -> tuple[T, bool]:
-    """The record ``make()`` answers, stored by ``insert(session, record, key_record)``;
-    returns it and True. With an Idempotency-Key ``key`` the record first made with it
-    (read by ``get``) is answered instead, and False, if there is one (409 if it was made
-    for another body); the key's record is dated ``created_at`` (default: now, before
-    ``make`` runs). A key older than ``ttl_s`` counts as new."""
+    """The record ``make()`` answers, stored by ``table.insert(session, record,
+    key_record)``; returns it and True. With an Idempotency-Key ``key`` the record first
+    made with it in ``table.scope`` (read by ``table.get``) is answered instead, and False,
+    if there is one (409 if it was made for another body); the key's record is dated
+    ``created_at`` (default: now, before ``make`` runs). A key older than ``ttl_s`` counts
+    as new."""
+    scope, get, insert = table.scope, table.get, table.insert
     if key is None:
         record = await make()
         await storage.call(insert, record, None)

@@ -18,12 +18,13 @@ from app.db import plans as db_plans
 from app.db.ids import iso, new_id, utcnow
 from app.db.models import Plan
 from app.services import diff, kinds, provenance
-from app.services.idempotency import KeyLocks, body_sha256, first_or_store
+from app.services.idempotency import KeyLocks, Table, body_sha256, first_or_store
 from app.services.records import page_of, plan_json, plan_summary, read_owned
 from app.settings import Settings
 from app.storage import Storage
 
 SCOPE = "plans"
+TABLE = Table(SCOPE, db_plans.get, db_plans.insert)
 
 
 async def create(
@@ -46,13 +47,11 @@ async def create(
     return await first_or_store(
         storage,
         locks,
+        TABLE,
         client=client,
-        scope=SCOPE,
         key=idempotency_key,
         body_sha=body_sha256(kind=kind, request=data, reference=reference),
         make=lambda: _run(pool, spec, validated, data, client, reference),
-        get=db_plans.get,
-        insert=db_plans.insert,
         ttl_s=3600.0 * settings.idempotency_ttl_h,
     )
 

@@ -107,18 +107,8 @@ def frame_flexibility(
         xb, clamp_x, loop_x, diameter, n_loop_segments, leg_element_mm, free_end_mm
     )
     n_dof = 6 * len(nodes)
-    rows, cols, vals = [], [], []
-    for i in range(len(nodes) - 1):
-        length, lam = element_rotation(nodes[i], nodes[i + 1])
-        t = np.kron(np.eye(4), lam)
-        kg = t.T @ element_stiffness_local(length, ea, gj, eiy, eiz) @ t
-        idx = np.r_[6 * i : 6 * i + 12]
-        rows.append(np.repeat(idx, 12))
-        cols.append(np.tile(idx, 12))
-        vals.append(kg.ravel())
-    k = sp.csc_matrix(
-        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), (n_dof, n_dof)
-    )
+    frames = [element_rotation(nodes[i], nodes[i + 1]) for i in range(len(nodes) - 1)]
+    k = _stiffness(frames, ea, gj, eiy, eiz)
     free = np.arange(6, n_dof)  # node 0 is clamped
     k_ff = k[free][:, free].tocsc()
     rhs = np.zeros((free.size, 6))
@@ -135,15 +125,25 @@ def _assemble(
 ) -> sp.csc_matrix:
     """Global stiffness of a polyline of frame elements; ``e2_hints[i]`` is the section's
     ``e2`` axis of element ``i`` before it is made normal to the element."""
-    n_dof = 6 * len(nodes)
-    rows, cols, vals = [], [], []
+    frames = []
     for i in range(len(nodes) - 1):
         e1 = nodes[i + 1] - nodes[i]
         length = float(np.linalg.norm(e1))
         e1 = e1 / length
         e2 = e2_hints[i] - np.dot(e2_hints[i], e1) * e1
         e2 = e2 / np.linalg.norm(e2)
-        lam = np.vstack([e1, e2, np.cross(e1, e2)])
+        frames.append((length, np.vstack([e1, e2, np.cross(e1, e2)])))
+    return _stiffness(frames, ea, gj, eiy, eiz)
+
+
+def _stiffness(
+    frames: list[tuple[float, np.ndarray]], ea: float, gj: float, eiy: float, eiz: float
+) -> sp.csc_matrix:
+    """Global stiffness of a chain of frame elements, element ``i`` (length, rotation to the
+    global frame) joining nodes ``i`` and ``i + 1``."""
+    n_dof = 6 * (len(frames) + 1)
+    rows, cols, vals = [], [], []
+    for i, (length, lam) in enumerate(frames):
         t = np.kron(np.eye(4), lam)
         kg = t.T @ element_stiffness_local(length, ea, gj, eiy, eiz) @ t
         idx = np.r_[6 * i : 6 * i + 12]

@@ -6,7 +6,7 @@ import copy
 
 import pytest
 
-from app.schemas import CALIBRATE_EXAMPLES
+from app.schemas import CALIBRATE_EXAMPLES, CATALOGUE_NAMES
 from app.services.calibrate import MAX_OBSERVATIONS
 
 PAPER_FE = CALIBRATE_EXAMPLES["paper_fe_moments"]["value"]
@@ -158,15 +158,8 @@ def test_optimise_with_sensitivity_and_uncertainty(client):
     body = r.json()
     assert body["bends"] == plain["bends"]
     sens = body["sensitivity"]
-    assert sens["available"] and set(sens["parameters"]) == {
-        "friction_coefficient",
-        "pdl_youngs_modulus_MPa",
-        "cr_apical_mm",
-        "cr_lingual_mm",
-        "bend_element_length_tip_mm",
-        "bend_element_length_toe_mm",
-        "protraction_force_N",
-    }
+    assert sens["available"] and set(sens["parameters"]) == set(CATALOGUE_NAMES)
+    assert len(CATALOGUE_NAMES) == 7  # the catalogue: every one of them
     u = body["uncertainty"]
     assert u["sampling"] == "corners" and len(u["points"]) == 4
     tb = u["tip_back_deg"]
