@@ -3,8 +3,8 @@
 ``final_records(params, bends_rad, n_steps)`` runs the rollout of ``solver.rollout`` for every
 column of ``params`` (the ``solver.parameters.PARAMS`` layout; one column is broadcast) and
 ``bends_rad`` (``BENDS`` layout): the compiled record steps over all columns at once,
-through ``solver.points`` on ``threads`` threads (CasADi's ``map`` in ``thread`` mode until
-that library is built, or without a C compiler). Each
+through ``solver.points`` on ``threads`` threads (CasADi's virtual machine, mapped, without
+a C compiler). Each
 point gives what ``solver.simulate.simulate`` reports as its final record: the rollout
 outputs (``OUTPUTS`` layout) at the last completed step, the steps completed, whether the
 space closed, and the same divergence verdict (``solver.divergence``). Signs as MODEL.md 1.
@@ -28,7 +28,7 @@ import numpy as np
 from solver import divergence, steps
 from solver import parameters as prm
 from solver import rollout as ro
-from solver.jit import build_function, is_compiled, jit_available
+from solver.jit import jit_available
 from solver.points import library as points_library
 
 Progress = Callable[[int, int], None]
@@ -91,9 +91,9 @@ def _record_step() -> ca.Function:
 
 
 @lru_cache(maxsize=8)
-def _record_steps(n_steps: int, compiled: bool) -> ca.Function:
+def _record_steps(n_steps: int) -> ca.Function:
     """``constants -> final carry`` of ``n_steps`` record steps from the unloaded start
-    (``solver.steps.roll``); compiled when asked.
+    (``solver.steps.roll``), on CasADi's virtual machine (``solver.points`` compiles it).
 
     The record is the rollout's output column (``OUTPUTS`` layout) of the last completed
     step, as ``simulate`` reports it: a step that would close the space is not taken and
@@ -107,27 +107,34 @@ def _record_steps(n_steps: int, compiled: bool) -> ca.Function:
     q = ca.MX.sym("constants", step.size1_in(1))
     z, _ = steps.roll(step, ca.MX(ca.DM.zeros(step.size1_in(0))), q, n_steps)
     jac = ro.step_jacobian_function()(z[: ro.N_STATE], q)
-    name = f"record_steps_{n_steps}" + ("_c" if compiled else "")
-    return build_function(
-        name, [q], [ca.vertcat(z, ca.vec(jac))], (["constants"], ["carry"]), compiled
+    return ca.Function(
+        f"record_steps_{n_steps}", [q], [ca.vertcat(z, ca.vec(jac))], ["constants"], ["carry"]
     )
 
 
+LIBRARY_WAIT_S = 120.0
+"""Longest wait for the compiled points library while it is being built (it takes about
+half a second; a loaded machine is slower)."""
+
+
 @lru_cache(maxsize=32)
-def _mapped(n_steps: int, compiled: bool, points: int, threads: int) -> ca.Function:
-    """``_record_steps`` mapped over ``points`` runs (compiled code mapped directly: a map of
-    a wrapper around it shares the threads far worse)."""
-    f = _record_steps(n_steps, compiled and jit_available())
+def _mapped(n_steps: int, points: int, threads: int) -> ca.Function:
+    """``_record_steps`` on CasADi's virtual machine, mapped over ``points`` runs (without a
+    C compiler, or when the compiled library could not be built)."""
+    f = _record_steps(n_steps)
     return f.map(points, "thread", threads) if threads > 1 else f.map(points)
 
 
-def _run_steps(n_steps: int, compiled: bool, q: np.ndarray, threads: int) -> np.ndarray:
-    """The final carry of every run (columns of ``q``): through the compiled points library
-    on ``threads`` threads once it is built (``solver.points``), else CasADi's map."""
-    lib = points_library(_record_steps(n_steps, False)) if compiled else None
-    if lib is not None and lib.ready:
-        return lib.run(q, threads)
-    return _mapped(n_steps, compiled, q.shape[1], threads)(q).full()
+def _run_steps(
+    n_steps: int, compiled: bool, q: np.ndarray, threads: int
+) -> tuple[np.ndarray, bool]:
+    """The final carry of every run (columns of ``q``) and whether it ran compiled: through
+    the compiled points library on ``threads`` threads (``solver.points``, waited for while
+    it is built), else CasADi's virtual machine."""
+    lib = points_library(_record_steps(n_steps)) if compiled else None
+    if lib is not None and lib.wait(LIBRARY_WAIT_S):
+        return lib.run(q, threads), True
+    return _mapped(n_steps, q.shape[1], threads)(q).full(), False
 
 
 @lru_cache(maxsize=32)
@@ -136,25 +143,22 @@ def _mapped_constants(points: int, threads: int) -> ca.Function:
     return f.map(points, "thread", threads) if threads > 1 else f.map(points)
 
 
-_BENT_REST_SHAPE = prm.PARAMS["bent_rest_shape"]
-
-
 def constants(params: np.ndarray, bends: np.ndarray, threads: int) -> np.ndarray:
     """The per-evaluation constants of every run, (constants, n), from ``params`` (one
     column, broadcast, or n columns) and ``bends`` (2, n).
 
-    One parameter column with the bent rest shape off: the constants depend on the bends
-    only through their two bend entries (the centerline correction is multiplied by the
-    flag, so exactly zero), so they are computed once and the bend entries set per run.
+    One parameter column with the bent rest shape off
+    (``solver.rollout.bends_enter_as_entries``): computed once, the two bend rows set per
+    run.
     Otherwise: ``derived_function`` mapped over the columns.
     """
     n = bends.shape[1]
-    if params.ndim == 1 and params[_BENT_REST_SHAPE] == 0.0:
+    if params.ndim == 1 and ro.bends_enter_as_entries(params):
         q0 = ro.derived_function()(params, np.zeros(prm.N_BENDS)).full()
         q = np.repeat(q0, n, axis=1)
-        layout, b = ro.constants_layout(), prm.BENDS
-        q[layout["tip_back_rad"]] = bends[b["tip_back_rad"]]
-        q[layout["toe_in_rad"]] = bends[b["toe_in_rad"]]
+        (row_tb, row_ti), b = ro.bend_rows(), prm.BENDS
+        q[row_tb] = bends[b["tip_back_rad"]]
+        q[row_ti] = bends[b["toe_in_rad"]]
         return q
     p = np.repeat(params.reshape(-1, 1), n, axis=1) if params.ndim == 1 else params
     return _mapped_constants(n, threads)(p, bends).full()
@@ -265,11 +269,13 @@ def final_records(
         ro.N_OUTPUT,
         {k: ro.N_STATE + ro.N_OUTPUT + v for k, v in _AT.items()},
     )
+    ran_compiled = compiled
     for start in range(0, n, chunk):
         stop = min(n, start + chunk)
         piece = p if p.ndim == 1 else p[:, start:stop]
         q = constants(piece, bends[:, start:stop], threads)
-        z = _run_steps(int(n_steps), compiled, q, threads)
+        z, ran = _run_steps(int(n_steps), compiled, q, threads)
+        ran_compiled = ran_compiled and ran
         final = z[:n_x]
         records[:, start:stop] = z[n_x : n_x + n_y]
         done[start:stop] = n_steps - z[at["closed_steps"]]
@@ -292,14 +298,14 @@ def final_records(
         steps_completed=steps_done,
         closed_space=steps_done < int(n_steps),
         error=errors,
-        compiled=compiled and is_compiled(_record_steps(int(n_steps), True)),
+        compiled=ran_compiled,
         threads=threads,
     )
 
 
 def warm_up(n_steps: int, points: int, threads: int | None = None) -> None:
-    """Build the mapped record function for ``points`` runs of ``n_steps`` (no evaluation)."""
+    """Start building the compiled record steps of ``n_steps`` in the background (or, without
+    a C compiler, build their mapped form for ``points`` runs); nothing is evaluated."""
     threads = default_threads() if threads is None else threads
-    _mapped(int(n_steps), jit_available(), int(points), threads)
-    if jit_available():
-        points_library(_record_steps(int(n_steps), False))  # built in the background
+    if points_library(_record_steps(int(n_steps))) is None:
+        _mapped(int(n_steps), int(points), threads)

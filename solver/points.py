@@ -8,13 +8,14 @@ driver through ``ctypes``, which releases the interpreter lock, so the threads c
 the same time. The numbers are the function's own, bit for bit (tested against CasADi's
 ``map``). CasADi's own ``map(..., "thread", 2)`` shared the two cores of the development
 machine far worse (1.2x to 1.6x against 1.8x to 1.9x here). ``ready`` is False until the
-library is built (about half a second for the batch's record steps); callers then use
-CasADi's map.
+library is built (about half a second for the batch's record steps; ``wait`` waits for
+it); if the build fails, callers fall back to CasADi's virtual machine.
 """
 
 from __future__ import annotations
 
 import ctypes
+import time
 from concurrent.futures import ThreadPoolExecutor
 
 import casadi as ca
@@ -72,6 +73,13 @@ class Library:
             driver.restype = ctypes.c_int
             self._driver = driver
         return self._driver is not None
+
+    def wait(self, timeout_s: float) -> bool:
+        """Wait (at most ``timeout_s``) while the library is being built; True if ready."""
+        deadline = time.monotonic() + timeout_s
+        while not self.ready and not self._build.ready and time.monotonic() < deadline:
+            time.sleep(0.02)
+        return self.ready
 
     def run(self, inputs: np.ndarray, threads: int) -> np.ndarray:
         """The function at every column of ``inputs`` (n_in, n): (n_out, n)."""

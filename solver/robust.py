@@ -210,7 +210,7 @@ def _scenario_terms(
 
     ``shared_constants`` (every scenario's bent rest shape off): the scenarios' augmented
     constants are computed once per solve, at zero bends, and only their two bend rows set
-    from ``z`` (``solver.sensitivity.bends_enter_as_entries``), so an iteration runs the
+    from ``z`` (``solver.rollout.bends_enter_as_entries``), so an iteration runs the
     compiled steps alone; otherwise the constants are computed from the parameters."""
     layout = nlp_parameters(n_scen)
     z = ca.MX.sym("z", 2)
@@ -219,7 +219,7 @@ def _scenario_terms(
     bends = ca.repmat(z * _DEG_PER_Z_RAD, 1, n_scen)
     sw_tip, sw_rot = ca.sqrt(v.weight_tip), ca.sqrt(v.weight_rotation)
     if shared_constants:
-        row_tb, row_ti = sensitivity.bend_rows()
+        row_tb, row_ti = ro.bend_rows()  # the same rows in the augmented constants
         assert row_ti == row_tb + 1, "the bend rows of the constants must be adjacent"
         q = ca.reshape(v.scenario_constants, _augmented_size(), n_scen)
         q = ca.vertcat(q[:row_tb, :], bends, q[row_ti + 1 :, :])
@@ -444,7 +444,7 @@ def optimise(
     start_figures = _verify(scenarios, [(nominal.tip_back_deg, nominal.toe_in_deg)])
     layout = nlp_parameters(n_scen)
     params = [prm.parameter_vector(c) for c in scenarios]
-    shared_constants = all(sensitivity.bends_enter_as_entries(v) for v in params)
+    shared_constants = all(ro.bends_enter_as_entries(v) for v in params)
     constants = sensitivity.augmented_constants_function()
     p = layout.pack(
         scenario_params=np.concatenate(params),

@@ -420,6 +420,20 @@ def derived_function() -> ca.Function:
     return _layout()[0]
 
 
+def bend_rows() -> tuple[int, int]:
+    """Rows of the tip-back and toe-in angles (rad) in the constants."""
+    layout = constants_layout()
+    return layout["tip_back_rad"], layout["toe_in_rad"]
+
+
+def bends_enter_as_entries(params) -> bool:
+    """True when the constants (and their bend derivatives) depend on the bends only
+    through their two bend rows (:func:`bend_rows`): the bent rest shape is off, so the
+    centerline correction is multiplied by zero. The constants at any bends are then
+    those at zero bends with the two rows set."""
+    return float(params[prm.PARAMS["bent_rest_shape"]]) == 0.0
+
+
 def step_function() -> ca.Function:
     """``(state, constants) -> (state_next, outputs)``, the SX step."""
     return _layout()[1]

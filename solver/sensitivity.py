@@ -154,20 +154,6 @@ def _augmented_constants() -> ca.Function:
     return ca.Function("augmented_constants", [p, bends], [q], ["params", "bends_rad"], ["q"])
 
 
-def bend_rows() -> tuple[int, int]:
-    """Rows of the tip-back and toe-in angles (rad) in the augmented constants."""
-    layout = ro.constants_layout()
-    return layout["tip_back_rad"], layout["toe_in_rad"]
-
-
-def bends_enter_as_entries(params) -> bool:
-    """True when the augmented constants depend on the bends only through their two bend
-    rows (:func:`bend_rows`): the bent rest shape is off, so the centerline correction and
-    its bend derivatives are multiplied by zero. The constants at any bends are then those
-    at zero bends with the two rows set."""
-    return float(params[prm.PARAMS["bent_rest_shape"]]) == 0.0
-
-
 @lru_cache(maxsize=16)
 def _final_angles_and_jacobian(n_steps: int, compiled: bool) -> ca.Function:
     core = final_core(n_steps, compiled)

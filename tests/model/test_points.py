@@ -44,9 +44,9 @@ def test_the_batch_record_steps_through_the_library_equal_casadis_map(monkeypatc
     rng = np.random.default_rng(5)
     bends = np.radians(rng.uniform(0.0, 25.0, (2, 9)))
     q = batch.constants(p, bends, 2)
-    f = batch._record_steps(case.steps, False)
+    f = batch._record_steps(case.steps)
     lib = _ready(points.library(f))
-    expected = batch._mapped(case.steps, True, 9, 2)(q).full()
+    expected = batch._mapped(case.steps, 9, 2)(q).full()
     assert np.array_equal(lib.run(q, 2), expected)
     assert np.array_equal(lib.run(q, 1), expected)
     # and the records the batch answers through it are those of CasADi's map
