@@ -14,6 +14,7 @@ import os
 import shutil
 import subprocess
 import sys
+from collections.abc import Callable, Sequence
 
 import casadi as ca
 
@@ -34,10 +35,19 @@ class Background:
     cache (``solver.build_cache``) or built there by the system C compiler in a background
     process, can be loaded. ``path``: the library's place in the cache ("" without one).
     ``extra_source``: C code appended to the function's own (e.g. a driver that calls it),
-    part of the library and of its hash."""
+    part of the library and of its hash; a callable gets the generated C code and answers
+    that text. ``also``: more functions generated into the same library. ``flags``: the
+    compiler's flags (default ``BACKGROUND_FLAGS``)."""
 
-    def __init__(self, function: ca.Function, extra_source: str = "") -> None:
+    def __init__(
+        self,
+        function: ca.Function,
+        extra_source: str | Callable[[str], str] = "",
+        also: Sequence[ca.Function] = (),
+        flags: Sequence[str] = (),
+    ) -> None:
         self.function = function
+        self._flags = list(flags) or BACKGROUND_FLAGS
         self.path = ""
         self._process: subprocess.Popen | None = None
         self._pending = False
@@ -49,16 +59,20 @@ class Background:
             directory = jit._jit_directory()
             name = function.name()
             generator = ca.CodeGenerator(f"{name}.c", {"with_header": False})
-            generator.add(function)
+            for f in (function, *also):
+                generator.add(f)
             generator.generate(directory + os.sep)
             self._source = os.path.join(directory, f"{name}.c")
-            if extra_source:
+            with open(self._source) as f:
+                generated = f.read()
+            extra = extra_source(generated) if callable(extra_source) else extra_source
+            if extra:
                 with open(self._source, "a") as f:
-                    f.write(extra_source)
+                    f.write(extra)
             with open(self._source, "rb") as f:
                 source = f.read()
             shared = build_cache.cache_directory() or directory
-            command = [os.path.basename(self._compiler), *BACKGROUND_FLAGS, "-lm"]
+            command = [os.path.basename(self._compiler), *self._flags, "-lm"]
             self.path = build_cache.library_path(shared, name, source, command)
         except (OSError, RuntimeError) as exc:
             _LOG.warning("background compilation of %s not started: %s", function.name(), exc)
@@ -84,7 +98,7 @@ class Background:
                     built,
                     self.path,
                     self._compiler,
-                    *BACKGROUND_FLAGS,
+                    *self._flags,
                     self._source,
                     "-o",
                     built,

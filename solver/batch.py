@@ -3,9 +3,9 @@
 ``final_records(params, bends_rad, n_steps)`` runs the rollout of ``solver.rollout`` for every
 column of ``params`` (the ``solver.parameters.PARAMS`` layout; one column is broadcast) and
 ``bends_rad`` (``BENDS`` layout): the compiled record steps over all columns at once,
-through ``solver.points`` on ``threads`` threads (CasADi's virtual machine, mapped, without
-a C compiler). Each
-point gives what ``solver.simulate.simulate`` reports as its final record: the rollout
+through the steps library of ``solver.points`` (four points at a time in vector
+instructions, on ``threads`` threads; CasADi's virtual machine, mapped, without a C
+compiler). Each point gives what ``solver.simulate.simulate`` reports as its final record: the rollout
 outputs (``OUTPUTS`` layout) at the last completed step, the steps completed, whether the
 space closed, and the same divergence verdict (``solver.divergence``). Signs as MODEL.md 1.
 The steps carry the record instead of keeping every step's outputs, and run compiled.
@@ -90,10 +90,22 @@ def _record_step() -> ca.Function:
     return ca.Function("record_step", [z, q], [z_next], ["carry", "constants"], ["carry_next"])
 
 
+@lru_cache(maxsize=1)
+def _record_final() -> ca.Function:
+    """``(carry, constants) -> (carry, step Jacobian)``: the carry after the last step
+    followed by the step Jacobian at its state (7 x 7, column-major, dense)."""
+    step = _record_step()
+    z = ca.MX.sym("carry", step.size1_in(0))
+    q = ca.MX.sym("constants", step.size1_in(1))
+    jac = ro.step_jacobian_function()(z[: ro.N_STATE], q)
+    return ca.Function("record_final", [z, q], [ca.vertcat(z, ca.densify(ca.vec(jac)))])
+
+
 @lru_cache(maxsize=8)
 def _record_steps(n_steps: int) -> ca.Function:
     """``constants -> final carry`` of ``n_steps`` record steps from the unloaded start
-    (``solver.steps.roll``), on CasADi's virtual machine (``solver.points`` compiles it).
+    (``solver.steps.roll``), on CasADi's virtual machine: the fallback of the compiled
+    steps library (``solver.points``, which runs ``_record_step`` and ``_record_final``).
 
     The record is the rollout's output column (``OUTPUTS`` layout) of the last completed
     step, as ``simulate`` reports it: a step that would close the space is not taken and
@@ -101,20 +113,19 @@ def _record_steps(n_steps: int) -> ca.Function:
     closed one. A run closed before its first step gives the start (zero displacement, zero
     angles) with the first step's forces. The checksum (sum of every output, plus the final
     state) is finite exactly when the whole run is. After the carry: the step Jacobian at
-    the final state (7 x 7, column-major), for the overshoot factor.
+    the final state (7 x 7, column-major), for the overshoot factor (``_record_final``).
     """
     step = _record_step()
     q = ca.MX.sym("constants", step.size1_in(1))
     z, _ = steps.roll(step, ca.MX(ca.DM.zeros(step.size1_in(0))), q, n_steps)
-    jac = ro.step_jacobian_function()(z[: ro.N_STATE], q)
     return ca.Function(
-        f"record_steps_{n_steps}", [q], [ca.vertcat(z, ca.vec(jac))], ["constants"], ["carry"]
+        f"record_steps_{n_steps}", [q], [_record_final()(z, q)], ["constants"], ["carry"]
     )
 
 
 LIBRARY_WAIT_S = 120.0
-"""Longest wait for the compiled points library while it is being built (it takes about
-half a second; a loaded machine is slower)."""
+"""Longest wait for the compiled steps library while it is being built (it takes about
+two seconds; a loaded machine is slower)."""
 
 
 @lru_cache(maxsize=32)
@@ -129,11 +140,11 @@ def _run_steps(
     n_steps: int, compiled: bool, q: np.ndarray, threads: int
 ) -> tuple[np.ndarray, bool]:
     """The final carry of every run (columns of ``q``) and whether it ran compiled: through
-    the compiled points library on ``threads`` threads (``solver.points``, waited for while
+    the compiled steps library on ``threads`` threads (``solver.points``, waited for while
     it is built), else CasADi's virtual machine."""
-    lib = points_library(_record_steps(n_steps)) if compiled else None
+    lib = points_library(_record_step(), _record_final()) if compiled else None
     if lib is not None and lib.wait(LIBRARY_WAIT_S):
-        return lib.run(q, threads), True
+        return lib.run(q, n_steps, threads), True
     return _mapped(n_steps, q.shape[1], threads)(q).full(), False
 
 
@@ -307,5 +318,5 @@ def warm_up(n_steps: int, points: int, threads: int | None = None) -> None:
     """Start building the compiled record steps of ``n_steps`` in the background (or, without
     a C compiler, build their mapped form for ``points`` runs); nothing is evaluated."""
     threads = default_threads() if threads is None else threads
-    if points_library(_record_steps(int(n_steps))) is None:
+    if points_library(_record_step(), _record_final()) is None:
         _mapped(int(n_steps), int(points), threads)

@@ -16,10 +16,11 @@ import math
 from functools import lru_cache
 
 import casadi as ca
+import numpy as np
 
 from solver import parameters as prm
+from solver import points, steps
 from solver import rollout as ro
-from solver import steps
 from solver.jit import build_function, is_compiled, mark_compiled
 
 _ANGLES = [ro.OUTPUTS["tip_deg"], ro.OUTPUTS["rotation_deg"]]
@@ -116,15 +117,10 @@ def final_angles_and_jacobian_function(n_steps: int, compiled: bool | None = Non
     return _final_angles_and_jacobian(int(n_steps), bool(compiled))
 
 
-@lru_cache(maxsize=16)
-def final_core(n_steps: int, compiled: bool) -> ca.Function:
-    """``augmented constants -> (angles (2,), jacobian (4,))``: the steps of
-    :func:`final_angles_and_jacobian_function` on ``augmented_constants(params, bends)``
-    (compiled when ``compiled``; map it directly over runs, it shares threads well)."""
-    aug, _ = _augmented_step()
+def _final_read(x: ca.SX | ca.MX) -> tuple:
+    """(angles (2,), jacobian (4,)) from the augmented carry ``x`` (state, then the tangent
+    column-major): final tip and rotation (deg) and d(tip, rotation)/d(tip_back, toe_in)."""
     n_x = ro.STATE.size
-    q = ca.MX.sym("constants", aug.size1_in(1))
-    x, _ = steps.roll(aug, ca.MX(ca.DM.zeros(aug.size1_in(0))), q, n_steps)
     theta = ro.STATE["theta_rad"]
     i_tip, i_rot = theta.start + 1, theta.start + 2
     s = ca.reshape(x[n_x:], n_x, prm.BENDS.size)
@@ -132,10 +128,62 @@ def final_core(n_steps: int, compiled: bool) -> ca.Function:
     jac = ca.vertcat(
         _DEG * s[i_tip, 0], -_DEG * s[i_rot, 0], _DEG * s[i_tip, 1], -_DEG * s[i_rot, 1]
     )
+    return angles, jac
+
+
+@lru_cache(maxsize=16)
+def final_core(n_steps: int, compiled: bool) -> ca.Function:
+    """``augmented constants -> (angles (2,), jacobian (4,))``: the steps of
+    :func:`final_angles_and_jacobian_function` on ``augmented_constants(params, bends)``
+    (compiled when ``compiled``; map it directly over runs, it shares threads well)."""
+    aug, _ = _augmented_step()
+    q = ca.MX.sym("constants", aug.size1_in(1))
+    x, _ = steps.roll(aug, ca.MX(ca.DM.zeros(aug.size1_in(0))), q, n_steps)
+    angles, jac = _final_read(x)
     name = f"final_angles_jacobian_{n_steps}" + ("_c" if compiled else "")
     return build_function(
         name + "_steps", [q], [angles, jac], (["constants"], ["angles", "jacobian"]), compiled
     )
+
+
+@lru_cache(maxsize=1)
+def _library_functions() -> tuple[ca.Function, ca.Function]:
+    """(the augmented step on its carry alone, the read of angles and jacobian), SX: the
+    functions of the compiled steps library (``solver.points``)."""
+    aug, _ = _augmented_step()
+    z = ca.SX.sym("carry", aug.size1_in(0))
+    q = ca.SX.sym("constants", aug.size1_in(1))
+    step = ca.Function("sensitivity_carry_step", [z, q], [aug(z, q)[0]])
+    final = ca.Function("sensitivity_final_read", [z, q], [ca.vertcat(*_final_read(z))])
+    return step, final
+
+
+def final_library() -> points.Steps | None:
+    """The compiled steps library of :func:`final_core`'s steps (built in the background at
+    first use); None without a C compiler."""
+    return points.library(*_library_functions())
+
+
+@lru_cache(maxsize=32)
+def _mapped_core(n_steps: int, compiled: bool, n: int, threads: int) -> ca.Function:
+    core = final_core(n_steps, compiled)
+    return core.map(n, "thread", threads) if n > 1 and threads > 1 else core.map(n)
+
+
+def final_terms(
+    constants: np.ndarray, n_steps: int, compiled: bool, threads: int = 2
+) -> tuple[np.ndarray, np.ndarray]:
+    """(angles (2, n), jacobian (4, n)) of :func:`final_core` for the augmented constants
+    ``constants`` (n_aug, n): through the compiled steps library once it is built (same
+    numbers, bit for bit, tested), else ``final_core`` mapped on ``threads`` threads."""
+    q = np.asarray(constants, dtype=float)
+    lib = final_library() if compiled else None
+    if lib is not None and lib.ready:
+        out = lib.run(q, n_steps, threads)
+    else:
+        angles, jac = _mapped_core(n_steps, compiled, q.shape[1], threads)(q)
+        out = np.vstack([angles.full(), jac.full()])
+    return out[:2], out[2:]
 
 
 def augmented_constants_function() -> ca.Function:

@@ -1,5 +1,6 @@
-"""The compiled points library gives CasADi's own numbers, bit for bit, on any number of
-threads; the batch uses it once it is built and CasADi's map before."""
+"""The compiled steps library gives CasADi's own numbers, bit for bit, on any number of
+threads, with or without its lane copy of the step; the batch uses it once it is built and
+CasADi's map before."""
 
 from __future__ import annotations
 
@@ -9,33 +10,85 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from solver import batch, jit, points
+from solver import batch, jit, lanes, points, steps
 from solver import parameters as prm
 from solver.case import Case
 
 pytestmark = pytest.mark.skipif(not jit.jit_available(), reason="no C compiler")
 
 
-def _ready(lib: points.Library, timeout_s: float = 120.0) -> points.Library:
+def _ready(lib: points.Steps, timeout_s: float = 120.0) -> points.Steps:
     deadline = time.monotonic() + timeout_s
     while not lib.ready:
-        assert time.monotonic() < deadline, "the points library was never built"
+        assert time.monotonic() < deadline, "the steps library was never built"
         time.sleep(0.05)
     return lib
 
 
-def test_a_small_function_over_points_equals_casadi_on_any_thread_count(tmp_path, monkeypatch):
+def _probe(kind: type, name: str) -> tuple[ca.Function, ca.Function]:
+    """A small nonlinear step (every operation kind the rollout's step uses) and a final."""
+    z = kind.sym("z", 3)
+    q = kind.sym("q", 2)
+    soft = ca.log1p(ca.exp(q[0] * z[0] - 1.0))
+    contact = ca.if_else(z[1] > 0.2, ca.sqrt(ca.fabs(z[1]) + q[1]), 0.0)
+    z_next = ca.vertcat(
+        0.9 * z[0] + 0.05 * soft + q[0],
+        ca.fmax(z[1], 0.1 * z[0]) - 0.01 * contact + 0.02 * ca.sin(z[2]),
+        ca.logic_and(z[0] > 0.3, z[1] < 1.0) + z[2] / (1.0 + z[0] ** 2),
+    )
+    step = ca.Function(f"{name}_step", [z, q], [z_next])
+    final = ca.Function(f"{name}_final", [z, q], [ca.vertcat(z[0] * q[1], z[2] - z[1])])
+    return step, final
+
+
+def _casadi(step: ca.Function, final: ca.Function, q: np.ndarray, n_steps: int) -> np.ndarray:
+    """The same runs on CasADi's virtual machine: ``solver.steps.roll``, then ``final``."""
+    qs = ca.MX.sym("q", step.size1_in(1))
+    z0 = ca.MX(ca.DM.zeros(step.size1_in(0)))
+    z = steps.roll(step, z0, qs, n_steps)[0] if n_steps else z0
+    return ca.Function("ref", [qs], [final(z, qs)]).map(q.shape[1])(q).full()
+
+
+@pytest.mark.parametrize("kind", [ca.SX, ca.MX])
+def test_steps_over_points_equal_casadi_on_any_thread_count(tmp_path, monkeypatch, kind):
     monkeypatch.setenv("LOOPBEND_BUILD_CACHE", str(tmp_path))
-    x = ca.SX.sym("x", 3)
-    f = ca.Function("points_probe", [x], [ca.vertcat(ca.sin(x[0]) * x[1], ca.exp(x[2]))])
-    lib = _ready(points.Library(f))
-    inputs = np.random.default_rng(3).normal(size=(3, 11))
-    expected = f.map(11)(inputs).full()
-    for threads in (1, 2, 3, 20):
-        assert np.array_equal(lib.run(inputs, threads), expected), threads
-    y = ca.SX.sym("y")
-    with pytest.raises(ValueError, match="one input and one output"):
-        points.Library(ca.Function("two_inputs", [x, y], [x * y]))
+    step, final = _probe(kind, f"probe_{kind.__name__}")
+    lib = _ready(points.Steps(step, final))
+    # an SX step gets its lane copy; an MX one (calls, work arrays) runs point by point
+    assert lib.lanes == (lanes.LANES if kind is ca.SX else 1)
+    q = np.random.default_rng(3).uniform(0.05, 0.4, size=(2, 11))  # 2 lane groups + 3
+    for n_steps in (0, 1, 37):
+        expected = _casadi(step, final, q, n_steps)
+        for threads in (1, 2, 3, 20):
+            assert np.array_equal(lib.run(q, n_steps, threads), expected), (n_steps, threads)
+    assert lib.run(np.empty((2, 0)), 5, 2).shape == (2, 0)
+    with pytest.raises(ValueError, match="constants must be"):
+        lib.run(np.zeros((3, 4)), 5, 2)
+
+
+def test_functions_of_the_wrong_form_are_refused():
+    z, q = ca.SX.sym("z", 3), ca.SX.sym("q", 2)
+    final = ca.Function("f", [z, q], [z[0]])
+    with pytest.raises(ValueError, match="one output"):
+        points.Steps(ca.Function("s", [z, q], [z, q]), final)
+    with pytest.raises(ValueError, match="carry to itself"):
+        points.Steps(ca.Function("s", [z, q], [z[:2]]), final)
+    with pytest.raises(ValueError, match="same constants"):
+        points.Steps(ca.Function("s", [z, q[0]], [z]), final)
+
+
+def test_the_lane_rewrite_refuses_code_it_does_not_know():
+    step, _ = _probe(ca.SX, "rewrite_probe")
+    generator = ca.CodeGenerator("rewrite_probe.c", {"with_header": False})
+    generator.add(step)
+    source = generator.dump()
+    code = lanes.lane_function(source, step.name(), 4, "lane_probe")
+    assert "for (l=0; l<4; ++l)" in code and "in1[" in code and "out0[" in code
+    with pytest.raises(lanes.Unsupported, match="no generated body"):
+        lanes.lane_function(source, "no_such_function", 4, "lane_probe")
+    broken = source.replace("if (res[0]!=0) res[0][0]=", "res[0][0]=", 1)
+    with pytest.raises(lanes.Unsupported):
+        lanes.lane_function(broken, step.name(), 4, "lane_probe")
 
 
 def test_the_batch_record_steps_through_the_library_equal_casadis_map(monkeypatch):
@@ -44,15 +97,28 @@ def test_the_batch_record_steps_through_the_library_equal_casadis_map(monkeypatc
     rng = np.random.default_rng(5)
     bends = np.radians(rng.uniform(0.0, 25.0, (2, 9)))
     q = batch.constants(p, bends, 2)
-    f = batch._record_steps(case.steps)
-    lib = _ready(points.library(f))
+    lib = _ready(points.library(batch._record_step(), batch._record_final()))
+    assert lib.lanes == lanes.LANES
     expected = batch._mapped(case.steps, 9, 2)(q).full()
-    assert np.array_equal(lib.run(q, 2), expected)
-    assert np.array_equal(lib.run(q, 1), expected)
+    assert np.array_equal(lib.run(q, case.steps, 2), expected)
+    assert np.array_equal(lib.run(q, case.steps, 1), expected)
     # and the records the batch answers through it are those of CasADi's map
     fast = batch.final_records(p, bends, case.steps)
-    monkeypatch.setattr(points.Library, "ready", property(lambda self: False))  # CasADi's map
+    monkeypatch.setattr(points.Steps, "ready", property(lambda self: False))  # CasADi's map
     slow = batch.final_records(p, bends, case.steps)
     for name in batch.FIELDS:
         assert np.array_equal(getattr(fast, name), getattr(slow, name)), name
     assert fast.error == slow.error
+
+
+@pytest.mark.parametrize("lanes_", [1, 4])
+def test_the_thread_spans_cover_every_point_once_on_lane_groups(lanes_):
+    for n in range(0, 41):
+        for threads in (1, 2, 3, 8):
+            spans = points.parts(n, lanes_, threads)
+            assert 1 <= len(spans) <= threads
+            covered = [k for lo, hi in spans for k in range(lo, hi)]
+            assert covered == list(range(n)), (n, threads, spans)
+            groups = (n // lanes_) * lanes_ if lanes_ > 1 else 0
+            for lo, _ in spans:  # a span starts on a lane group or among the points left
+                assert lo % lanes_ == 0 or lo >= groups, (n, threads, spans)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from solver import batch, robust
+from solver import batch, jit, robust
 from solver import parameters as prm
 from solver.case import Case
 from solver.simulate import simulate
@@ -137,3 +137,31 @@ def test_shared_constants_give_the_same_terms_as_the_parameters():
         plain = robust._scenario_terms(BASE.steps, len(params), False, False)(z, p)
         for a, b in zip(fast, plain, strict=True):
             assert np.array_equal(np.asarray(a), np.asarray(b))
+
+
+@pytest.mark.skipif(not jit.jit_available(), reason="no C compiler")
+def test_the_compiled_steps_library_gives_the_terms_of_casadis_virtual_machine():
+    """The solve's terms through the compiled sensitivity steps library (lane groups and
+    points left over, on two threads) equal CasADi's virtual machine bit for bit."""
+    from solver import sensitivity
+
+    scenarios = [robust.scenario_case(BASE, o) for o in robust.default_scenarios()]
+    params = [prm.parameter_vector(c) for c in scenarios]
+    constants = sensitivity.augmented_constants_function()
+    p = robust.nlp_parameters(len(params)).pack(
+        scenario_params=np.concatenate(params),
+        scenario_constants=np.concatenate(
+            [constants(v, np.zeros(2)).full().ravel() for v in params]
+        ),
+        weight_tip=1.5,
+        weight_rotation=0.5,
+    )
+    assert sensitivity.final_library().wait(300), "the steps library was never built"
+    terms = robust._Terms(BASE.steps, len(params), True, True)
+    assert terms.fast()
+    reference = robust._scenario_terms(BASE.steps, len(params), False, True)
+    for z in (np.array([0.0, 0.0]), np.array([1.15, 0.99]), np.array([2.5, -0.3])):
+        fast = terms(z, p)
+        slow = reference(z, p)
+        for a, b in zip(fast, slow, strict=True):
+            assert np.array_equal(a, np.asarray(b))

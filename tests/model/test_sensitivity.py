@@ -73,3 +73,19 @@ def test_the_final_only_function_is_the_last_column_of_the_per_step_one(compiled
         a_f, j_f = sensitivity.final_angles_and_jacobian_function(n_steps, compiled)(params, bends)
         assert np.array_equal(a_f.full().ravel(), a.full()[:, -1])
         assert np.array_equal(j_f.full().ravel(), j.full()[:, -1])
+
+
+@pytest.mark.skipif(not jit_available(), reason="no C compiler")
+def test_the_compiled_steps_library_equals_the_virtual_machine():
+    """``final_terms`` through the steps library (7 runs: one lane group and three points
+    on their own) against ``final_core`` mapped on CasADi's virtual machine: bit for bit."""
+    case = Case()
+    rng = np.random.default_rng(11)
+    bends = np.radians(rng.uniform(0.0, 25.0, (2, 7)))
+    f = sensitivity.augmented_constants_function()
+    q = np.column_stack([f(prm.parameter_vector(case), b).full().ravel() for b in bends.T])
+    assert sensitivity.final_library().wait(300), "the steps library was never built"
+    angles, jac = sensitivity.final_terms(q, N, True, threads=2)
+    ref_angles, ref_jac = sensitivity.final_core(N, False).map(7)(q)
+    assert np.array_equal(angles, ref_angles.full())
+    assert np.array_equal(jac, ref_jac.full())
