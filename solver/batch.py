@@ -5,10 +5,11 @@ column of ``params`` (the ``solver.parameters.PARAMS`` layout; one column is bro
 ``bends_rad`` (``BENDS`` layout): the compiled record steps over all columns at once,
 through the steps library of ``solver.points`` (four points at a time in vector
 instructions, on ``threads`` threads; CasADi's virtual machine, mapped, without a C
-compiler). Each point gives what ``solver.simulate.simulate`` reports as its final record: the rollout
-outputs (``OUTPUTS`` layout) at the last completed step, the steps completed, whether the
-space closed, and the same divergence verdict (``solver.divergence``). Signs as MODEL.md 1.
-The steps carry the record instead of keeping every step's outputs, and run compiled.
+compiler). Each point gives what ``solver.simulate.simulate`` reports as its final
+record: the rollout outputs (``OUTPUTS`` layout) at the last completed step, the steps
+completed, whether the space closed, and the same divergence verdict
+(``solver.divergence``). Signs as MODEL.md 1. The steps carry the record instead of keeping
+every step's outputs, and run compiled.
 
 Evaluation is in chunks of ``chunk`` points (default all in one) so that a long batch can
 report progress through ``progress(done, total)``.

@@ -183,12 +183,69 @@ def _gauss_newton_terms(objective: Objective, n_steps: int, compiled: bool) -> c
     )
 
 
+class _FinalTerms:
+    """``(z, P) -> (f, grad f, 2 J^T J)`` of the ``final`` objective, NumPy in and out: through
+    the compiled sensitivity steps library once it is built (``solver.sensitivity.
+    final_terms``; about 0.8 ms a point against 1.7 ms), else :func:`_gauss_newton_terms`.
+
+    With the bent rest shape off the constants depend on the bends through two rows only
+    (``solver.rollout.bends_enter_as_entries``): they are computed once per case, at zero
+    bends, and only those rows set per call."""
+
+    def __init__(self, n_steps: int, compiled: bool) -> None:
+        self._casadi = _gauss_newton_terms("final", n_steps, compiled)
+        self._n_steps, self._compiled = n_steps, compiled
+        self._held: tuple[bytes, np.ndarray] | None = None
+
+    def fast(self) -> bool:
+        """True when the terms come from the compiled steps library."""
+        lib = sensitivity.final_library() if self._compiled else None
+        return lib is not None and lib.ready
+
+    def _constants(self, params: np.ndarray, bends: np.ndarray) -> np.ndarray:
+        augmented = sensitivity.augmented_constants_function()
+        if not ro.bends_enter_as_entries(params):
+            return augmented(params, bends).full()
+        key = params.tobytes()
+        if self._held is None or self._held[0] != key:
+            self._held = (key, augmented(params, np.zeros(prm.N_BENDS)).full())
+        q = self._held[1].copy()
+        row_tb, row_ti = ro.bend_rows()
+        q[row_tb], q[row_ti] = bends[0], bends[1]
+        return q
+
+    def __call__(self, z: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, ...]:
+        if not self.fast():
+            return tuple(np.asarray(v) for v in self._casadi(z, p))
+        n = NLP_PARAMS.unpack(np.asarray(p, dtype=float))
+        params = np.asarray(n.params)
+        v = prm.PARAMS.unpack(params)
+        dbends_dz = np.array(
+            [
+                M_SCALE_NMM * n.bend_element_length_tip_mm / v.eiy_Nmm2,
+                M_SCALE_NMM * n.bend_element_length_toe_mm / v.eiz_Nmm2,
+            ]
+        )
+        bends = dbends_dz * np.asarray(z, dtype=float).ravel()
+        angles, jac = sensitivity.final_terms(
+            self._constants(params, bends), self._n_steps, True, threads=1
+        )
+        sw = np.sqrt([n.weight_tip, n.weight_rotation])
+        r = sw * angles[:, 0]
+        j = (sw[:, None] * jac[:, 0].reshape(2, 2, order="F")) * dbends_dz[None, :]
+        return np.array(r @ r), 2.0 * (j.T @ r), 2.0 * (j.T @ j)
+
+
 @lru_cache(maxsize=16)
 def _solver(
     objective: Objective, n_steps: int, max_wall_s: float, max_iterations: int, compiled: bool
 ) -> Solver:
-    """The IPOPT solver for one objective, step count and limit pair (built once, cached)."""
-    shared = LastPoint(_gauss_newton_terms(objective, n_steps, compiled))  # (f, grad, 2 J^T J)
+    """The IPOPT solver for one objective, step count and limit pair (built once, cached).
+
+    ``final``: the objective too comes from :class:`_FinalTerms` (a trial point's terms are
+    then at hand if IPOPT accepts it); ``trajectory``: from the plain rollout."""
+    terms = _FinalTerms(n_steps, compiled) if objective == "final" else None
+    shared = LastPoint(terms or _gauss_newton_terms(objective, n_steps, compiled))
     ins = [("x", dense(2)), ("p", dense(NLP_PARAMS.size))]
     grad_f = Callback(
         "nlp_grad_f",
@@ -203,7 +260,20 @@ def _solver(
         lambda args: [ca.DM(ca.triu(ca.DM(float(args[2]) * shared(args[0], args[1])[2])))],
     )
     z, p_nlp, res = _residual_expression(objective, n_steps, compiled)
-    nlp = {"x": z, "p": p_nlp, "f": ca.sumsqr(res)}
+    plain_f = ca.Function("nlp_plain_f", [z, p_nlp], [ca.sumsqr(res)])
+    extra: tuple = ()
+    if terms is not None:
+
+        def f_of(args: list) -> list:
+            if terms.fast():
+                return [ca.DM(shared(args[0], args[1])[0])]
+            return [plain_f(args[0], args[1])]
+
+        f_cb = Callback("nlp_f", ins, [("f", dense(1))], f_of)
+        extra = (f_cb,)
+        nlp = {"x": z, "p": p_nlp, "f": f_cb(z, p_nlp)}
+    else:
+        nlp = {"x": z, "p": p_nlp, "f": ca.sumsqr(res)}
     options = {
         "grad_f": grad_f,
         "hess_lag": hess,
@@ -218,13 +288,18 @@ def _solver(
             "max_wall_time": max_wall_s,
         },
     }
+    if terms is not None:  # no multipliers of p, no nlp_grad: the callback has no derivatives
+        options.update({"calc_lam_p": False, "no_nlp_grad": True})
     solver = ca.nlpsol(f"bends_{objective}_{n_steps}", "ipopt", nlp, options)
-    return Solver(solver, (grad_f, hess))
+    return Solver(solver, (grad_f, hess, *extra))
 
 
 def warm_up(n_steps: int = 1500, max_wall_s: float = 5.0) -> None:
-    """Build (and compile, where possible) the default solvers."""
+    """Build (and compile, where possible) the default solvers, and start building the
+    compiled sensitivity steps library in the background."""
     ro.mark_hot(n_steps)
+    if ro.should_compile(n_steps):
+        sensitivity.final_library()
     for objective in ("final", "trajectory"):
         _solver(objective, n_steps, max_wall_s, Options.max_iterations, ro.should_compile(n_steps))
 

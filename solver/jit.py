@@ -13,6 +13,7 @@ import logging
 import os
 import shutil
 import tempfile
+from functools import lru_cache
 
 import casadi as ca
 
@@ -26,7 +27,13 @@ def jit_available() -> bool:
     """True when a C compiler is on the path and the ``LOOPBEND_JIT`` switch is not ``0``."""
     if os.environ.get(JIT_ENV, "1") == "0":
         return False
-    return shutil.which("gcc") is not None or shutil.which("cc") is not None
+    return _compiler_on(os.environ.get("PATH", ""))
+
+
+@lru_cache(maxsize=8)
+def _compiler_on(path: str) -> bool:
+    """True when ``gcc`` or ``cc`` is on ``path`` (looked up once per PATH value)."""
+    return shutil.which("gcc", path=path) is not None or shutil.which("cc", path=path) is not None
 
 
 _JIT_DIRS: dict[int, str] = {}

@@ -406,11 +406,14 @@ def _solver(
     return Solver(solver, (f_cb, grad_cb, hess_cb))
 
 
-def _verify(cases: list[Case], bends_deg: list[tuple[float, float]]) -> list[ScenarioFigures]:
+def _verify(
+    cases: list[Case], bends_deg: list[tuple[float, float]], params: np.ndarray | None = None
+) -> list[ScenarioFigures]:
     """Forward runs of every case at every bend pair (one vectorised evaluation), in the order
     bends_deg[0] x cases, bends_deg[1] x cases, ...; a run the model rejects raises
-    ValueError naming it."""
-    params = np.column_stack([prm.parameter_vector(c) for c in cases])
+    ValueError naming it. ``params``: the cases' parameter vectors as columns, if known."""
+    if params is None:
+        params = np.column_stack([prm.parameter_vector(c) for c in cases])
     p = np.tile(params, (1, len(bends_deg)))
     b = np.radians(np.repeat(np.array(bends_deg, dtype=float), len(cases), axis=0).T)
     rec = batch.final_records(p, b, cases[0].steps)
@@ -478,9 +481,10 @@ def optimise(
             max_wall_s=options.max_wall_s,
         ),
     )
-    start_figures = _verify(scenarios, [(nominal.tip_back_deg, nominal.toe_in_deg)])
-    layout = nlp_parameters(n_scen)
     params = [prm.parameter_vector(c) for c in scenarios]
+    columns = np.column_stack(params)
+    start_figures = _verify(scenarios, [(nominal.tip_back_deg, nominal.toe_in_deg)], columns)
+    layout = nlp_parameters(n_scen)
     shared_constants = all(ro.bends_enter_as_entries(v) for v in params)
     constants = sensitivity.augmented_constants_function()
     p = layout.pack(
@@ -538,7 +542,7 @@ def optimise(
         base.mechanics.h_tip_mm(),
         base.mechanics.h_toe_mm(),
     )
-    robust_figures = _verify(scenarios, [(tb_deg, ti_deg)])
+    robust_figures = _verify(scenarios, [(tb_deg, ti_deg)], columns)
     nominal_figures = start_figures  # the nominal bends' runs, made before the solve
     if labels is None:
         labels = [_differences(base, c) for c in scenarios]

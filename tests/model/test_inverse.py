@@ -129,3 +129,33 @@ def test_random_cases_converge_or_say_why():
             assert r.status in {"bound_limited", "max_iterations", "time_limit", "failed"}
             assert r.message
     assert outcomes.count("converged") >= 15, outcomes
+
+
+@pytest.mark.parametrize("bent_rest_shape", [False, True])
+def test_the_final_terms_through_the_steps_library_equal_casadis(bent_rest_shape):
+    """The ``final`` objective's terms through the compiled sensitivity steps library (the
+    constants at zero bends with the bend rows set, or computed at the bends with the bent
+    rest shape on) against the CasADi function on the virtual machine."""
+    from solver import jit, sensitivity
+
+    if not jit.jit_available():
+        pytest.skip("no C compiler")
+    case = Case(mechanics={"bent_rest_shape": bent_rest_shape})
+    n_steps = 200
+    assert sensitivity.final_library().wait(300), "the steps library was never built"
+    terms = inverse._FinalTerms(n_steps, True)
+    assert terms.fast()
+    reference = inverse._gauss_newton_terms("final", n_steps, False)
+    p = inverse.NLP_PARAMS.pack(
+        params=prm.parameter_vector(case),
+        bend_element_length_tip_mm=case.mechanics.h_tip_mm(),
+        bend_element_length_toe_mm=case.mechanics.h_toe_mm(),
+        weight_tip=1.0,
+        weight_rotation=2.0,
+    )
+    for z in ([0.0, 0.0], [2.2, 1.7], [3.0, -1.0], [0.4, 2.6]):
+        fast = terms(np.array(z), p)
+        slow = [np.asarray(v) for v in reference(np.array(z), p)]
+        for a, b in zip(fast, slow, strict=True):
+            # the same numbers; the 2 x 2 products may round their last bit another way
+            np.testing.assert_allclose(np.ravel(a), np.ravel(b), rtol=4e-16 * 8, atol=0.0)
