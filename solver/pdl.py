@@ -189,8 +189,17 @@ def default_stiffness(molar: Molar | None = None) -> np.ndarray:
     molar = Molar() if molar is None else molar
     cr_position_mm(molar.cr_apical_mm, molar.cr_lingual_mm)
     kn, ks = _film(molar)
-    k_local = root_stiffness(RootGeometry.from_model(molar.root), kn, ks)
-    return stiffness_about(k_local, np.zeros(3), centre_of_resistance(k_local, np.zeros(3)))
+    return _stiffness_about_own_cr(RootGeometry.from_model(molar.root), kn, ks).copy()
+
+
+@lru_cache(maxsize=256)
+def _stiffness_about_own_cr(root: RootGeometry, kn: float, ks: float) -> np.ndarray:
+    """``root``'s stiffness about its own CR (read-only; cached: a sweep's rows mostly share
+    their root and PDL)."""
+    k_local = root_stiffness(root, kn, ks)
+    k = stiffness_about(k_local, np.zeros(3), centre_of_resistance(k_local, np.zeros(3)))
+    k.setflags(write=False)
+    return k
 
 
 def mesial_translational_stiffness_N_per_mm(K: np.ndarray) -> float:

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from numpy.polynomial.legendre import leggauss
 
+from solver import pdl
 from solver.case import Molar
 from solver.pdl import (
     centre_of_resistance,
@@ -330,3 +331,11 @@ def test_user_stiffness_indefinite_reports_smallest_eigenvalue():
 def test_user_stiffness_complex_rejected():
     with pytest.raises(ValueError, match="real"):
         check_user_stiffness(np.eye(6) * (1 + 1j))
+
+
+def test_the_cached_default_stiffness_is_a_fresh_copy_each_time():
+    """A caller that writes into its matrix must not change the next caller's."""
+    first = pdl.default_stiffness()
+    expected = first.copy()
+    first[0, 0] = -1.0
+    assert np.array_equal(pdl.default_stiffness(), expected)
