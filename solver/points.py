@@ -13,9 +13,13 @@ points in groups of ``solver.lanes.LANES`` through a lane copy of the step (vect
 instructions; the numbers stay those of the scalar step, bit for bit); the points left
 over run one by one. ``Steps.run(constants, n_steps, threads)`` splits the points over
 ``threads`` Python threads, each calling the driver through ``ctypes``, which releases
-the interpreter lock. ``ready`` is False until the library is built (a second or two;
-``wait`` waits for it); without a C compiler or after a failed build callers use CasADi's
-own map.
+the interpreter lock. ``ready`` is False until the library is built (about 3 s for the
+batch's record step, 10 s for the sensitivity step, at the lowest priority; ``wait`` waits
+for it); without a C compiler or after a failed build callers use CasADi's own functions.
+
+Users: ``solver.batch`` (the bend map, sweeps, robust verification runs) and
+``solver.sensitivity.final_terms`` (the nominal and robust solves' final angles and their
+Jacobian).
 """
 
 from __future__ import annotations
