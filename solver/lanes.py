@@ -35,15 +35,19 @@ _INPUT = re.compile(r"arg\[([01])\]\? arg\[\1\]\[(\d+)\] : 0")
 _LOCAL = re.compile(r"\b(a\d+)\b")
 _ALLOWED = re.compile(r"[\w\s.+\-*/()<>=!&|?:,\[\]]*")
 
-_CLONES = """#if defined(__x86_64__) && defined(__GLIBC__) && defined(__has_attribute)
+_CLONES = """#ifndef LOOPBEND_LANE_TARGETS
+#if defined(__x86_64__) && defined(__GLIBC__) && defined(__has_attribute)
 #if __has_attribute(target_clones)
 #define LOOPBEND_LANE_TARGETS __attribute__((target_clones("avx2", "default")))
+#endif
 #endif
 #endif
 #ifndef LOOPBEND_LANE_TARGETS
 #define LOOPBEND_LANE_TARGETS
 #endif
 """
+"""Where the processor's AVX2 copy comes from; ``-DLOOPBEND_LANE_TARGETS=`` builds the
+baseline (SSE2 on x86-64) copy alone."""
 
 
 def _body(source: str, name: str) -> list[str]:

@@ -117,12 +117,15 @@ def _check(step: ca.Function, final: ca.Function) -> None:
 class Steps:
     """``step`` and ``final`` compiled with the steps driver; ``run`` once ``ready``."""
 
-    def __init__(self, step: ca.Function, final: ca.Function) -> None:
+    def __init__(
+        self, step: ca.Function, final: ca.Function, extra_flags: tuple[str, ...] = ()
+    ) -> None:
         _check(step, final)
         self.n_carry, self.n_in, self.n_out = step.size1_in(0), step.size1_in(1), final.size1_out(0)
         self.step, self.final = step, final
         self.lanes = 0  # the driver's lane count once loaded (1: no lane copy was made)
-        self._build = Background(step, self._source, also=(final,), flags=FLAGS)
+        flags = [*FLAGS, *extra_flags]
+        self._build = Background(step, self._source, also=(final,), flags=flags)
         self._driver = None
 
     def _source(self, generated: str) -> str:

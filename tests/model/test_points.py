@@ -49,11 +49,17 @@ def _casadi(step: ca.Function, final: ca.Function, q: np.ndarray, n_steps: int) 
     return ca.Function("ref", [qs], [final(z, qs)]).map(q.shape[1])(q).full()
 
 
-@pytest.mark.parametrize("kind", [ca.SX, ca.MX])
-def test_steps_over_points_equal_casadi_on_any_thread_count(tmp_path, monkeypatch, kind):
+@pytest.mark.parametrize(
+    ("kind", "flags"),
+    [(ca.SX, ()), (ca.SX, ("-DLOOPBEND_LANE_TARGETS=",)), (ca.MX, ())],
+    ids=["SX", "SX-baseline-lanes", "MX"],
+)
+def test_steps_over_points_equal_casadi_on_any_thread_count(tmp_path, monkeypatch, kind, flags):
+    """Also with the lanes built for the baseline processor alone (what a machine without
+    AVX2 runs)."""
     monkeypatch.setenv("LOOPBEND_BUILD_CACHE", str(tmp_path))
     step, final = _probe(kind, f"probe_{kind.__name__}")
-    lib = _ready(points.Steps(step, final))
+    lib = _ready(points.Steps(step, final, extra_flags=flags))
     # an SX step gets its lane copy; an MX one (calls, work arrays) runs point by point
     assert lib.lanes == (lanes.LANES if kind is ca.SX else 1)
     q = np.random.default_rng(3).uniform(0.05, 0.4, size=(2, 11))  # 2 lane groups + 3
