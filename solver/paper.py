@@ -197,9 +197,7 @@ def moment_driven_column(
     case = Case.model_validate(_merge(base.model_dump(), overrides))
     rows = []
     for label, m1, m2, tip, rot, dist, force in MOMENT_CASES:
-        result = simulate(
-            case, history_every=max(case.steps, 1), tip_back_moment_Nmm=m1, toe_in_moment_Nmm=m2
-        )
+        result = simulate(case, history_every=max(case.steps, 1), m1_Nmm=m1, m2_Nmm=m2)
         f = result.final
         rows.append(
             MomentRow(

@@ -133,24 +133,24 @@ def resolve_bends(
     case: Case,
     tip_back_deg: float = 0.0,
     toe_in_deg: float = 0.0,
-    tip_back_moment_Nmm: float | None = None,
-    toe_in_moment_Nmm: float | None = None,
+    m1_Nmm: float | None = None,
+    m2_Nmm: float | None = None,
 ) -> tuple[float, float]:
     """Bend angles (deg) from angles or the paper's moment pairs ``m = beta E I / h``."""
     section = case.section()
     tb_m, ti_m = angles_from_moments(
-        tip_back_moment_Nmm or 0.0,
-        toe_in_moment_Nmm or 0.0,
+        m1_Nmm or 0.0,
+        m2_Nmm or 0.0,
         section.eiy_Nmm2,
         section.eiz_Nmm2,
         case.mechanics.h_tip_mm(),
         case.mechanics.h_toe_mm(),
     )
-    if tip_back_moment_Nmm is not None:
+    if m1_Nmm is not None:
         if tip_back_deg != 0.0:
             raise ValueError("give the tip-back as an angle or as a moment, not both")
         tip_back_deg = tb_m
-    if toe_in_moment_Nmm is not None:
+    if m2_Nmm is not None:
         if toe_in_deg != 0.0:
             raise ValueError("give the toe-in as an angle or as a moment, not both")
         toe_in_deg = ti_m
@@ -218,23 +218,22 @@ def simulate(
     toe_in_deg: float = 0.0,
     history_every: int = 1,
     *,
-    tip_back_moment_Nmm: float | None = None,
-    toe_in_moment_Nmm: float | None = None,
+    m1_Nmm: float | None = None,
+    m2_Nmm: float | None = None,
 ) -> SimulationResult:
     """Forward run of ``case.steps`` remodelling steps with the given bends.
 
-    Bends in degrees, or as moment pairs (N mm) converted with ``h =
-    case.mechanics.h_tip_mm()`` and ``h_toe_mm()``. ``history_every`` >= 1 samples the history
-    (the last completed step is always included). If the bracket would reach the loop the
-    run stops there: ``closed_space`` is set and the history ends at the last step taken.
+    Bends in degrees, or as the moment pairs ``m1_Nmm`` (tip-back) and ``m2_Nmm`` (toe-in),
+    N mm, converted with ``h = case.mechanics.h_tip_mm()`` and ``h_toe_mm()``.
+    ``history_every`` >= 1 samples the history (the last completed step is always included).
+    If the bracket would reach the loop the run stops there: ``closed_space`` is set and the
+    history ends at the last step taken.
     Raises ValueError for a singular tooth stiffness or a diverging step rule.
     """
     if history_every < 1:
         raise ValueError(f"history_every must be >= 1, got {history_every}")
     start = time.perf_counter()
-    tb_deg, ti_deg = resolve_bends(
-        case, tip_back_deg, toe_in_deg, tip_back_moment_Nmm, toe_in_moment_Nmm
-    )
+    tb_deg, ti_deg = resolve_bends(case, tip_back_deg, toe_in_deg, m1_Nmm, m2_Nmm)
     params = prm.parameter_vector(case)
     bends = prm.bend_vector(tb_deg, ti_deg)
     function = ro.rollout_function(case.steps)

@@ -17,8 +17,8 @@ def simulate_job(payload: dict) -> dict:
         run = simulate(
             req.case,
             history_every=req.history_every,
-            tip_back_moment_Nmm=req.bends.m1_Nmm,
-            toe_in_moment_Nmm=req.bends.m2_Nmm,
+            m1_Nmm=req.bends.m1_Nmm,
+            m2_Nmm=req.bends.m2_Nmm,
         )
     else:
         run = simulate(

@@ -44,16 +44,16 @@ def test_bends_as_moment_pairs_convert_with_the_element_length():
     case = Case.model_validate({"mechanics": {"bend_element_length_mm": 0.8}})
     section = case.section()
     m1, m2 = 200.0, 60.0
-    tb, ti = resolve_bends(case, tip_back_moment_Nmm=m1, toe_in_moment_Nmm=m2)
+    tb, ti = resolve_bends(case, m1_Nmm=m1, m2_Nmm=m2)
     assert tb == pytest.approx(math.degrees(m1 * 0.8 / section.eiy_Nmm2), rel=1e-12)
     assert ti == pytest.approx(math.degrees(m2 * 0.8 / section.eiz_Nmm2), rel=1e-12)
     short = Case.model_validate({"mechanics": {"bend_element_length_mm": 0.8}, "steps": 50})
-    by_moment = simulate(short, tip_back_moment_Nmm=m1, toe_in_moment_Nmm=m2)
+    by_moment = simulate(short, m1_Nmm=m1, m2_Nmm=m2)
     by_angle = simulate(short, tb, ti)
     assert by_moment.final == by_angle.final
     assert by_angle.m1_Nmm == pytest.approx(m1, rel=1e-12)
     with pytest.raises(ValueError):
-        resolve_bends(case, tip_back_deg=3.0, tip_back_moment_Nmm=10.0)
+        resolve_bends(case, tip_back_deg=3.0, m1_Nmm=10.0)
 
 
 def test_space_closure_is_reported_and_the_history_truncated():

@@ -73,8 +73,8 @@ def test_each_row_is_the_forward_run_of_its_case():
         run = simulate(
             case,
             history_every=case.steps,
-            tip_back_moment_Nmm=200.0,
-            toe_in_moment_Nmm=row["bends.m2_Nmm"],
+            m1_Nmm=200.0,
+            m2_Nmm=row["bends.m2_Nmm"],
         )
         assert table["error"][i] is None
         assert table["tip_back_deg"][i] == pytest.approx(run.tip_back_deg, abs=1e-12)

@@ -27,9 +27,7 @@ def test_calibrate_command_prints_json_and_writes_the_case(tmp_path, capsys):
     assert "fitting:" in captured.err  # progress on stderr
     case = Case.model_validate(json.loads(out_case.read_text()))
     assert case.model_dump(mode="json") == result["case"]
-    rerun = simulate(
-        case, tip_back_moment_Nmm=320.0, toe_in_moment_Nmm=50.0, history_every=case.steps
-    ).final
+    rerun = simulate(case, m1_Nmm=320.0, m2_Nmm=50.0, history_every=case.steps).final
     model = {x["quantity"]: x["model"] for x in result["residuals"] if x["observation"] == 1}
     assert rerun.rotation_deg == pytest.approx(model["rotation_deg"], abs=1e-9)
 
@@ -59,9 +57,7 @@ def test_holdout_predictions_are_forward_runs_of_the_fitted_case(capsys):
     for f in folds:
         fitted = cat.with_values(Case(), {p["name"]: p["value"] for p in f["parameters"]})
         m1, m2 = moments[f["held_out"]]
-        final = simulate(
-            fitted, tip_back_moment_Nmm=m1, toe_in_moment_Nmm=m2, history_every=fitted.steps
-        ).final
+        final = simulate(fitted, m1_Nmm=m1, m2_Nmm=m2, history_every=fitted.steps).final
         for pred in f["predictions"]:
             assert pred["model"] == pytest.approx(getattr(final, pred["quantity"]), abs=1e-9)
             assert pred["error"] == pytest.approx(pred["model"] - pred["fe"], abs=1e-12)
