@@ -116,9 +116,9 @@ def test_a_single_scenario_is_the_nominal_problem():
     assert r.robust.scenarios[0].scenario == {}
 
 
-def test_shared_constants_give_the_same_terms_as_the_parameters():
-    """The per-solve constants with only the bend rows set per iteration are the derived
-    constants at those bends: the terms agree bit for bit with the parameter path."""
+def _nlp_parameters(weight_tip: float, weight_rotation: float) -> tuple[int, np.ndarray]:
+    """(scenario count, NLP parameter vector) of the default scenarios, their constants at
+    zero bends, as ``robust.optimise`` packs them."""
     from solver import sensitivity
 
     scenarios = [robust.scenario_case(BASE, o) for o in robust.default_scenarios()]
@@ -129,12 +129,22 @@ def test_shared_constants_give_the_same_terms_as_the_parameters():
         scenario_constants=np.concatenate(
             [constants(v, np.zeros(2)).full().ravel() for v in params]
         ),
-        weight_tip=1.0,
-        weight_rotation=2.0,
+        weight_tip=weight_tip,
+        weight_rotation=weight_rotation,
     )
-    for z in (np.array([0.0, 0.0]), np.array([1.15, 0.99]), np.array([2.5, -0.3])):
-        fast = robust._scenario_terms(BASE.steps, len(params), False, True)(z, p)
-        plain = robust._scenario_terms(BASE.steps, len(params), False, False)(z, p)
+    return len(params), p
+
+
+_Z = (np.array([0.0, 0.0]), np.array([1.15, 0.99]), np.array([2.5, -0.3]))
+
+
+def test_shared_constants_give_the_same_terms_as_the_parameters():
+    """The per-solve constants with only the bend rows set per iteration are the derived
+    constants at those bends: the terms agree bit for bit with the parameter path."""
+    n, p = _nlp_parameters(1.0, 2.0)
+    for z in _Z:
+        fast = robust._scenario_terms(BASE.steps, n, False, True)(z, p)
+        plain = robust._scenario_terms(BASE.steps, n, False, False)(z, p)
         for a, b in zip(fast, plain, strict=True):
             assert np.array_equal(np.asarray(a), np.asarray(b))
 
@@ -145,23 +155,11 @@ def test_the_compiled_steps_library_gives_the_terms_of_casadis_virtual_machine()
     points left over, on two threads) equal CasADi's virtual machine bit for bit."""
     from solver import sensitivity
 
-    scenarios = [robust.scenario_case(BASE, o) for o in robust.default_scenarios()]
-    params = [prm.parameter_vector(c) for c in scenarios]
-    constants = sensitivity.augmented_constants_function()
-    p = robust.nlp_parameters(len(params)).pack(
-        scenario_params=np.concatenate(params),
-        scenario_constants=np.concatenate(
-            [constants(v, np.zeros(2)).full().ravel() for v in params]
-        ),
-        weight_tip=1.5,
-        weight_rotation=0.5,
-    )
+    n, p = _nlp_parameters(1.5, 0.5)
     assert sensitivity.final_library().wait(300), "the steps library was never built"
-    terms = robust._Terms(BASE.steps, len(params), True, True)
+    terms = robust._Terms(BASE.steps, n, True, True)
     assert terms.fast()
-    reference = robust._scenario_terms(BASE.steps, len(params), False, True)
-    for z in (np.array([0.0, 0.0]), np.array([1.15, 0.99]), np.array([2.5, -0.3])):
-        fast = terms(z, p)
-        slow = reference(z, p)
-        for a, b in zip(fast, slow, strict=True):
+    reference = robust._scenario_terms(BASE.steps, n, False, True)
+    for z in _Z:
+        for a, b in zip(terms(z, p), reference(z, p), strict=True):
             assert np.array_equal(a, np.asarray(b))
