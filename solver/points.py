@@ -124,8 +124,9 @@ class Steps:
         self.n_carry, self.n_in, self.n_out = step.size1_in(0), step.size1_in(1), final.size1_out(0)
         self.step, self.final = step, final
         self.lanes = 0  # the driver's lane count once loaded (1: no lane copy was made)
-        flags = [*FLAGS, *extra_flags]
-        self._build = Background(step, self._source, also=(final,), flags=flags)
+        self._flags = [*FLAGS, *extra_flags]
+        self._with_lanes = step.is_a("SXFunction")
+        self._build = Background(step, self._source, also=(final,), flags=self._flags)
         self._driver = None
 
     def _source(self, generated: str) -> str:
@@ -139,7 +140,7 @@ class Steps:
             "LB_LANE_STEP": "loopbend_lane_step",
         }
         lanes, code = 1, ""
-        if self.step.is_a("SXFunction"):
+        if self._with_lanes:
             try:
                 code = lane_code.lane_function(
                     generated, self.step.name(), lane_code.LANES, "loopbend_lane_step"
@@ -157,7 +158,13 @@ class Steps:
         """True once the compiled library is loaded (never without a C compiler)."""
         if self._driver is None and self._build.ready and self._build.path:
             if self._build.get().class_name() != "External":
-                return False  # the build failed: callers stay on CasADi's map
+                if self._with_lanes:  # the build with the lane copy failed: build without
+                    _LOG.warning("%s: building without the lane copy", self.step.name())
+                    self._with_lanes = False
+                    self._build = Background(
+                        self.step, self._source, also=(self.final,), flags=self._flags
+                    )
+                return False  # until then, or if that failed too, callers use CasADi's
             lib = ctypes.CDLL(self._build.path)
             driver = lib.loopbend_steps
             driver.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int, ctypes.c_int]

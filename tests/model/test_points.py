@@ -128,3 +128,15 @@ def test_the_thread_spans_cover_every_point_once_on_lane_groups(lanes_):
             groups = (n // lanes_) * lanes_ if lanes_ > 1 else 0
             for lo, _ in spans:  # a span starts on a lane group or among the points left
                 assert lo % lanes_ == 0 or lo >= groups, (n, threads, spans)
+
+
+def test_a_lane_copy_that_does_not_build_leaves_the_point_by_point_driver(tmp_path, monkeypatch):
+    """If the compiler refuses the lane copy, the library is built again without it and
+    still gives CasADi's numbers."""
+    monkeypatch.setenv("LOOPBEND_BUILD_CACHE", str(tmp_path))
+    monkeypatch.setattr(lanes, "lane_function", lambda *a: "#error this lane copy does not build\n")
+    step, final = _probe(ca.SX, "probe_broken_lanes")
+    lib = _ready(points.Steps(step, final))
+    assert lib.lanes == 1
+    q = np.random.default_rng(4).uniform(0.05, 0.4, size=(2, 9))
+    assert np.array_equal(lib.run(q, 25, 2), _casadi(step, final, q, 25))
