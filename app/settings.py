@@ -53,6 +53,7 @@ class Settings(BaseSettings):
     idempotency_ttl_h: float = Field(
         24.0, gt=0, description="Hours an Idempotency-Key answers its first record; then new."
     )
+
     job_ipopt_max_wall_s: float = Field(
         300.0, gt=0, description="IPOPT wall-time limit per solve inside a background job, s."
     )
@@ -101,6 +102,11 @@ class Settings(BaseSettings):
             if not re.fullmatch(r"[0-9a-fA-F]{64}", digest):
                 raise ValueError(f"the key hash of {name!r} must be a SHA-256 in hex (64 digits)")
         return {name: digest.lower() for name, digest in value.items()}
+
+    @property
+    def idempotency_ttl_s(self) -> float:
+        """``idempotency_ttl_h`` in seconds."""
+        return 3600.0 * self.idempotency_ttl_h
 
     @model_validator(mode="after")
     def _single_key_is_client_default(self) -> Settings:

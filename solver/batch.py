@@ -167,11 +167,7 @@ def constants(params: np.ndarray, bends: np.ndarray, threads: int) -> np.ndarray
     n = bends.shape[1]
     if params.ndim == 1 and ro.bends_enter_as_entries(params):
         q0 = ro.derived_function()(params, np.zeros(prm.N_BENDS)).full()
-        q = np.repeat(q0, n, axis=1)
-        (row_tb, row_ti), b = ro.bend_rows(), prm.BENDS
-        q[row_tb] = bends[b["tip_back_rad"]]
-        q[row_ti] = bends[b["toe_in_rad"]]
-        return q
+        return ro.set_bend_rows(np.repeat(q0, n, axis=1), bends)
     p = np.repeat(params.reshape(-1, 1), n, axis=1) if params.ndim == 1 else params
     return _mapped_constants(n, threads)(p, bends).full()
 

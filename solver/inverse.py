@@ -199,8 +199,7 @@ class _FinalTerms:
 
     def fast(self) -> bool:
         """True when the terms come from the compiled steps library."""
-        lib = sensitivity.final_library() if self._compiled else None
-        return lib is not None and lib.ready
+        return sensitivity.final_library_ready(self._compiled)
 
     def _constants(self, params: np.ndarray, bends: np.ndarray) -> np.ndarray:
         augmented = sensitivity.augmented_constants_function()
@@ -209,10 +208,7 @@ class _FinalTerms:
         key = params.tobytes()
         if self._held is None or self._held[0] != key:
             self._held = (key, augmented(params, np.zeros(prm.N_BENDS)).full())
-        q = self._held[1].copy()
-        row_tb, row_ti = ro.bend_rows()
-        q[row_tb], q[row_ti] = bends[0], bends[1]
-        return q
+        return ro.set_bend_rows(self._held[1].copy(), bends)
 
     def __call__(self, z: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, ...]:
         if not self.fast():

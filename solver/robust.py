@@ -273,8 +273,7 @@ class _Terms:
     def fast(self) -> bool:
         """True when the terms come from the compiled steps library (about 2.4 ms for five
         scenarios, against 6.6 ms for CasADi's threaded map of the compiled steps)."""
-        lib = sensitivity.final_library() if self._compiled and self._shared else None
-        return lib is not None and lib.ready
+        return self._shared and sensitivity.final_library_ready(self._compiled)
 
     def __call__(self, z: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if not self.fast():
@@ -282,10 +281,8 @@ class _Terms:
             return np.asarray(r), np.asarray(j)
         v = self._layout.unpack(np.asarray(p, dtype=float))
         q = v.scenario_constants.reshape(self._n_scen, _augmented_size()).T.copy()
-        row_tb, row_ti = ro.bend_rows()
         bends = np.asarray(z, dtype=float).ravel() * _DEG_PER_Z_RAD
-        q[row_tb], q[row_ti] = bends[0], bends[1]
-        a, j = sensitivity.final_terms(q, self._n_steps, True)
+        a, j = sensitivity.final_terms(ro.set_bend_rows(q, bends), self._n_steps, True)
         sw_tip, sw_rot = np.sqrt(v.weight_tip), np.sqrt(v.weight_rotation)
         r = np.concatenate([sw_tip * a[0], sw_rot * a[1]])
         j_tip = sw_tip * np.column_stack([j[0], j[2]]) * _DEG_PER_Z_RAD

@@ -426,6 +426,17 @@ def bend_rows() -> tuple[int, int]:
     return layout["tip_back_rad"], layout["toe_in_rad"]
 
 
+def set_bend_rows(constants: np.ndarray, bends_rad: np.ndarray) -> np.ndarray:
+    """``constants`` (rows of the constants or augmented constants, any columns) with the
+    bend rows (:func:`bend_rows`) set from ``bends_rad`` (2,) or (2, n), in place; returned.
+    Only the bends' value when :func:`bends_enter_as_entries` holds."""
+    row_tb, row_ti = bend_rows()
+    b = prm.BENDS
+    constants[row_tb] = bends_rad[b["tip_back_rad"]]
+    constants[row_ti] = bends_rad[b["toe_in_rad"]]
+    return constants
+
+
 def bends_enter_as_entries(params) -> bool:
     """True when the constants (and their bend derivatives) depend on the bends only
     through their two bend rows (:func:`bend_rows`): the bent rest shape is off, so the

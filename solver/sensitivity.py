@@ -164,6 +164,13 @@ def final_library() -> points.Steps | None:
     return points.library(*_library_functions())
 
 
+def final_library_ready(compiled: bool) -> bool:
+    """True when ``compiled`` and the library of :func:`final_library` is loaded, so that
+    :func:`final_terms` runs through it."""
+    lib = final_library() if compiled else None
+    return lib is not None and lib.ready
+
+
 @lru_cache(maxsize=32)
 def _mapped_core(n_steps: int, compiled: bool, n: int, threads: int) -> ca.Function:
     core = final_core(n_steps, compiled)
@@ -177,9 +184,8 @@ def final_terms(
     ``constants`` (n_aug, n): through the compiled steps library once it is built (same
     numbers, bit for bit, tested), else ``final_core`` mapped on ``threads`` threads."""
     q = np.asarray(constants, dtype=float)
-    lib = final_library() if compiled else None
-    if lib is not None and lib.ready:
-        out = lib.run(q, n_steps, threads)
+    if final_library_ready(compiled):
+        out = final_library().run(q, n_steps, threads)
     else:
         angles, jac = _mapped_core(n_steps, compiled, q.shape[1], threads)(q)
         out = np.vstack([angles.full(), jac.full()])

@@ -63,7 +63,7 @@ async def submit(
         body_sha=body_sha256(kind=kind, request=data),
         make=queued,
         created_at=now,
-        ttl_s=3600.0 * settings.idempotency_ttl_h,
+        ttl_s=settings.idempotency_ttl_s,
     )
 
 

@@ -52,7 +52,7 @@ async def create(
         key=idempotency_key,
         body_sha=body_sha256(kind=kind, request=data, reference=reference),
         make=lambda: _run(pool, spec, validated, data, client, reference),
-        ttl_s=3600.0 * settings.idempotency_ttl_h,
+        ttl_s=settings.idempotency_ttl_s,
     )
 
 
