@@ -8,7 +8,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from solver.case import Case
+from solver.model.case import Case
 
 
 def _case_arguments(parser: argparse.ArgumentParser) -> None:
@@ -172,7 +172,7 @@ def cmd_optimise(args: argparse.Namespace) -> int:
 def cmd_validate(args: argparse.Namespace) -> int:
     if getattr(args, "holdout", False):
         return cmd_validate_holdout(args)
-    from solver.paper import moment_driven_table, validate_against_paper
+    from solver.validation.paper import moment_driven_table, validate_against_paper
 
     if args.json and args.moments:
         columns = moment_driven_table(progress=_progress("moment-driven columns"))
@@ -205,7 +205,7 @@ def _progress(what: str):
 
 def _moment_table(columns: list) -> str:
     """Markdown: FE case x quantity rows, FE then one column per model variant."""
-    from solver.paper import FE_BODILY_LIMIT_DEG, FE_LEG_ANGLES_DEG, FE_OPTIMUM_NMM
+    from solver.validation.paper import FE_BODILY_LIMIT_DEG, FE_LEG_ANGLES_DEG, FE_OPTIMUM_NMM
 
     def cell(value: object, fmt: str) -> str:
         return "-" if value is None else fmt.format(value)
@@ -465,7 +465,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from pydantic import ValidationError
 
     from app.services.sweep import write_table
-    from solver import sweep
+    from solver.studies import sweep
 
     try:
         spec = sweep.SweepSpec.model_validate(json.loads(Path(args.spec).read_text()))
@@ -485,7 +485,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     report, close = _sweep_progress(total, not args.no_progress)
     try:
         if args.dask:
-            from solver import sweep_dask
+            from solver.studies import sweep_dask
 
             table = sweep_dask.run(
                 spec,
@@ -629,7 +629,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
 
 def cmd_validate_holdout(args: argparse.Namespace) -> int:
-    from solver import holdout
+    from solver.validation import holdout
 
     progress = _Progress("hold-out")
     folds = holdout.holdout(progress=lambda k, n: progress.update(f"fold {k} of {n} fitted"))

@@ -106,7 +106,7 @@ def check_scenarios(case: object, scenarios: list[dict], settings: Settings) -> 
     from pydantic import ValidationError
 
     from app.errors import validation_details
-    from solver.overrides import apply
+    from solver.model.overrides import apply
 
     limit = settings.max_scenarios
     if len(scenarios) > limit:

@@ -1,4 +1,4 @@
-"""Request and response bodies shared by the routes (the Case itself lives in solver.case)."""
+"""Request and response bodies shared by the routes (the Case itself lives in solver.model.case)."""
 
 from __future__ import annotations
 
@@ -19,8 +19,8 @@ from pydantic import (
 )
 from pydantic_core import PydanticCustomError
 
-from solver.case import BendBounds, Case
-from solver.overrides import CaseOverride
+from solver.model.case import BendBounds, Case
+from solver.model.overrides import CaseOverride
 
 
 class _Body(BaseModel):
@@ -741,7 +741,7 @@ class JobPage(BaseModel):
 
 # ----------------------------------------------------------------------------- calibration
 # POST /v1/calibrate (MODEL.md 5.3) and the sensitivity / uncertainty of /v1/optimise
-# (MODEL.md 5.4). The parameter catalogue is solver.catalogue.
+# (MODEL.md 5.4). The parameter catalogue is solver.solves.catalogue.
 
 CatalogueName = Literal[
     "friction_coefficient",

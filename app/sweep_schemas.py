@@ -1,4 +1,5 @@
-"""The answer of /v1/sweep (the request is ``solver.sweep.SweepSpec``, the sweep file's JSON)."""
+"""The answer of /v1/sweep (the request is ``solver.studies.sweep.SweepSpec``, the sweep file's
+JSON)."""
 
 from __future__ import annotations
 

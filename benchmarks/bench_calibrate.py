@@ -4,7 +4,7 @@
 
 1. A 3-parameter fit (friction, PDL modulus, CR apical offset) on 3 observations (final tip,
    rotation and distance of three bend pairs, made by the forward model with known values):
-   median of ``solver.calibrate.fit`` against, in the same run, SciPy's ``least_squares``
+   median of ``solver.solves.calibrate.fit`` against, in the same run, SciPy's ``least_squares``
    (trust region, finite-difference Jacobian) on the same compiled rollout and residuals.
 2. ``/v1/optimise``'s service function with and without ``"sensitivity": true``: medians
    and their difference, plus the sensitivity computation alone.
@@ -26,12 +26,12 @@ from scipy.optimize import least_squares
 
 from app.schemas import OptimiseRequest
 from app.services.optimise import optimise_job
-from solver import calibrate as cal
-from solver import catalogue as cat
-from solver import inverse
-from solver import rollout as ro
-from solver.case import Case
-from solver.simulate import simulate
+from solver.forward import rollout as ro
+from solver.forward.simulate import simulate
+from solver.model.case import Case
+from solver.solves import calibrate as cal
+from solver.solves import catalogue as cat
+from solver.solves import inverse
 
 TRUE = {"friction_coefficient": 0.22, "pdl_youngs_modulus_MPa": 0.2, "cr_apical_mm": 8.0}
 BENDS = [(0.0, 0.0), (10.0, 3.0), (14.0, 6.0)]
@@ -102,7 +102,7 @@ def main() -> None:
     args = ap.parse_args()
     case = Case()
     if args.recovery:
-        from solver import tangent
+        from solver.forward import tangent
 
         ro.mark_hot(case.steps)
         tangent.mark_hot(case.steps)
@@ -110,7 +110,7 @@ def main() -> None:
         return
     ro.mark_hot(case.steps)
     inverse.warm_up(case.steps)
-    from solver import tangent
+    from solver.forward import tangent
 
     tangent.warm_up(case.steps, build=True)  # compiled now, as a warmed-up worker
     truth = cat.with_values(case, TRUE)
@@ -172,7 +172,7 @@ def main() -> None:
     t_sens = 1e3 * statistics.median(b for _, b in pairs)
     t_diff = 1e3 * statistics.median(b - a for a, b in pairs)
     r = inverse.optimise(case)
-    from solver import bend_sensitivity as bs
+    from solver.solves import bend_sensitivity as bs
 
     t_alone = _median_ms(lambda: bs.derivatives(case, (r.m1_Nmm, r.m2_Nmm)), args.runs)
 

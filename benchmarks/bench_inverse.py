@@ -19,10 +19,10 @@ import time
 import numpy as np
 from scipy.optimize import minimize
 
-from solver import inverse
-from solver import parameters as prm
-from solver.case import Case
-from solver.reference import simulate_reference
+from solver.forward.reference import simulate_reference
+from solver.model import parameters as prm
+from solver.model.case import Case
+from solver.solves import inverse
 
 TOL_DEG = 1e-3
 

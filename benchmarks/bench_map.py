@@ -3,8 +3,8 @@ evaluation against 676 single rollouts called from Python, in the same run.
 
     .venv/bin/python benchmarks/bench_map.py [--runs 15] [--loop-runs 3]
 
-Prints the median of the map (``solver.bendmap.bend_map``, two threads and one thread), of
-the Python loop of single compiled rollouts (``solver.rollout.rollout_function(n)``, the
+Prints the median of the map (``solver.studies.bendmap.bend_map``, two threads and one thread), of
+the Python loop of single compiled rollouts (``solver.forward.rollout.rollout_function(n)``, the
 call ``simulate`` makes) and of the loop of ``simulate`` calls, and the ratios. The
 baselines are timed between the map runs, so that load from other processes hits both.
 """
@@ -19,12 +19,12 @@ import time
 
 import numpy as np
 
-from solver import parameters as prm
-from solver import rollout as ro
-from solver.bendmap import bend_map
-from solver.case import Case
-from solver.jit import is_compiled
-from solver.simulate import simulate
+from solver.engine.jit import is_compiled
+from solver.forward import rollout as ro
+from solver.forward.simulate import simulate
+from solver.model import parameters as prm
+from solver.model.case import Case
+from solver.studies.bendmap import bend_map
 
 GRID = (0.0, 25.0, 1.0)
 

@@ -21,11 +21,11 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from solver import inverse  # noqa: E402
-from solver import parameters as prm  # noqa: E402
-from solver import rollout as ro  # noqa: E402
-from solver.case import Case  # noqa: E402
-from solver.jit import is_compiled  # noqa: E402
+from solver.engine.jit import is_compiled  # noqa: E402
+from solver.forward import rollout as ro  # noqa: E402
+from solver.model import parameters as prm  # noqa: E402
+from solver.model.case import Case  # noqa: E402
+from solver.solves import inverse  # noqa: E402
 
 EVERY_MECHANISM = {
     "anchorage": {"mode": "reciprocal"},

@@ -16,9 +16,9 @@ import platform
 import statistics
 import time
 
-from solver import inverse, robust
-from solver import rollout as ro
-from solver.case import Case
+from solver.forward import rollout as ro
+from solver.model.case import Case
+from solver.solves import inverse, robust
 
 
 def main() -> None:

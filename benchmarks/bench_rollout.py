@@ -23,12 +23,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from solver import parameters as prm  # noqa: E402
-from solver import rollout as ro  # noqa: E402
-from solver.case import Case  # noqa: E402
-from solver.jit import is_compiled, jit_available  # noqa: E402
-from solver.reference import simulate_reference  # noqa: E402
-from solver.simulate import simulate  # noqa: E402
+from solver.engine.jit import is_compiled, jit_available  # noqa: E402
+from solver.forward import rollout as ro  # noqa: E402
+from solver.forward.reference import simulate_reference  # noqa: E402
+from solver.forward.simulate import simulate  # noqa: E402
+from solver.model import parameters as prm  # noqa: E402
+from solver.model.case import Case  # noqa: E402
 
 
 def _median_ms(fn, runs: int) -> tuple[float, float, float]:

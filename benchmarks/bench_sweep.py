@@ -16,7 +16,7 @@ import os
 import platform
 import time
 
-from solver import sweep, sweep_dask
+from solver.studies import sweep, sweep_dask
 
 SPEC = {
     "vary": {

@@ -12,7 +12,7 @@ from app.errors import field_error
 
 def check_request(req: object) -> None:
     """The rules of ``sensitivity`` and ``uncertainty`` a JSON Schema cannot state."""
-    from solver import catalogue as cat
+    from solver.solves import catalogue as cat
 
     asked = [f for f in ("sensitivity", "uncertainty") if getattr(req, f)]
     if asked and req.objective != "final":
@@ -42,7 +42,7 @@ def check_request(req: object) -> None:
 
 def blocks(req: object, result: object) -> dict:
     """``{"sensitivity": ..., "uncertainty": ...}`` for an optimise ``result`` (as asked)."""
-    from solver import bend_sensitivity as bs
+    from solver.solves import bend_sensitivity as bs
 
     out: dict = {}
     if not (req.sensitivity or req.uncertainty):

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from app.schemas import BeamRequest, BeamResponse
-from solver import beam
+from solver.model import beam
 
 
 def beam_response(request: BeamRequest) -> BeamResponse:

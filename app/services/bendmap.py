@@ -17,8 +17,8 @@ def _nullable(grid: object) -> list[list[float | None]]:
 
 def map_result(req: MapRequest, progress: Progress | None = None):  # noqa: ANN201
     """The solver's BendMap for a validated request (``progress(points_done, points)``)."""
-    from solver import rollout
-    from solver.bendmap import bend_map
+    from solver.forward import rollout
+    from solver.studies.bendmap import bend_map
 
     rollout.note_request(req.case.steps)
     first, second, axes = req.axis_ranges()
@@ -73,9 +73,10 @@ def _report_fraction(done: int, total: int) -> None:
 
 def render_map(payload: dict) -> tuple[bytes, str]:
     """Validate ``payload`` (a MapPlotRequest as JSON), compute the map, draw the figure."""
-    from solver import beam, inverse
-    from solver.mapplot import Marker, paper_markers, render_map_plot
-    from solver.plot import CONTENT_TYPES, case_title
+    from solver.figures.mapplot import Marker, paper_markers, render_map_plot
+    from solver.figures.plot import CONTENT_TYPES, case_title
+    from solver.model import beam
+    from solver.solves import inverse
 
     req = MapPlotRequest.model_validate(payload)
     result = map_result(req)
@@ -95,7 +96,7 @@ def render_map(payload: dict) -> tuple[bytes, str]:
 
 
 def _to_axes(req: MapRequest, tb_deg: float, ti_deg: float) -> tuple[float, float]:
-    from solver.bends import moments_from_angles
+    from solver.model.bends import moments_from_angles
 
     s = req.case.section()
     m = req.case.mechanics

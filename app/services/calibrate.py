@@ -23,7 +23,7 @@ MAX_TOTAL_STEPS = 75_000
 
 
 def _bounds(spec: FitSpec) -> tuple[float, float]:
-    from solver import catalogue as cat
+    from solver.solves import catalogue as cat
 
     default_low, default_high = cat.CATALOGUE[cat.INDEX[spec.name]].default_bounds()
     low = default_low if spec.low is None else spec.low
@@ -38,7 +38,7 @@ def specs(req: CalibrateRequest) -> list[FitSpec]:
 
 def check_request(req: CalibrateRequest, max_steps: int) -> None:
     """Raise a 422 ServiceError for a body no fit can be made from (see the module doc)."""
-    from solver import catalogue as cat
+    from solver.solves import catalogue as cat
 
     n_obs = len(req.observations)
     if n_obs > MAX_OBSERVATIONS:
@@ -135,7 +135,7 @@ def check_request(req: CalibrateRequest, max_steps: int) -> None:
 
 
 def _observations(req: CalibrateRequest) -> list:
-    from solver import calibrate as cal
+    from solver.solves import calibrate as cal
 
     out = []
     for o in req.observations:
@@ -168,8 +168,8 @@ def calibrate(
     progress: Callable[[int, float], None] | None = None,
 ) -> dict:
     """Run the fit of ``req``; the CalibrateResponse as a JSON-able dict."""
-    from solver import calibrate as cal
-    from solver import catalogue as cat
+    from solver.solves import calibrate as cal
+    from solver.solves import catalogue as cat
 
     check_request(req, max_steps)
     values = cat.values(req.case)
@@ -187,7 +187,7 @@ def calibrate(
 
 
 def response(r: object) -> dict:
-    """A ``solver.calibrate.Result`` as the CalibrateResponse JSON."""
+    """A ``solver.solves.calibrate.Result`` as the CalibrateResponse JSON."""
     params = []
     for p in r.parameters:
         interval = None
@@ -279,7 +279,7 @@ def response(r: object) -> dict:
 def calibrate_job(payload: dict) -> dict:
     """Worker job: a CalibrateRequest as JSON in, the CalibrateResponse as JSON out."""
     from app.settings import get_settings
-    from solver import rollout
+    from solver.forward import rollout
 
     req = CalibrateRequest.model_validate(payload)
     settings = get_settings()

@@ -34,7 +34,9 @@ DEFAULT_REQUESTS = (("simulate", {}), ("optimise", {}), ("optimise", {"objective
 def warm_up() -> None:
     """Build (and compile) the default solver functions once, at worker start."""
     from app.settings import get_settings
-    from solver import bendmap, inverse, robust, simulate, tangent
+    from solver.forward import simulate, tangent
+    from solver.solves import inverse, robust
+    from solver.studies import bendmap
 
     simulate.warm_up()
     inverse.warm_up(max_wall_s=get_settings().ipopt_max_wall_s)

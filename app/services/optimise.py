@@ -10,7 +10,8 @@ from app.services.provenance import Stamped, stamp
 
 def optimise_job(payload: dict) -> dict:
     """Worker job: an OptimiseRequest as JSON in, the OptimiseResponse as JSON out."""
-    from solver import inverse, rollout
+    from solver.forward import rollout
+    from solver.solves import inverse
 
     req = OptimiseRequest.model_validate(payload)
     answer_checks.check_request(req)
@@ -40,8 +41,8 @@ def optimise_job(payload: dict) -> dict:
 def _robust(req: OptimiseRequest, max_wall_s: float) -> object:
     """The robust solve over the request's scenarios (merged into its case); starts from the
     nominal answer, so ``initial_guess`` is not used."""
-    from solver import robust
-    from solver.overrides import apply
+    from solver.model.overrides import apply
+    from solver.solves import robust
 
     overrides = req.scenario_overrides()
     cases = [apply(req.case, o) for o in overrides]

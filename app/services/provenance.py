@@ -44,7 +44,7 @@ def sha256_hex(text: str) -> str:
 def model_fingerprint() -> str:
     """SHA-256 (hex) of the solver's source, its default case and its numerical libraries."""
     import solver
-    from solver.case import Case
+    from solver.model.case import Case
 
     digest = hashlib.sha256()
     root = Path(solver.__file__).resolve().parent

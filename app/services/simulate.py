@@ -8,8 +8,8 @@ from app.services.provenance import Stamped, stamp
 
 def simulate_job(payload: dict) -> dict:
     """Worker job: a SimulateRequest as JSON in, the SimulateResponse as JSON out."""
-    from solver import rollout
-    from solver.simulate import simulate
+    from solver.forward import rollout
+    from solver.forward.simulate import simulate
 
     req = SimulateRequest.model_validate(payload)
     rollout.note_request(req.case.steps)

@@ -18,7 +18,7 @@ Progress = Callable[[int, int], None]
 
 def sweep_job(payload: dict, progress: Progress | None = None) -> dict:
     """Worker job: a SweepSpec as JSON in, ``{"columns", "rows", ...}`` out."""
-    from solver import sweep
+    from solver.studies import sweep
 
     spec = sweep.SweepSpec.model_validate(payload)
     if progress is None:  # a background job: the rows done become the job's progress

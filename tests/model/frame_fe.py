@@ -166,7 +166,7 @@ def helix_centerline_nodes(
     leg_element_mm: float = 0.25,
     free_end_mm: float = 2.0,
 ) -> tuple[np.ndarray, list[np.ndarray], int, tuple[int, int, int]]:
-    """Helix and bent rest shape, built independently of ``solver.centerline``.
+    """Helix and bent rest shape, built independently of ``solver.model.centerline``.
 
     Mesial leg on ``y = -offset`` from the clamp, one turn advancing ``offset`` in ``y``, distal
     leg on ``y = 0``; the part after the apex ``(a, -offset/2, -D)`` turned rigidly by

@@ -6,13 +6,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from solver import anchorage, sensitivity
-from solver import parameters as prm
-from solver import rollout as ro
-from solver.case import Case
-from solver.pdl import centre_of_resistance, film_stiffness_N_per_mm3, surface_stiffness
-from solver.reference import simulate_reference
-from solver.simulate import simulate
+from solver.forward import rollout as ro
+from solver.forward import sensitivity
+from solver.forward.reference import simulate_reference
+from solver.forward.simulate import simulate
+from solver.model import anchorage
+from solver.model import parameters as prm
+from solver.model.case import Case
+from solver.model.pdl import centre_of_resistance, film_stiffness_N_per_mm3, surface_stiffness
 
 RECIPROCAL = {"anchorage": {"mode": "reciprocal"}}
 EVERYTHING = {
@@ -124,7 +125,7 @@ def test_ad_derivatives_of_final_tip_and_rotation_match_central_differences(over
 
 
 def test_optimise_verifies_its_answer_with_every_mechanism_on():
-    from solver import inverse
+    from solver.solves import inverse
 
     case = Case.model_validate(EVERYTHING)
     result = inverse.optimise(case)

@@ -1,16 +1,17 @@
-"""The vectorised final records (solver.batch) against single forward runs (solver.simulate)."""
+"""The vectorised final records (solver.forward.batch) against single forward runs
+(solver.forward.simulate)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from solver import batch
-from solver import parameters as prm
-from solver import rollout as ro
-from solver.bendmap import bend_map
-from solver.case import Case
-from solver.simulate import simulate
+from solver.forward import batch
+from solver.forward import rollout as ro
+from solver.forward.simulate import simulate
+from solver.model import parameters as prm
+from solver.model.case import Case
+from solver.studies.bendmap import bend_map
 
 TOL = 1e-9
 

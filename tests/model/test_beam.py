@@ -6,8 +6,8 @@ import math
 
 import pytest
 
-from solver.beam import estimate
-from solver.case import Case
+from solver.model.beam import estimate
+from solver.model.case import Case
 
 
 def paper_case(**sections: dict) -> Case:
@@ -67,7 +67,7 @@ def test_play_angles():
 
 
 def test_suggested_bends_are_tip_and_rotation_with_play():
-    """Hand computation of equations 2 and 3 plus the play, independent of solver.beam."""
+    """Hand computation of equations 2 and 3 plus the play, independent of solver.model.beam."""
     w, b = 0.018 * 25.4, 0.025 * 25.4
     e_mpa, g_mpa = 200e3, 200e3 / 2.6
     force = 2.0 / (1 + 2 * 0.15 * (7.3 + 5.3) / 4.0)

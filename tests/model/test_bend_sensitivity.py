@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from solver import bend_sensitivity as bs
-from solver import catalogue as cat
-from solver import inverse
-from solver.case import Case
+from solver.model.case import Case
+from solver.solves import bend_sensitivity as bs
+from solver.solves import catalogue as cat
+from solver.solves import inverse
 
 KEYS = ("m1_Nmm", "m2_Nmm", "tip_back_deg", "toe_in_deg")
 

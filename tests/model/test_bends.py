@@ -8,7 +8,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from solver.bends import (
+from solver.model.bends import (
     angles_from_moments,
     bend_rotation_rad,
     moments_from_angles,

@@ -6,7 +6,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from solver.bracket import (
+from solver.model.bracket import (
     ABS_EPS_N,
     DEADZONE_EPS_RAD,
     deadzone,
@@ -16,8 +16,8 @@ from solver.bracket import (
     smooth_abs,
     softplus,
 )
-from solver.section import Section
-from solver.wire import WireGeometry, flexibility_matrix
+from solver.model.section import Section
+from solver.model.wire import WireGeometry, flexibility_matrix
 
 EPS = DEADZONE_EPS_RAD
 PLAY = 0.0254  # the paper's tip play, rad

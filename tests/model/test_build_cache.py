@@ -12,8 +12,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from solver import background_build, build_cache, jit
-from solver.background_build import Background
+from solver.engine import background_build, build_cache, jit
+from solver.engine.background_build import Background
 
 pytestmark = pytest.mark.skipif(not jit.jit_available(), reason="no C compiler")
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -34,7 +34,7 @@ def _wait_ready(background: Background, timeout_s: float = 120.0) -> None:
 def _in_another_process(cache: str, name: str) -> list[str]:
     probe = (
         "from tests.model.test_build_cache import _function\n"
-        "from solver.background_build import Background\n"
+        "from solver.engine.background_build import Background\n"
         f"b = Background(_function({name!r}))\n"
         "print(int(b._process is None), int(b.ready), b.get().class_name())\n"
     )

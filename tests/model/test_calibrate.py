@@ -1,7 +1,7 @@
 """Calibration (MODEL.md 5.3): synthetic recovery with known parameters and noise, the
 standard errors against the spread of repeated noisy fits, and an unidentifiable pair.
 
-The observations are made by the forward model (``solver.simulate``, an independent path
+The observations are made by the forward model (``solver.forward.simulate``, an independent path
 from the tangent-linear rollout the fit uses) with known parameters, plus Gaussian noise.
 """
 
@@ -10,12 +10,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from solver import calibrate as cal
-from solver import catalogue as cat
-from solver import rollout as ro
-from solver import tangent
-from solver.case import Case
-from solver.simulate import simulate
+from solver.forward import rollout as ro
+from solver.forward import tangent
+from solver.forward.simulate import simulate
+from solver.model.case import Case
+from solver.solves import calibrate as cal
+from solver.solves import catalogue as cat
 
 TRUE = {"friction_coefficient": 0.22, "pdl_youngs_modulus_MPa": 0.2, "cr_apical_mm": 8.0}
 BENDS = [(0.0, 0.0), (10.0, 3.0), (14.0, 6.0), (6.0, 8.0)]

@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from solver import catalogue as cat
-from solver import parameters as prm
-from solver.case import Case
+from solver.model import parameters as prm
+from solver.model.case import Case
+from solver.solves import catalogue as cat
 
 SUBSTRUCTURE = [
     [700.0, 0, 0, 0, -1000.0, 0],

@@ -1,6 +1,6 @@
 """Runs that oscillate instead of converging are rejected, by simulate and by the batch
 alike; converging runs are far from the threshold. Reversals are counted here by a plain
-loop over the NumPy reference implementation (``solver.reference``), not by the code under
+loop over the NumPy reference implementation (``solver.forward.reference``), not by the code under
 test."""
 
 from __future__ import annotations
@@ -8,12 +8,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from solver import batch, divergence
-from solver import parameters as prm
-from solver import rollout as ro
-from solver.case import Case
-from solver.reference import simulate_reference
-from solver.simulate import simulate
+from solver.forward import batch, divergence
+from solver.forward import rollout as ro
+from solver.forward.reference import simulate_reference
+from solver.forward.simulate import simulate
+from solver.model import parameters as prm
+from solver.model.case import Case
 
 
 def _count_reversals(values: list[float]) -> int:

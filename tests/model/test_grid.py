@@ -1,11 +1,11 @@
-"""Axis values of a bend grid (solver.grid)."""
+"""Axis values of a bend grid (solver.studies.grid)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from solver.grid import MAX_COUNT, axis_count, axis_values
+from solver.studies.grid import MAX_COUNT, axis_count, axis_values
 
 
 @pytest.mark.parametrize(

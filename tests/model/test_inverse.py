@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from solver import inverse
-from solver import parameters as prm
-from solver import rollout as ro
-from solver.bends import moments_from_angles
-from solver.case import BendBounds, Case
-from solver.inverse import Options, optimise
-from solver.simulate import simulate
+from solver.forward import rollout as ro
+from solver.forward.simulate import simulate
+from solver.model import parameters as prm
+from solver.model.bends import moments_from_angles
+from solver.model.case import BendBounds, Case
+from solver.solves import inverse
+from solver.solves.inverse import Options, optimise
 from tests.model.cases import random_case_fields
 
 
@@ -136,7 +136,8 @@ def test_the_final_terms_through_the_steps_library_equal_casadis(bent_rest_shape
     """The ``final`` objective's terms through the compiled sensitivity steps library (the
     constants at zero bends with the bend rows set, or computed at the bends with the bent
     rest shape on) against the CasADi function on the virtual machine."""
-    from solver import jit, sensitivity
+    from solver.engine import jit
+    from solver.forward import sensitivity
 
     if not jit.jit_available():
         pytest.skip("no C compiler")

@@ -6,11 +6,11 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from solver import inverse
-from solver import parameters as prm
-from solver import rollout as ro
-from solver.case import Case
-from solver.layout import Entry, Layout
+from solver.forward import rollout as ro
+from solver.model import parameters as prm
+from solver.model.case import Case
+from solver.model.layout import Entry, Layout
+from solver.solves import inverse
 
 DEMO = Layout(
     "Demo",

@@ -1,12 +1,12 @@
-"""The bend-map figure (solver.mapplot): what it draws when the grid misses a contour."""
+"""The bend-map figure (solver.figures.mapplot): what it draws when the grid misses a contour."""
 
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 
-from solver.bendmap import bend_map
-from solver.case import Case
-from solver.mapplot import Marker, render_map_plot
+from solver.figures.mapplot import Marker, render_map_plot
+from solver.model.case import Case
+from solver.studies.bendmap import bend_map
 
 SVG = "{http://www.w3.org/2000/svg}"
 

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from numpy.polynomial.legendre import leggauss
 
-from solver import pdl
-from solver.case import Molar
-from solver.pdl import (
+from solver.model import pdl
+from solver.model.case import Molar
+from solver.model.pdl import (
     centre_of_resistance,
     check_user_stiffness,
     default_root_summary,
@@ -22,7 +22,7 @@ from solver.pdl import (
     stiffness_about,
     surface_stiffness,
 )
-from solver.root import RootGeometry, SurfaceQuadrature, root_quadrature
+from solver.model.root import RootGeometry, SurfaceQuadrature, root_quadrature
 
 # Hand computation for E = 0.13 MPa, nu = 0.45, t = 0.2 mm:
 #   kn = 0.13 * 0.55 / (1.45 * 0.10 * 0.2) = 0.0715 / 0.029 = 2.465517241...

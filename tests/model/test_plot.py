@@ -1,4 +1,5 @@
-"""solver.plot: the figures decode, have the right size, are not blank and carry their labels."""
+"""solver.figures.plot: the figures decode, have the right size, are not blank and carry their
+labels."""
 
 from __future__ import annotations
 
@@ -10,8 +11,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from solver.case import Case
-from solver.plot import (
+from solver.figures.plot import (
     DPI,
     FIG_SIZE_IN,
     PANELS,
@@ -21,6 +21,7 @@ from solver.plot import (
     render_simulation_plot,
     with_origin,
 )
+from solver.model.case import Case
 
 SVG = "{http://www.w3.org/2000/svg}"
 WIDTH_PX, HEIGHT_PX = round(FIG_SIZE_IN[0] * DPI), round(FIG_SIZE_IN[1] * DPI)

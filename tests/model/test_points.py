@@ -10,9 +10,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from solver import batch, jit, lanes, points, steps
-from solver import parameters as prm
-from solver.case import Case
+from solver.engine import jit, lanes, points, steps
+from solver.forward import batch
+from solver.model import parameters as prm
+from solver.model.case import Case
 
 pytestmark = pytest.mark.skipif(not jit.jit_available(), reason="no C compiler")
 
@@ -42,7 +43,7 @@ def _probe(kind: type, name: str) -> tuple[ca.Function, ca.Function]:
 
 
 def _casadi(step: ca.Function, final: ca.Function, q: np.ndarray, n_steps: int) -> np.ndarray:
-    """The same runs on CasADi's virtual machine: ``solver.steps.roll``, then ``final``."""
+    """The same runs on CasADi's virtual machine: ``solver.engine.steps.roll``, then ``final``."""
     qs = ca.MX.sym("q", step.size1_in(1))
     z0 = ca.MX(ca.DM.zeros(step.size1_in(0)))
     z = steps.roll(step, z0, qs, n_steps)[0] if n_steps else z0

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from solver import parameters as prm
-from solver import rollout as ro
-from solver.case import Case
-from solver.jit import jit_available
-from solver.reference import simulate_reference
+from solver.engine.jit import jit_available
+from solver.forward import rollout as ro
+from solver.forward.reference import simulate_reference
+from solver.model import parameters as prm
+from solver.model.case import Case
 from tests.model.cases import random_case_fields
 
 RTOL = 1e-8
@@ -70,7 +70,7 @@ def test_rollout_matches_reference_through_space_closure():
 
 def test_reference_uses_the_quadrature_not_the_closed_form(monkeypatch):
     # The reference must be a second implementation: it calls flexibility_quadrature.
-    import solver.reference as ref
+    import solver.forward.reference as ref
 
     calls = []
     original = ref.flexibility_quadrature

@@ -5,10 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from solver import batch, jit, robust
-from solver import parameters as prm
-from solver.case import Case
-from solver.simulate import simulate
+from solver.engine import jit
+from solver.forward import batch
+from solver.forward.simulate import simulate
+from solver.model import parameters as prm
+from solver.model.case import Case
+from solver.solves import robust
 
 BASE = Case()
 SLOW_OK = 120.0
@@ -119,7 +121,7 @@ def test_a_single_scenario_is_the_nominal_problem():
 def _nlp_parameters(weight_tip: float, weight_rotation: float) -> tuple[int, np.ndarray]:
     """(scenario count, NLP parameter vector) of the default scenarios, their constants at
     zero bends, as ``robust.optimise`` packs them."""
-    from solver import sensitivity
+    from solver.forward import sensitivity
 
     scenarios = [robust.scenario_case(BASE, o) for o in robust.default_scenarios()]
     params = [prm.parameter_vector(c) for c in scenarios]
@@ -153,7 +155,7 @@ def test_shared_constants_give_the_same_terms_as_the_parameters():
 def test_the_compiled_steps_library_gives_the_terms_of_casadis_virtual_machine():
     """The solve's terms through the compiled sensitivity steps library (lane groups and
     points left over, on two threads) equal CasADi's virtual machine bit for bit."""
-    from solver import sensitivity
+    from solver.forward import sensitivity
 
     n, p = _nlp_parameters(1.5, 0.5)
     assert sensitivity.final_library().wait(300), "the steps library was never built"

@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from solver import jit
-from solver import parameters as prm
-from solver import rollout as ro
-from solver.case import Case
-from solver.pdl import default_stiffness, stiffness_about
-from solver.wire import flexibility_matrix
+from solver.engine import jit
+from solver.forward import rollout as ro
+from solver.model import parameters as prm
+from solver.model.case import Case
+from solver.model.pdl import default_stiffness, stiffness_about
+from solver.model.wire import flexibility_matrix
 
 N_SHORT = 300
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy import integrate, special
 
-from solver.root import (
+from solver.model.root import (
     RootGeometry,
     elliptic_paraboloid_quadrature,
     furcation_roof_quadrature,

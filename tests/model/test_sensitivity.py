@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from solver import parameters as prm
-from solver import rollout as ro
-from solver import sensitivity
-from solver.case import Case
-from solver.jit import jit_available
+from solver.engine.jit import jit_available
+from solver.forward import rollout as ro
+from solver.forward import sensitivity
+from solver.model import parameters as prm
+from solver.model.case import Case
 
 N = 300
 

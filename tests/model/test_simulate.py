@@ -7,13 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from solver.case import Case
-from solver.paper import validate_against_paper
-from solver.simulate import (
+from solver.forward.simulate import (
     loop_force_system,
     resolve_bends,
     simulate,
 )
+from solver.model.case import Case
+from solver.validation.paper import validate_against_paper
 
 DEFAULT = Case()
 PLAY_TIP_DEG = math.degrees(0.004 * 25.4 / 4.0)  # (slot height - w) / W
@@ -181,8 +181,8 @@ def test_a_pdl_far_too_soft_for_the_step_rule_is_rejected(modulus):
 
 
 def test_the_default_step_rule_is_far_from_overshooting(no_bends):
-    from solver import parameters as prm
-    from solver import rollout as ro
+    from solver.forward import rollout as ro
+    from solver.model import parameters as prm
 
     p = prm.parameter_vector(DEFAULT)
     final, _ = ro.run(p, np.zeros(2), DEFAULT.steps)

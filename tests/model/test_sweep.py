@@ -1,13 +1,13 @@
-"""Sweeps (solver.sweep): rows, rejected cases, and the Dask run against the local one."""
+"""Sweeps (solver.studies.sweep): rows, rejected cases, and the Dask run against the local one."""
 
 from __future__ import annotations
 
 import pytest
 from pydantic import ValidationError
 
-from solver import sweep
-from solver.case import Case
-from solver.simulate import simulate
+from solver.forward.simulate import simulate
+from solver.model.case import Case
+from solver.studies import sweep
 
 RANDOM_2000 = {
     "case": {"steps": 600},
@@ -125,7 +125,7 @@ def test_bad_specs_are_refused(bad: dict, field: str):
 @pytest.mark.slow
 def test_two_thousand_cases_on_a_local_cluster_equal_the_local_run():
     pytest.importorskip("distributed")
-    from solver import sweep_dask
+    from solver.studies import sweep_dask
 
     spec = sweep.SweepSpec.model_validate(RANDOM_2000)
     local = sweep.run(spec)

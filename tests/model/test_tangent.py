@@ -10,10 +10,11 @@ import time
 import numpy as np
 import pytest
 
-from solver import jit, tangent
-from solver import parameters as prm
-from solver import rollout as ro
-from solver.case import Case
+from solver.engine import jit
+from solver.forward import rollout as ro
+from solver.forward import tangent
+from solver.model import parameters as prm
+from solver.model.case import Case
 
 N = 300
 
@@ -56,7 +57,7 @@ def test_directional_derivatives_match_central_differences(compiled):
 
 _ORPHAN_PROBE = """
 import time
-from solver import tangent
+from solver.forward import tangent
 tangent.mark_hot(1500)
 started = tangent._background("final", 1500, 7)._process is not None
 print(int(started), flush=True)

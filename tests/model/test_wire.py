@@ -9,8 +9,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from solver.section import Section
-from solver.wire import (
+from solver.model.section import Section
+from solver.model.wire import (
     WireGeometry,
     flexibility_entries,
     flexibility_matrix,

@@ -6,17 +6,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from solver import parameters as prm
-from solver import rollout as ro
-from solver.case import Case
-from solver.centerline import (
+from solver.forward import rollout as ro
+from solver.model import parameters as prm
+from solver.model.case import Case
+from solver.model.centerline import (
     cayley_minus_identity,
     flexibility_entries_general,
     flexibility_matrix_general,
 )
-from solver.reading import leg_angles
-from solver.section import Section
-from solver.wire import WireGeometry, flexibility_matrix
+from solver.model.section import Section
+from solver.model.wire import WireGeometry, flexibility_matrix
+from solver.validation.reading import leg_angles
 from tests.model.frame_fe import (
     helix_centerline_nodes,
     moment_pair_leg_rotation,

@@ -124,9 +124,9 @@ def test_own_stiffness_must_be_symmetric_positive_definite(client, label, matrix
 
 def test_own_stiffness_is_used_as_given(client):
     """A stiffer tooth (the default film law times 4) moves a quarter as far per step."""
-    from solver.case import Case
-    from solver.parameters import stiffness_about_cr
-    from solver.pdl import stiffness_about
+    from solver.model.case import Case
+    from solver.model.parameters import stiffness_about_cr
+    from solver.model.pdl import stiffness_about
 
     case = Case()
     k_bracket = stiffness_about(

@@ -12,7 +12,7 @@ from PIL import Image
 
 from app.main import create_app
 from app.settings import Settings
-from solver.mapplot import ROTATION_LABEL, TIP_LABEL, UPRIGHT_LABEL
+from solver.figures.mapplot import ROTATION_LABEL, TIP_LABEL, UPRIGHT_LABEL
 
 SVG = "{http://www.w3.org/2000/svg}"
 TOL = 1e-9

@@ -10,7 +10,7 @@ import pytest
 from PIL import Image
 
 from app.cli import main
-from solver.plot import DPI, FIG_SIZE_IN, PANELS, STEP_LABEL, bends_label, format_value
+from solver.figures.plot import DPI, FIG_SIZE_IN, PANELS, STEP_LABEL, bends_label, format_value
 
 SVG = "{http://www.w3.org/2000/svg}"
 SIZE_PX = (round(FIG_SIZE_IN[0] * DPI), round(FIG_SIZE_IN[1] * DPI))  # (width, height)

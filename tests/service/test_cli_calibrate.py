@@ -9,9 +9,9 @@ import pytest
 
 from app.cli import main
 from app.schemas import CALIBRATE_EXAMPLES
-from solver import catalogue as cat
-from solver.case import Case
-from solver.simulate import simulate
+from solver.forward.simulate import simulate
+from solver.model.case import Case
+from solver.solves import catalogue as cat
 
 BODY = copy.deepcopy(CALIBRATE_EXAMPLES["paper_fe_moments"]["value"])
 

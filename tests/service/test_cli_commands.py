@@ -86,8 +86,8 @@ def test_validate_json_and_table(capsys):
 
 
 def test_validate_moment_driven_columns_match_direct_runs(capsys):
-    from solver.case import Case
-    from solver.simulate import simulate
+    from solver.forward.simulate import simulate
+    from solver.model.case import Case
 
     columns = _json(capsys, ["validate", "--json", "--moments"])
     names = [c["name"] for c in columns]

@@ -16,8 +16,8 @@ import re
 import httpx
 import pytest
 
-from solver.case import DEFAULT_CASE, Case
-from solver.plot import format_value
+from solver.figures.plot import format_value
+from solver.model.case import DEFAULT_CASE, Case
 from tests.service.browser import CHROMIUM, CHROMIUM_ARGS, served_app, sync_playwright_or_skip
 
 SCREENSHOT_ENV = "LOOPBEND_SCREENSHOT"

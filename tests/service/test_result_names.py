@@ -12,10 +12,10 @@ from app.services.beam import beam_job
 from app.services.loop import loop_job
 from app.services.optimise import optimise_job
 from app.services.simulate import simulate_job
-from solver import beam
-from solver.case import Case
-from solver.inverse import Options, optimise
-from solver.simulate import loop_force_system, simulate
+from solver.forward.simulate import loop_force_system, simulate
+from solver.model import beam
+from solver.model.case import Case
+from solver.solves.inverse import Options, optimise
 
 SHORT = Case.model_validate({"steps": 200})
 STAMPED = {"model_version", "case_sha256"}

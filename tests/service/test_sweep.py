@@ -13,7 +13,7 @@ from fastapi.testclient import TestClient
 from app.cli import main
 from app.main import create_app
 from app.settings import Settings
-from solver import sweep
+from solver.studies import sweep
 
 SPEC = {
     "case": {"steps": 500},

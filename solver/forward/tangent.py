@@ -1,0 +1,179 @@
+"""Tangent-linear rollout: per-step outputs and their derivatives along given directions.
+
+The step ``x+ = f(x, q)`` is carried with the tangent ``S = dx/ds`` (state x directions):
+``S+ = f_x S + f_q dq``, and the outputs with ``dy = y_x S + y_q dq``, where
+``dq = (dq/dparams) dparams + (dq/dbends) dbends`` is the direction of the per-evaluation
+constants (computed once, outside the steps). One compiled N-step pass gives the outputs
+and their exact directional derivatives (forward-mode AD, as in ``solver.forward.sensitivity``,
+but along any directions in the parameters and the bends, e.g. the columns of
+``d params / d theta`` of a calibration).
+
+``outputs_function(n, nd)``: ``(params, bends_rad, dparams (P x nd), dbends (2 x nd),
+select (n x K)) -> (values (Q x K), derivatives (Q nd x K))`` for the quantities
+``QUANTITIES`` at the steps the 0/1 columns of ``select`` pick (row ``k - 1`` = after step
+``k``); derivatives row ``Q d + i`` = d quantity i / d direction d.
+
+``final_function(n, nd)``: ``(params, bends_rad, dparams, dbends) -> (final state,
+d final state (STATE x nd))`` without per-step outputs (cheapest, for the answer's
+sensitivity).
+
+Compilation takes 25 s to minutes per function, far too long for a request. For step
+counts marked hot (``mark_hot``, ``warm_up``) the C code is generated at once and the
+library comes from the machine's shared build cache (``solver.engine.build_cache``), where one
+process compiles it with the system C compiler in the background; until it is there,
+calls run on CasADi's virtual machine (the same numbers, about 5 times slower), afterwards
+on the compiled library. ``compiled=True`` compiles in the foreground (benchmarks, tests).
+"""
+
+from __future__ import annotations
+
+import logging
+from functools import lru_cache
+
+import casadi as ca
+
+from solver.engine import jit, steps
+from solver.engine.background_build import Background
+from solver.engine.jit import build_function, jit_available
+from solver.forward import rollout as ro
+from solver.model import parameters as prm
+
+_LOG = logging.getLogger(__name__)
+
+QUANTITIES = ("tip_deg", "rotation_deg", "mesial_mm", "net_force_N")
+"""Per-step outputs a calibration observes (``solver.forward.rollout.OUTPUTS`` names)."""
+SELECT_COLUMNS = 16
+"""Steps picked per call of ``outputs_function`` (more steps: several calls)."""
+
+
+_HOT: set[int] = set()
+
+
+def mark_hot(n_steps: int) -> None:
+    """Compile the tangent functions for ``n_steps`` from now on (in the background, where
+    a compiler exists); other step counts run on CasADi's virtual machine."""
+    _HOT.add(int(n_steps))
+
+
+def should_compile(n_steps: int) -> bool:
+    """True for step counts marked hot, with a C compiler available."""
+    return jit_available() and int(n_steps) in _HOT
+
+
+def warm_up(n_steps: int = 1500, build: bool = False) -> None:
+    """Mark ``n_steps`` hot and start compiling, in the background, the functions a
+    calibration of up to 3 parameters and the answer's sensitivity use; with ``build``,
+    compile them now instead (about 3 s each)."""
+    mark_hot(n_steps)
+    compiled = True if build else None
+    outputs_function(n_steps, 3, compiled)
+    final_function(n_steps, 7, compiled)
+
+
+def direction_buckets(n_directions: int) -> int:
+    """Number of directions of the function to use for ``n_directions`` (3 or 7, padded)."""
+    if n_directions <= 3:
+        return 3
+    if n_directions <= 7:
+        return 7
+    raise ValueError(f"at most 7 directions, got {n_directions}")
+
+
+@lru_cache(maxsize=4)
+def _augmented_step(nd: int, with_outputs: bool) -> ca.Function:
+    step = ro.step_function()
+    n_q, n_x = step.size1_in(1), ro.STATE.size
+    x = ca.SX.sym("x", n_x)
+    s = ca.SX.sym("s", n_x, nd)
+    q = ca.SX.sym("q", n_q)
+    dq = ca.SX.sym("dq", n_q, nd)
+    x_next, y = step(x, q)
+    z, dz = ca.vertcat(x, q), ca.vertcat(s, dq)
+    out = [ca.vertcat(x_next, ca.vec(ca.jtimes(x_next, z, dz)))]
+    if with_outputs:
+        y = ca.vertcat(*[y[ro.OUTPUTS[name]] for name in QUANTITIES])
+        out.append(ca.vertcat(y, ca.vec(ca.jtimes(y, z, dz))))
+    return ca.Function(
+        f"tangent_step_{nd}", [ca.vertcat(x, ca.vec(s)), ca.vertcat(q, ca.vec(dq))], out
+    )
+
+
+def _constants(nd: int) -> tuple[ca.MX, ...]:
+    p = ca.MX.sym("params", prm.PARAMS.size)
+    b = ca.MX.sym("bends_rad", prm.BENDS.size)
+    dp = ca.MX.sym("dparams", prm.PARAMS.size, nd)
+    db = ca.MX.sym("dbends", prm.BENDS.size, nd)
+    q = ro.derived_function()(p, b)
+    dq = ca.jtimes(q, ca.vertcat(p, b), ca.vertcat(dp, db))
+    return p, b, dp, db, ca.vertcat(q, ca.vec(dq))
+
+
+@lru_cache(maxsize=16)
+def _background(kind: str, n_steps: int, nd: int) -> Background:
+    build = _outputs if kind == "outputs" else _final
+    return Background(build(n_steps, nd, False))
+
+
+_FOREGROUND: dict[tuple[str, int, int], ca.Function] = {}
+
+
+def _pick(kind: str, n_steps: int, nd: int, compiled: bool | None) -> ca.Function:
+    n_steps, nd = int(n_steps), int(nd)
+    build = _outputs if kind == "outputs" else _final
+    if compiled is None:
+        if (kind, n_steps, nd) in _FOREGROUND:  # compiled already (warm_up(build=True))
+            return _FOREGROUND[(kind, n_steps, nd)]
+        if not should_compile(n_steps):
+            return build(n_steps, nd, False)
+        return _background(kind, n_steps, nd).get()
+    function = build(n_steps, nd, bool(compiled) and jit_available())
+    if compiled and jit.is_compiled(function):
+        _FOREGROUND[(kind, n_steps, nd)] = function
+    return function
+
+
+def outputs_function(n_steps: int, nd: int, compiled: bool | None = None) -> ca.Function:
+    """See the module docstring. ``compiled`` None: compiled in the background for hot step
+    counts (VM meanwhile), VM otherwise; True: compiled now; False: VM."""
+    return _pick("outputs", n_steps, nd, compiled)
+
+
+@lru_cache(maxsize=8)
+def _outputs(n_steps: int, nd: int, compiled: bool) -> ca.Function:
+    p, b, dp, db, c = _constants(nd)
+    step = _augmented_step(nd, True)
+    x0 = ca.MX(ca.DM.zeros(ro.STATE.size * (1 + nd)))
+    _, out = steps.roll(step, x0, c, n_steps, True)
+    select = ca.MX.sym("select", n_steps, SELECT_COLUMNS)
+    picked = ca.mtimes(out, select)
+    n_q = len(QUANTITIES)
+    name = f"tangent_outputs_{n_steps}_{nd}" + ("_c" if compiled else "")
+    return build_function(
+        name,
+        [p, b, dp, db, select],
+        [picked[:n_q, :], picked[n_q:, :]],
+        (["params", "bends_rad", "dparams", "dbends", "select"], ["values", "derivatives"]),
+        compiled,
+    )
+
+
+def final_function(n_steps: int, nd: int, compiled: bool | None = None) -> ca.Function:
+    """See the module docstring; ``compiled`` as :func:`outputs_function`."""
+    return _pick("final", n_steps, nd, compiled)
+
+
+@lru_cache(maxsize=8)
+def _final(n_steps: int, nd: int, compiled: bool) -> ca.Function:
+    p, b, dp, db, c = _constants(nd)
+    step = _augmented_step(nd, False)
+    x0 = ca.MX(ca.DM.zeros(ro.STATE.size * (1 + nd)))
+    x, _ = steps.roll(step, x0, c, n_steps, False)
+    n_x = ro.STATE.size
+    name = f"tangent_final_{n_steps}_{nd}" + ("_c" if compiled else "")
+    return build_function(
+        name,
+        [p, b, dp, db],
+        [x[:n_x], ca.reshape(x[n_x:], n_x, nd)],
+        (["params", "bends_rad", "dparams", "dbends"], ["state", "derivatives"]),
+        compiled,
+    )

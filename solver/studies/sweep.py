@@ -1,0 +1,352 @@
+"""Parameter sweeps: a base case, lists or ranges of any case fields and bends, final states.
+
+A :class:`SweepSpec` names a base case (partial, ``{}`` = the paper's), base bends, and the
+fields to vary by their dotted paths in the case (``mechanics.friction_coefficient``,
+``loop.diameter_mm``, ``steps``, ...) or ``bends.tip_back_deg`` / ``bends.toe_in_deg`` (or
+``bends.m1_Nmm`` / ``bends.m2_Nmm``, the paper's moment pairs). Each varied field takes a
+list of values or a range ``{start, stop, num}`` / ``{start, stop, step}``. ``sampling``
+``cartesian`` takes every combination; ``random`` draws ``samples`` rows (a list: one of its
+values, a range: uniform on [start, stop], integers for integer fields) from a NumPy
+generator seeded with ``seed``.
+
+Rows are run in batches (:func:`run_rows`), each batch one vectorised CasADi evaluation per
+step count (``solver.forward.batch``). A row whose case the model rejects (a validation rule, a
+singular tooth stiffness, a diverging step rule) gets its ``error`` and no final state; the
+sweep carries on. Each output row: ``row``, the varied inputs by path, the bends as angles,
+and the final state (signs as MODEL.md 1) of the last completed step.
+
+Running the batches on a Dask cluster is ``solver.studies.sweep_dask``; it calls :func:`run_rows`
+on the same batches, so the table is the same either way.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable, Iterator
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic_core import PydanticCustomError
+
+from solver.forward import batch
+from solver.model import parameters as prm
+from solver.model.bends import angles_from_moments
+from solver.model.case import Case
+from solver.model.overrides import merge
+from solver.studies.grid import axis_count, axis_values
+
+Progress = Callable[[int, int], None]
+
+BEND_PATHS = ("bends.tip_back_deg", "bends.toe_in_deg", "bends.m1_Nmm", "bends.m2_Nmm")
+OUTPUT_COLUMNS = (*batch.FIELDS, "steps_completed", "closed_space", "error")
+"""Columns every row ends with (after ``row``, the varied inputs and the bends)."""
+
+
+def case_field_paths(model: type[BaseModel] = Case, prefix: str = "") -> dict[str, type]:
+    """Dotted path -> Python type of every scalar field of the case (lists left out)."""
+    out: dict[str, type] = {}
+    for name, info in model.model_fields.items():
+        ann = info.annotation
+        path = f"{prefix}{name}"
+        if isinstance(ann, type) and issubclass(ann, BaseModel):
+            out.update(case_field_paths(ann, path + "."))
+        elif ann in (int, float, bool):
+            out[path] = ann
+        elif getattr(ann, "__origin__", None) is Literal:
+            out[path] = str
+    return out
+
+
+CASE_PATHS = case_field_paths()
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=True)
+
+
+class Range(_Strict):
+    """A range of values: ``num`` evenly spaced (or every ``step``) from start to stop."""
+
+    start: float = Field(description="First value (random sampling: lower end).")
+    stop: float = Field(description="Last value, included (random sampling: upper end).")
+    num: int | None = Field(None, ge=1, le=100_000, description="Number of values (cartesian).")
+    step: float | None = Field(None, gt=0, description="Spacing of the values (cartesian).")
+
+    @model_validator(mode="after")
+    def _one_spacing(self) -> Range:
+        if self.num is not None and self.step is not None:
+            raise PydanticCustomError("num_or_step", "give num or step, not both")
+        if not self.start <= self.stop:
+            raise PydanticCustomError(
+                "start_not_above_stop", f"start ({self.start}) must not exceed stop ({self.stop})"
+            )
+        return self
+
+    def count(self) -> int:
+        """Number of cartesian values (ValueError without num or step)."""
+        if self.num is not None:
+            return self.num
+        if self.step is not None:
+            return axis_count(self.start, self.stop, self.step)
+        raise ValueError("a cartesian range needs num or step")
+
+    def values(self) -> list[float]:
+        """The cartesian values (ValueError without num or step)."""
+        if self.num is not None:
+            return np.linspace(self.start, self.stop, self.num).tolist()
+        if self.step is not None:
+            return axis_values(self.start, self.stop, self.step).tolist()
+        raise ValueError("a cartesian range needs num or step")
+
+
+Values = list[float | int | str | bool] | Range
+
+
+class SweepSpec(_Strict):
+    """What to sweep (the JSON of ``loopbend sweep``)."""
+
+    case: Case = Field(default_factory=Case, description="Base case ({} = the paper's case).")
+    bends: dict[str, float] = Field(
+        default_factory=dict,
+        description="Base bends: tip_back_deg / toe_in_deg, or m1_Nmm / m2_Nmm; default none.",
+    )
+    vary: dict[str, Values] = Field(
+        default_factory=dict,
+        description="Field path -> list of values or range; paths are case fields "
+        "(e.g. mechanics.friction_coefficient) or bends.tip_back_deg, bends.toe_in_deg, "
+        "bends.m1_Nmm, bends.m2_Nmm.",
+    )
+    sampling: Literal["cartesian", "random"] = Field(
+        "cartesian", description="Every combination, or random."
+    )
+    samples: int | None = Field(None, ge=1, description="Rows to draw (random sampling).")
+    seed: int = Field(0, ge=0, description="Seed of the random sampling.")
+
+    @field_validator("bends")
+    @classmethod
+    def _bend_names(cls, value: dict[str, float]) -> dict[str, float]:
+        unknown = set(value) - {p.split(".")[1] for p in BEND_PATHS}
+        if unknown:
+            raise PydanticCustomError(
+                "known_bend",
+                f"unknown bend {sorted(unknown)[0]!r}: use "
+                "tip_back_deg, toe_in_deg, m1_Nmm or m2_Nmm",
+            )
+        return value
+
+    @field_validator("vary")
+    @classmethod
+    def _known_paths(cls, value: dict[str, Values]) -> dict[str, Values]:
+        for path, values in value.items():
+            if path not in CASE_PATHS and path not in BEND_PATHS:
+                raise PydanticCustomError(
+                    "known_field",
+                    f"{path!r} is not a case field or a bend (e.g. "
+                    "mechanics.friction_coefficient, loop.diameter_mm, bends.tip_back_deg)",
+                )
+            if isinstance(values, list) and not values:
+                raise PydanticCustomError("non_empty", f"{path}: give at least one value")
+        return value
+
+    @model_validator(mode="after")
+    def _consistent(self) -> SweepSpec:
+        names = set(self.bends) | {p.split(".")[1] for p in self.vary if p in BEND_PATHS}
+        for angle, moment in (("tip_back_deg", "m1_Nmm"), ("toe_in_deg", "m2_Nmm")):
+            if angle in names and moment in names:
+                raise PydanticCustomError(
+                    "angle_or_moment",
+                    f"give {angle} or {moment}, not both (bends as angles or as moment pairs)",
+                )
+        if self.sampling == "random":
+            if self.samples is None:
+                raise PydanticCustomError(
+                    "samples_required", "random sampling needs samples (the number of rows)"
+                )
+        else:
+            for path, values in self.vary.items():
+                if isinstance(values, Range) and values.num is None and values.step is None:
+                    raise PydanticCustomError(
+                        "num_or_step", f"vary.{path}: a cartesian range needs num or step"
+                    )
+        return self
+
+    def row_count(self) -> int:
+        """Rows the sweep gives (without generating them)."""
+        if self.sampling == "random":
+            return int(self.samples or 0)
+        return math.prod(len(v) if isinstance(v, list) else v.count() for v in self.vary.values())
+
+    def longest_run(self) -> int:
+        """The most remodelling steps any row runs (``steps`` varied, or the base case's)."""
+        values = self.vary.get("steps")
+        if values is None:
+            return self.case.steps
+        if isinstance(values, Range):
+            return math.floor(values.stop)
+        numbers = [v for v in values if isinstance(v, int) and not isinstance(v, bool)]
+        return max(numbers, default=self.case.steps)
+
+    def rows(self) -> list[dict[str, Any]]:
+        """The varied inputs of every row, ``{path: value}``, in row order."""
+        paths = list(self.vary)
+        if self.sampling == "cartesian":
+            axes = [
+                v if isinstance(v, list) else _typed(path, v.values())
+                for path, v in self.vary.items()
+            ]
+            return [dict(zip(paths, combo, strict=True)) for combo in itertools.product(*axes)]
+        rng = np.random.default_rng(self.seed)
+        n = int(self.samples or 0)
+        columns: dict[str, list] = {}
+        for path, values in self.vary.items():
+            if isinstance(values, list):
+                columns[path] = [values[i] for i in rng.integers(0, len(values), n)]
+            elif CASE_PATHS.get(path) is int:
+                columns[path] = rng.integers(
+                    math.ceil(values.start), math.floor(values.stop) + 1, n
+                ).tolist()
+            else:
+                columns[path] = rng.uniform(values.start, values.stop, n).tolist()
+        return [{p: columns[p][i] for p in paths} for i in range(n)]
+
+
+def _typed(path: str, values: list[float]) -> list:
+    """Range values of an integer field as ints (a whole float), others unchanged."""
+    if CASE_PATHS.get(path) is int:
+        return [int(v) if float(v).is_integer() else v for v in values]
+    return values
+
+
+def _nested(overrides: dict[str, Any]) -> dict:
+    out: dict = {}
+    for path, value in overrides.items():
+        node = out
+        *parents, leaf = path.split(".")
+        for key in parents:
+            node = node.setdefault(key, {})
+        node[leaf] = value
+    return out
+
+
+def _error_text(exc: Exception) -> str:
+    if isinstance(exc, ValidationError):
+        parts = []
+        for err in exc.errors():
+            loc = ".".join(str(p) for p in err.get("loc", ()))
+            msg = str(err.get("msg", "invalid"))
+            parts.append(f"{loc + ': ' if loc else ''}{msg} ({err.get('type')})")
+        return "; ".join(parts)
+    return str(exc) or type(exc).__name__
+
+
+def run_rows(
+    case: dict,
+    bends: dict[str, float],
+    rows: list[dict[str, Any]],
+    first_row: int = 0,
+    threads: int | None = None,
+) -> dict[str, list]:
+    """Run ``rows`` (varied inputs ``{path: value}``) on the base ``case`` and ``bends``.
+
+    Returns the columns of the table: ``row`` (``first_row`` + index), each varied path, the
+    bends ``tip_back_deg``, ``toe_in_deg`` (angles, deg; converted from moment pairs with the
+    row's case) and ``OUTPUT_COLUMNS``. Never raises for a row: a rejected row has its
+    ``error`` and None outputs.
+    """
+    paths = list(rows[0]) if rows else []
+    n = len(rows)
+    tb = np.full(n, np.nan)
+    ti = np.full(n, np.nan)
+    cases: list[Case | None] = [None] * n
+    errors: list[str | None] = [None] * n
+    params: dict[str, np.ndarray] = {}
+    keys: list[str | None] = [None] * n
+    for i, row in enumerate(rows):
+        case_part = {p: v for p, v in row.items() if not p.startswith("bends.")}
+        bend = {**bends, **{p.split(".")[1]: v for p, v in row.items() if p.startswith("bends.")}}
+        try:
+            c = Case.model_validate(merge(case, _nested(case_part)))
+            s = c.section()
+            m_tb, m_ti = angles_from_moments(
+                float(bend.get("m1_Nmm", 0.0)),
+                float(bend.get("m2_Nmm", 0.0)),
+                s.eiy_Nmm2,
+                s.eiz_Nmm2,
+                c.mechanics.h_tip_mm(),
+                c.mechanics.h_toe_mm(),
+            )
+            tb_i = m_tb if "m1_Nmm" in bend else float(bend.get("tip_back_deg", 0.0))
+            ti_i = m_ti if "m2_Nmm" in bend else float(bend.get("toe_in_deg", 0.0))
+            if not (math.isfinite(tb_i) and math.isfinite(ti_i)):
+                raise ValueError("the bends must be finite")
+            tb[i], ti[i] = tb_i, ti_i
+            key = c.model_dump_json()
+            if key not in params:
+                params[key] = prm.parameter_vector(c)
+            cases[i], keys[i] = c, key
+        except (ValidationError, ValueError, ArithmeticError) as exc:
+            errors[i] = _error_text(exc)
+    out_cols: dict[str, list] = {name: [None] * n for name in OUTPUT_COLUMNS}
+    by_steps: dict[int, list[int]] = {}
+    for i, c in enumerate(cases):
+        if c is not None:
+            by_steps.setdefault(c.steps, []).append(i)
+    for steps, idx in by_steps.items():
+        p = np.column_stack([params[keys[i]] for i in idx])
+        b = np.radians(np.vstack([tb[idx], ti[idx]]))
+        rec = batch.final_records(p, b, steps, threads=threads)
+        for j, i in enumerate(idx):
+            if rec.error[j] is not None:
+                errors[i] = rec.error[j]
+                continue
+            for name in batch.FIELDS:
+                out_cols[name][i] = float(getattr(rec, name)[j])
+            out_cols["steps_completed"][i] = int(rec.steps_completed[j])
+            out_cols["closed_space"][i] = bool(rec.closed_space[j])
+    out_cols["error"] = errors
+    table: dict[str, list] = {"row": list(range(first_row, first_row + n))}
+    for path in paths:
+        table[path] = [row[path] for row in rows]
+    table["tip_back_deg"] = [float(v) if math.isfinite(v) else None for v in tb]
+    table["toe_in_deg"] = [float(v) if math.isfinite(v) else None for v in ti]
+    table.update(out_cols)
+    return table
+
+
+def batches(spec: SweepSpec, batch_size: int) -> Iterator[tuple[int, list[dict[str, Any]]]]:
+    """``(first_row, rows)`` of every batch of at most ``batch_size`` rows, in order."""
+    rows = spec.rows()
+    for start in range(0, len(rows), batch_size):
+        yield start, rows[start : start + batch_size]
+
+
+def concat(tables: list[dict[str, list]]) -> dict[str, list]:
+    """Columns of the batch tables one after the other."""
+    if not tables:
+        return {}
+    return {name: [v for t in tables for v in t[name]] for name in tables[0]}
+
+
+DEFAULT_BATCH_ROWS = 500
+
+
+def run(
+    spec: SweepSpec,
+    *,
+    batch_size: int = DEFAULT_BATCH_ROWS,
+    threads: int | None = None,
+    progress: Progress | None = None,
+) -> dict[str, list]:
+    """The whole sweep on this machine, batch after batch; ``progress(rows_done, rows)``."""
+    total = spec.row_count()
+    tables = []
+    done = 0
+    base = spec.case.model_dump(mode="json")
+    for first, rows in batches(spec, batch_size):
+        tables.append(run_rows(base, spec.bends, rows, first, threads))
+        done += len(rows)
+        if progress is not None:
+            progress(done, total)
+    return concat(tables)
