@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 from functools import lru_cache
+from typing import NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -252,12 +253,22 @@ def _constants_layout(kept: list[str]) -> Layout:
     )
 
 
-@lru_cache(maxsize=1)
-def _layout() -> tuple[ca.Function, ca.Function, ca.Function, Layout]:
-    """(derived, step, step Jacobian, constants layout): per-evaluation constants, the lean
-    step on them, the Jacobian of the (unfrozen) step map with respect to the state."""
-    p = ca.SX.sym("params", prm.PARAMS.size)
-    bends = ca.SX.sym("bends_rad", prm.BENDS.size)
+class StepFunctions(NamedTuple):
+    """The rollout's building blocks, built once per process (:func:`step_functions`)."""
+
+    derived: ca.Function
+    """``(params, bends_rad) -> constants``: everything of a step that is not state."""
+    step: ca.Function
+    """``(state, constants) -> (state_next, outputs)``: one step on the constants."""
+    step_jacobian: ca.Function
+    """``(state, constants) -> jacobian``: of the untaken step map w.r.t. the state."""
+    constants: Layout
+    """Layout of the constants vector."""
+
+
+def _derived(p: ca.SX, bends: ca.SX) -> tuple[ca.Function, Layout]:
+    """The per-evaluation constants as a function of ``(params, bends_rad)``, and their layout
+    (which compliance cubics are kept depends on the structure, not on values)."""
     cubics = dict(zip(COMPLIANCE, _cubic_coefficients(p, bends), strict=True))
     kept = [k for k, c in cubics.items() if c is not None]
     constants = _constants_layout(kept)
@@ -284,36 +295,24 @@ def _layout() -> tuple[ca.Function, ca.Function, ca.Function, Layout]:
     derived = ca.Function(
         "rollout_constants", [p, bends], [derived_expr], ["params", "bends_rad"], ["constants"]
     )
+    return derived, constants
 
-    # The step works on the derived constants only.
-    q = ca.SX.sym("constants", constants.size)
-    x = ca.SX.sym("state", STATE.size)
-    c = constants.unpack(q)
-    r0 = c.r_cr0_mm
-    a, tb, ti, play_y, play_z = (
-        c.loop_x_mm,
-        c.tip_back_rad,
-        c.toe_in_rad,
-        c.play_tip_rad,
-        c.play_rotation_rad,
-    )
-    width, mu, force, c0 = (
-        c.bracket_width_mm,
-        c.friction_coefficient,
-        c.protraction_force_N,
-        c.clamp_x_mm,
-    )
-    limit, diameter = c.closure_limit_mm, c.loop_diameter_mm
-    coeffs: list[list[ca.SX] | None] = []
-    for k in COMPLIANCE:
-        piece = getattr(c, cubic_entry_name(k), None)
-        coeffs.append(None if piece is None else [piece[m] for m in range(4)])
-    kinv = ca.reshape(c.kinv, 6, 6).T  # row-major in the vector
-    kinv_a = ca.reshape(c.anchorage_compliance, 3, 3).T
-    turns = c.pdl_turns_with_tooth
 
-    s = STATE.unpack(x)
-    u, theta, f_prev = s.u_cr_mm, s.theta_rad, s.friction_prev_N
+class _Contact(NamedTuple):
+    """Where the bracket is and what the wire does there (step items 1 to 3)."""
+
+    e0: ca.SX  # arm from the CR to the bracket before movement, mm
+    e: ca.SX  # the arm now, mm
+    rb: ca.SX  # bracket position, mm
+    clamp0: ca.SX  # premolar clamp before the anchorage moves, mm
+    f_w: ca.SX  # force of the bracket on the wire, global frame, N
+    m_w: ca.SX  # couple of the bracket on the wire, global frame, N mm
+    friction: ca.SX  # wire-slot friction, N
+
+
+def _contact(c, s) -> _Contact:
+    """Bracket position, wire compliance at it, contact loads and friction (MODEL.md 3.3)."""
+    r0, theta, u = c.r_cr0_mm, s.theta_rad, s.u_cr_mm
     sag = s.anchorage_mm_rad
     u_a = ca.vertcat(sag[0], 0.0, sag[1])
     th_a = ca.vertcat(0.0, sag[2], 0.0)
@@ -321,30 +320,61 @@ def _layout() -> tuple[ca.Function, ca.Function, ca.Function, Layout]:
     e = e0 + _cross(theta, e0)
     rb = r0 + u + e
     # The bracket in the anchorage unit's frame (the wire's frame), first order in th_a.
-    clamp0 = ca.vertcat(c0, -c.helix_offset_mm, 0.0)
+    clamp0 = ca.vertcat(c.clamp_x_mm, -c.helix_offset_mm, 0.0)
     rel = rb - u_a - _cross(th_a, rb - clamp0)
     xb = rel[0]
-    czz, czr, crr, czx, crx, cyy, cyr, crr_z, cyx, crzx = (_horner(c, xb) for c in coeffs)
-    beta = bend_rotation_rad(tb, ti)
-    w0 = unloaded_offset_mm(xb, a, diameter, beta)  # + (xb, 0, 0); only y and z are used
+    cw = {k: _horner(_cubic_of(c, k), xb) for k in COMPLIANCE}
+    beta = bend_rotation_rad(c.tip_back_rad, c.toe_in_rad)
+    w0 = unloaded_offset_mm(xb, c.loop_x_mm, c.loop_diameter_mm, beta)  # only y, z used
     d_y, d_z = rel[1] - w0[1], rel[2] - w0[2]
     psi_y, psi_z = theta[1] - th_a[1] - beta[1], theta[2] - th_a[2] - beta[2]
-    f_z, m_y = plane_loads(d_z, psi_y, play_y, f_prev, czz, czr, crr, czx, crx)
-    f_y, m_z = plane_loads(d_y, psi_z, play_z, f_prev, cyy, cyr, crr_z, cyx, crzx)
-    friction = friction_force(f_y, m_z, f_z, m_y, width, mu)
-
+    f_prev = s.friction_prev_N
+    f_z, m_y = plane_loads(
+        d_z, psi_y, c.play_tip_rad, f_prev,
+        cw["uz_Fz"], cw["uz_My"], cw["ry_My"], cw["uz_Fx"], cw["ry_Fx"],
+    )  # fmt: skip
+    f_y, m_z = plane_loads(
+        d_y, psi_z, c.play_rotation_rad, f_prev,
+        cw["uy_Fy"], cw["uy_Mz"], cw["rz_Mz"], cw["uy_Fx"], cw["rz_Fx"],
+    )  # fmt: skip
+    friction = friction_force(f_y, m_z, f_z, m_y, c.bracket_width_mm, c.friction_coefficient)
     # Loads the bracket applies to the wire, turned from the unit's frame to the global one.
     f_w_local = ca.vertcat(friction, f_y, f_z)
     m_w_local = ca.vertcat(0.0, m_y, m_z)
     f_w = f_w_local + _cross(th_a, f_w_local)
     m_w = m_w_local + _cross(th_a, m_w_local)
-    clamp = clamp0 + u_a
-    towards = clamp - rb
-    pull = force / ca.sqrt(ca.sumsqr(towards)) * towards
-    f_t = pull - f_w
-    m_cr = -m_w + _cross(e, f_t)
+    return _Contact(e0, e, rb, clamp0, f_w, m_w, friction)
+
+
+def _cubic_of(c, name: str) -> list[ca.SX] | None:
+    """The four cubic coefficients of compliance entry ``name`` in the constants, or None."""
+    piece = getattr(c, cubic_entry_name(name), None)
+    return None if piece is None else [piece[m] for m in range(4)]
+
+
+class _Movement(NamedTuple):
+    """The step's increments (step items 4 and 5) before the closure check."""
+
+    pull: ca.SX  # protraction force on the molar, N
+    f_t: ca.SX  # net force on the molar at the bracket, N
+    dq: ca.SX  # molar increment (u_cr, theta), mm and rad
+    dq_a: ca.SX  # anchorage increment (x, z, theta_y), mm and rad
+    clamp: ca.SX  # premolar clamp now, mm
+
+
+def _movement(c, s, w: _Contact) -> _Movement:
+    """Loads on the molar and the anchorage and their PDL increments (MODEL.md 3.4-3.6)."""
+    theta, sag = s.theta_rad, s.anchorage_mm_rad
+    u_a = ca.vertcat(sag[0], 0.0, sag[1])
+    kinv = ca.reshape(c.kinv, 6, 6).T  # row-major in the vector
+    kinv_a = ca.reshape(c.anchorage_compliance, 3, 3).T
+    clamp = w.clamp0 + u_a
+    towards = clamp - w.rb
+    pull = c.protraction_force_N / ca.sqrt(ca.sumsqr(towards)) * towards
+    f_t = pull - w.f_w
+    m_cr = -w.m_w + _cross(w.e, f_t)
     # PDL turned with the tooth: dq = T Kinv T^T g, T = diag(R, R), R = I + turns skew(theta).
-    turn = turns * theta
+    turn = c.pdl_turns_with_tooth * theta
     g_f = f_t - _cross(turn, f_t)  # R^T v = v - turn x v
     g_m = m_cr - _cross(turn, m_cr)
     dq_body = ca.mtimes(kinv, ca.vertcat(g_f, g_m))
@@ -353,24 +383,37 @@ def _layout() -> tuple[ca.Function, ca.Function, ca.Function, Layout]:
     )
     # The anchorage unit: minus the protraction force, plus the wire's loads carried to the
     # clamp (momentum balance with the molar); fixed clamp: zero compliance.
-    f_a = f_w - pull
-    m_a = m_w + _cross(rb - clamp, f_w)
+    f_a = w.f_w - pull
+    m_a = w.m_w + _cross(w.rb - clamp, w.f_w)
     dq_a = ca.mtimes(kinv_a, ca.vertcat(f_a[0], f_a[2], m_a[1]))
-    # Closure check on the candidate bracket x in the unit's frame; a closing step is not
-    # taken (blend by 0/1).
+    return _Movement(pull, f_t, dq, dq_a, clamp)
+
+
+def _step(constants: Layout) -> tuple[ca.Function, ca.Function]:
+    """The SX step on the constants and the Jacobian of its untaken map (closure: a step
+    that would put the bracket against the loop is not taken; blend by 0/1)."""
+    q = ca.SX.sym("constants", constants.size)
+    x = ca.SX.sym("state", STATE.size)
+    c, s = constants.unpack(q), STATE.unpack(x)
+    r0, u, theta, f_prev = c.r_cr0_mm, s.u_cr_mm, s.theta_rad, s.friction_prev_N
+    sag = s.anchorage_mm_rad
+    w = _contact(c, s)
+    mv = _movement(c, s, w)
+    dq, dq_a, e0 = mv.dq, mv.dq_a, w.e0
+    # Closure check on the candidate bracket x in the unit's frame.
     th_y, th_z = theta[1] + dq[4], theta[2] + dq[5]
     rb_new = r0 + u + dq[0:3] + e0 + _cross(theta + dq[3:6], e0)
     sag_new = sag + dq_a
     xb_new = (
         (r0[0] + u[0] + dq[0] + e0[0] + th_y * e0[2] - th_z * e0[1])
         - sag_new[0]
-        - (sag_new[2] * (rb_new[2] - clamp0[2]))
+        - (sag_new[2] * (rb_new[2] - w.clamp0[2]))
     )
-    closed = xb_new >= limit
+    closed = xb_new >= c.closure_limit_mm
     taken = 1.0 - closed
     u_kept = u + taken * dq[0:3]
     theta_kept = theta + taken * dq[3:6]
-    friction_kept = f_prev + taken * (friction - f_prev)
+    friction_kept = f_prev + taken * (w.friction - f_prev)
     sag_kept = sag + taken * dq_a
     x_next = STATE.join(
         u_cr_mm=u_kept,
@@ -385,8 +428,8 @@ def _layout() -> tuple[ca.Function, ca.Function, ca.Function, Layout]:
         mesial_mm=rb_kept[0],
         buccal_mm=rb_kept[1],
         extrusion_mm=rb_kept[2],
-        net_force_N=f_t[0],
-        friction_N=friction,
+        net_force_N=mv.f_t[0],
+        friction_N=w.friction,
         closed=closed,
         anchorage_mesial_mm=sag_kept[0],
         anchorage_extrusion_mm=sag_kept[1],
@@ -398,7 +441,7 @@ def _layout() -> tuple[ca.Function, ca.Function, ca.Function, Layout]:
     candidate = STATE.join(
         u_cr_mm=u + dq[0:3],
         theta_rad=theta + dq[3:6],
-        friction_prev_N=friction,
+        friction_prev_N=w.friction,
         anchorage_mm_rad=sag_new,
     )
     step_jac = ca.Function(
@@ -408,17 +451,27 @@ def _layout() -> tuple[ca.Function, ca.Function, ca.Function, Layout]:
         ["state", "constants"],
         ["jacobian"],
     )
-    return derived, step, step_jac, constants
+    return step, step_jac
+
+
+@lru_cache(maxsize=1)
+def step_functions() -> StepFunctions:
+    """The derived constants, the step and its Jacobian, and the constants' layout."""
+    p = ca.SX.sym("params", prm.PARAMS.size)
+    bends = ca.SX.sym("bends_rad", prm.BENDS.size)
+    derived, constants = _derived(p, bends)
+    step, step_jac = _step(constants)
+    return StepFunctions(derived, step, step_jac, constants)
 
 
 def constants_layout() -> Layout:
     """Layout of the constants vector (depends on which compliance entries are non-zero)."""
-    return _layout()[3]
+    return step_functions().constants
 
 
 def derived_function() -> ca.Function:
     """``(params, bends_rad) -> constants``: everything of a step that is not state."""
-    return _layout()[0]
+    return step_functions().derived
 
 
 def bend_rows() -> tuple[int, int]:
@@ -448,13 +501,13 @@ def bends_enter_as_entries(params) -> bool:
 
 def step_function() -> ca.Function:
     """``(state, constants) -> (state_next, outputs)``, the SX step."""
-    return _layout()[1]
+    return step_functions().step
 
 
 def step_jacobian_function() -> ca.Function:
     """``(state, constants) -> jacobian (7x7)`` of the untaken step map with respect to the
     state; its eigenvalues give :func:`overshoot_factor` (``solver.forward.batch`` maps it)."""
-    return _layout()[2]
+    return step_functions().step_jacobian
 
 
 def overshoot_factor(params: np.ndarray, bends_rad: np.ndarray, state: np.ndarray) -> float:
@@ -465,7 +518,8 @@ def overshoot_factor(params: np.ndarray, bends_rad: np.ndarray, state: np.ndarra
     no mode overshoots by more than its own size. A value above 1 means that the steps
     diverge (a PDL far too soft for the wire): the run has no physical meaning.
     """
-    derived, _, step_jac, _ = _layout()
+    fns = step_functions()
+    derived, step_jac = fns.derived, fns.step_jacobian
     jac = step_jac(state, derived(params, bends_rad)).full()
     eig = np.linalg.eigvals(jac)
     negative = eig[eig.real < 0.0]
@@ -475,13 +529,13 @@ def overshoot_factor(params: np.ndarray, bends_rad: np.ndarray, state: np.ndarra
 def _symbolic_steps(n_steps: int, q: ca.MX) -> tuple[ca.MX, ca.MX]:
     """Expressions (final state, outputs n_out x n_steps) of ``n_steps`` steps on ``q``
     (``solver.engine.steps.roll``: the constants broadcast per chunk of steps, not per step)."""
-    _, step, _, _ = _layout()
+    step = step_functions().step
     return steps.roll(step, ca.MX(ca.DM.zeros(STATE.size)), q, n_steps, True)
 
 
 def _symbolic_rollout(n_steps: int) -> tuple[ca.MX, ca.MX, ca.MX, ca.MX]:
     """Symbols (params, bends) and expressions (final state, outputs n_out x n_steps)."""
-    derived = _layout()[0]
+    derived = step_functions().derived
     p = ca.MX.sym("params", prm.PARAMS.size)
     bends = ca.MX.sym("bends_rad", prm.BENDS.size)
     x, outputs = _symbolic_steps(n_steps, derived(p, bends))
