@@ -13,6 +13,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 from pydantic_core import PydanticCustomError
 
 from solver.model.section import MM_PER_IN, Section
+from solver.model.stiffness_check import check_user_stiffness
 
 
 class _Strict(BaseModel):
@@ -292,8 +293,6 @@ class Molar(_Strict):
     def _six_by_six(cls, value: list[list[float]] | None) -> list[list[float]] | None:
         if value is None:
             return value
-        from solver.model.pdl import check_user_stiffness
-
         try:
             check_user_stiffness(value)
         except ValueError as exc:

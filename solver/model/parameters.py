@@ -15,8 +15,10 @@ import numpy as np
 
 from solver.model import anchorage
 from solver.model.case import Case
+from solver.model.inputs import default_stiffness
 from solver.model.layout import Entry, Layout
-from solver.model.pdl import check_user_stiffness, default_stiffness, stiffness_about
+from solver.model.pdl import stiffness_about
+from solver.model.stiffness_check import check_user_stiffness
 from solver.model.wire import WireGeometry
 
 PARAMS = Layout(

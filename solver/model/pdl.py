@@ -23,11 +23,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from solver.model.case import Molar
 from solver.model.root import DEFAULT_RESOLUTION, RootGeometry, SurfaceQuadrature, root_quadrature
-
-SYMMETRY_RTOL = 1e-6
-
 
 # ----------------------------------------------------------------------------- film law
 
@@ -50,11 +46,6 @@ def film_stiffness_N_per_mm3(
     kn = e * (1.0 - nu) / ((1.0 + nu) * (1.0 - 2.0 * nu) * t)
     ks = e / (2.0 * (1.0 + nu) * t)
     return kn, ks
-
-
-def _film(molar: Molar) -> tuple[float, float]:
-    pdl = molar.pdl
-    return film_stiffness_N_per_mm3(pdl.youngs_modulus_MPa, pdl.poisson_ratio, pdl.thickness_mm)
 
 
 # ----------------------------------------------------------------------------- rigid motion
@@ -176,20 +167,15 @@ def root_local_cr_mm(
     return centre_of_resistance(root_stiffness(root, kn, ks, resolution), np.zeros(3))
 
 
-def default_stiffness(molar: Molar | None = None) -> np.ndarray:
-    """6x6 PDL stiffness of ``molar.root`` with ``molar.pdl`` ABOUT the case's CR ``r_CR``
-    (N/mm, N, N mm/rad); ``molar`` defaults to the paper's, ``Molar()``. The molar's
-    ``substructure_stiffness`` is not looked at here.
+def stiffness_about_own_cr(root: RootGeometry, kn: float, ks: float) -> np.ndarray:
+    """6x6 PDL stiffness of ``root`` with film constants ``kn``, ``ks`` (N/mm^3) ABOUT its own
+    centre of resistance (N/mm, N, N mm/rad), a fresh copy.
 
-    The root is translated rigidly so that its centre of resistance lands on
-    ``r_CR = (0, -cr_lingual_mm, -cr_apical_mm)``; the stiffness about ``r_CR`` then equals the
-    root-local stiffness about the root-local CR, so the CR offsets only fix where the
-    matrix applies (use ``stiffness_about(K, r_CR, q)`` to move it elsewhere).
+    Placing the root in a case is a pure translation that puts this CR on the case's
+    ``r_CR``, so this is also the stiffness about ``r_CR`` (``stiffness_about(K, r_CR, q)``
+    moves it elsewhere).
     """
-    molar = Molar() if molar is None else molar
-    cr_position_mm(molar.cr_apical_mm, molar.cr_lingual_mm)
-    kn, ks = _film(molar)
-    return _stiffness_about_own_cr(RootGeometry.from_model(molar.root), kn, ks).copy()
+    return _stiffness_about_own_cr(root, kn, ks).copy()
 
 
 @lru_cache(maxsize=256)
@@ -205,50 +191,6 @@ def _stiffness_about_own_cr(root: RootGeometry, kn: float, ks: float) -> np.ndar
 def mesial_translational_stiffness_N_per_mm(K: np.ndarray) -> float:
     """``K[0, 0]``: mesial force per mm of mesial translation (N/mm, any reference point)."""
     return float(np.asarray(K, dtype=float)[0, 0])
-
-
-# ----------------------------------------------------------------------------- caller's matrix
-
-
-def check_user_stiffness(K: object) -> np.ndarray:
-    """Validate a caller's 6x6 stiffness (the paper's substructure element) and return it.
-
-    Requires shape (6, 6), finite real entries, symmetry to ``1e-6`` of the largest
-    ``|entry|``, and positive definiteness (Cholesky). Raises ``ValueError`` naming the fault;
-    otherwise returns a float copy with the entries unchanged.
-    """
-    try:
-        raw = np.array(K)
-        if np.iscomplexobj(raw):
-            raise ValueError("stiffness matrix must be real, got complex entries")
-        k = raw.astype(float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"stiffness matrix must be a 6x6 array of real numbers: {exc}") from None
-    if k.shape != (6, 6):
-        raise ValueError(
-            f"stiffness matrix must be 6x6 (ux, uy, uz, rx, ry, rz), got shape {k.shape}"
-        )
-    bad = np.argwhere(~np.isfinite(k))
-    if bad.size:
-        i, j = bad[0]
-        raise ValueError(f"stiffness matrix entry K[{i}][{j}] is not finite ({k[i, j]})")
-    scale = float(np.abs(k).max())
-    asym = np.abs(k - k.T)
-    i, j = np.unravel_index(int(np.argmax(asym)), asym.shape)
-    if asym[i, j] > SYMMETRY_RTOL * scale:
-        raise ValueError(
-            f"stiffness matrix is not symmetric: K[{i}][{j}] = {k[i, j]:.6g} but "
-            f"K[{j}][{i}] = {k[j, i]:.6g} (tolerance {SYMMETRY_RTOL:g} x max |entry| "
-            f"= {SYMMETRY_RTOL * scale:.3g})"
-        )
-    try:
-        np.linalg.cholesky(k)
-    except np.linalg.LinAlgError:
-        smallest = float(np.linalg.eigvalsh(0.5 * (k + k.T)).min())
-        raise ValueError(
-            f"stiffness matrix is not positive definite: smallest eigenvalue {smallest:.6g}"
-        ) from None
-    return k
 
 
 # ----------------------------------------------------------------------------- summary
@@ -272,19 +214,16 @@ class PdlSummary:
         return dict(self.__dict__)
 
 
-def default_root_summary(molar: Molar | None = None) -> PdlSummary:
-    """Surface area, film law, K[0, 0], CR and where the placed root's cervical line sits
-    for ``molar`` (default ``Molar()``).
+def root_summary(root: RootGeometry, kn: float, ks: float, r_cr_mm: np.ndarray) -> PdlSummary:
+    """Surface area, film law, K[0, 0], CR and where the placed root's cervical line sits, for
+    ``root`` with film constants ``kn``, ``ks`` (N/mm^3) placed with its CR at ``r_cr_mm``.
 
     ``cervical_line_centre_mm`` is the case-frame position of the root-local origin after the
     translation that puts the root's CR on ``r_CR``; ``stiffness_diagonal`` is about ``r_CR``.
     """
-    molar = Molar() if molar is None else molar
-    root = RootGeometry.from_model(molar.root)
-    kn, ks = _film(molar)
-    r_cr = cr_position_mm(molar.cr_apical_mm, molar.cr_lingual_mm)
+    r_cr = np.asarray(r_cr_mm, dtype=float)
     local_cr = root_local_cr_mm(root, kn, ks)
-    k = default_stiffness(molar)
+    k = stiffness_about_own_cr(root, kn, ks)
     return PdlSummary(
         root_surface_area_mm2=root_quadrature(root).area_mm2,
         film_normal_stiffness_N_per_mm3=kn,

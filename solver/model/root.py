@@ -33,8 +33,6 @@ from functools import lru_cache
 import numpy as np
 from numpy.polynomial.legendre import leggauss
 
-from solver.model.case import Root
-
 DEFAULT_RESOLUTION = 32
 
 
@@ -52,12 +50,6 @@ class RootGeometry:
     """Cervical line to apex (total root length, trunk included)."""
     root_separation_mm: float
     """Distance between the mesial and the distal root axes (along x)."""
-
-    @classmethod
-    def from_model(cls, root: Root | None = None) -> RootGeometry:
-        """The geometry of a case's ``molar.root`` (default: the paper's, ``Root()``)."""
-        root = Root() if root is None else root
-        return cls(**root.model_dump())
 
     def __post_init__(self) -> None:
         for f in fields(self):

@@ -7,13 +7,11 @@ import numpy as np
 import pytest
 from numpy.polynomial.legendre import leggauss
 
-from solver.model import pdl
+from solver.model import inputs
 from solver.model.case import Molar
+from solver.model.inputs import default_root_summary, default_stiffness, root_geometry
 from solver.model.pdl import (
     centre_of_resistance,
-    check_user_stiffness,
-    default_root_summary,
-    default_stiffness,
     film_stiffness_N_per_mm3,
     mesial_translational_stiffness_N_per_mm,
     rigid_displacement,
@@ -22,7 +20,8 @@ from solver.model.pdl import (
     stiffness_about,
     surface_stiffness,
 )
-from solver.model.root import RootGeometry, SurfaceQuadrature, root_quadrature
+from solver.model.root import SurfaceQuadrature, root_quadrature
+from solver.model.stiffness_check import check_user_stiffness
 
 # Hand computation for E = 0.13 MPa, nu = 0.45, t = 0.2 mm:
 #   kn = 0.13 * 0.55 / (1.45 * 0.10 * 0.2) = 0.0715 / 0.029 = 2.465517241...
@@ -141,7 +140,7 @@ def test_rigid_map_matches_cross_product():
 
 def test_virtual_work_matches_film_energy():
     """q^T K q equals the film energy of the rigid displacement field, summed point by point."""
-    quad = root_quadrature(RootGeometry.from_model())
+    quad = root_quadrature(root_geometry())
     p = np.array([0.3, -1.0, -4.0])
     k = surface_stiffness(quad, KN, KS, p)
     for _ in range(5):
@@ -153,7 +152,7 @@ def test_virtual_work_matches_film_energy():
 
 
 def test_stiffness_about_matches_direct_assembly_and_round_trips():
-    quad = root_quadrature(RootGeometry.from_model())
+    quad = root_quadrature(root_geometry())
     p, q = np.array([0.0, 0.0, 0.0]), np.array([1.0, -5.3, -7.3])
     k_p = surface_stiffness(quad, KN, KS, p)
     k_q = surface_stiffness(quad, KN, KS, q)
@@ -190,7 +189,7 @@ def test_default_mesial_stiffness_in_model_range():
     k00 = mesial_translational_stiffness_N_per_mm(k)
     assert 500.0 <= k00 <= 700.0
     # Independently of the G-matrix assembly: K00 = sum w (kn nx^2 + ks (1 - nx^2)).
-    quad = root_quadrature(RootGeometry.from_model())
+    quad = root_quadrature(root_geometry())
     nx2 = quad.normals[:, 0] ** 2
     assert k00 == pytest.approx(quad.weights_mm2 @ (KN * nx2 + KS * (1 - nx2)), rel=1e-12)
 
@@ -221,7 +220,7 @@ def test_force_through_cr_translates_and_force_at_bracket_tips_mesially():
 
 
 def test_default_converged_in_resolution():
-    root = RootGeometry.from_model()
+    root = root_geometry()
     coarse = root_stiffness(root, KN, KS, 16)
     fine = root_stiffness(root, KN, KS, 48)
     np.testing.assert_allclose(coarse, fine, rtol=1e-7, atol=1e-7 * np.abs(fine).max())
@@ -274,7 +273,7 @@ def test_summary_is_consistent():
     assert s.centre_of_resistance_mm == pytest.approx((0.0, -5.3, -7.3))
     assert s.film_normal_stiffness_N_per_mm3 == pytest.approx(KN)
     assert s.mesial_translational_stiffness_N_per_mm == pytest.approx(default_stiffness()[0, 0])
-    assert 0 < s.cr_depth_below_cervical_line_mm < RootGeometry.from_model().root_length_mm
+    assert 0 < s.cr_depth_below_cervical_line_mm < root_geometry().root_length_mm
     assert s.cervical_line_centre_mm[2] == pytest.approx(-7.3 + s.cr_depth_below_cervical_line_mm)
     assert set(s.as_dict()) >= {"root_surface_area_mm2", "stiffness_diagonal"}
 
@@ -335,7 +334,7 @@ def test_user_stiffness_complex_rejected():
 
 def test_the_cached_default_stiffness_is_a_fresh_copy_each_time():
     """A caller that writes into its matrix must not change the next caller's."""
-    first = pdl.default_stiffness()
+    first = inputs.default_stiffness()
     expected = first.copy()
     first[0, 0] = -1.0
-    assert np.array_equal(pdl.default_stiffness(), expected)
+    assert np.array_equal(inputs.default_stiffness(), expected)

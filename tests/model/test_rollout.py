@@ -9,7 +9,8 @@ from solver.engine import jit
 from solver.forward import rollout as ro
 from solver.model import parameters as prm
 from solver.model.case import Case
-from solver.model.pdl import default_stiffness, stiffness_about
+from solver.model.inputs import default_stiffness
+from solver.model.pdl import stiffness_about
 from solver.model.wire import flexibility_matrix
 
 N_SHORT = 300

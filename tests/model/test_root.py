@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from scipy import integrate, special
 
+from solver.model.inputs import root_geometry
 from solver.model.root import (
     RootGeometry,
     elliptic_paraboloid_quadrature,
@@ -16,7 +17,7 @@ from solver.model.root import (
     trunk_lateral_quadrature,
 )
 
-ROOT = RootGeometry.from_model()
+ROOT = root_geometry()
 
 
 def _dims(root: RootGeometry) -> tuple[float, float, float, float, float]:
@@ -161,7 +162,7 @@ def test_default_root_is_anatomically_sized():
 
 def test_quadrature_is_cached_and_read_only():
     q1 = root_quadrature(ROOT)
-    assert root_quadrature(RootGeometry.from_model()) is q1
+    assert root_quadrature(root_geometry()) is q1
     with pytest.raises(ValueError):
         q1.weights_mm2[0] = 1.0
 
