@@ -14,6 +14,7 @@ import os
 import shutil
 import subprocess
 import sys
+import threading
 from collections.abc import Callable, Sequence
 
 import casadi as ca
@@ -28,6 +29,11 @@ BACKGROUND_FLAGS = ["-O1", "-shared", "-fPIC"]
 ``tangent_outputs_1500_3`` in 24 s and the 9 MB of ``tangent_final_1500_7`` in 59 s
 (``-O2``: 182 s for the first alone); the first then runs in 10.7 ms, against 49 ms on the
 virtual machine and 5.7 ms at ``-O2`` (quiet 2-core machine)."""
+
+
+def _release_when_done(process: subprocess.Popen, lock) -> None:
+    process.wait()
+    build_cache.release(lock)
 
 
 class Background:
@@ -84,11 +90,12 @@ class Background:
         """Load the cached library, or compile it if no live process is doing so."""
         if os.path.exists(self.path) and self._load():
             return
-        if not build_cache.try_lock(self.path):
+        lock = build_cache.try_lock(self.path)
+        if lock is None:
             return  # another process compiles it: load it when it appears
         built = f"{self.path}.part-{os.getpid()}"
         try:
-            self._process = subprocess.Popen(
+            process = subprocess.Popen(
                 [
                     sys.executable,
                     "-m",
@@ -108,9 +115,14 @@ class Background:
                 stderr=subprocess.DEVNULL,
             )
         except OSError as exc:
-            build_cache.release(self.path)
+            build_cache.release(lock)
             self._pending = False
             _LOG.warning("background compilation of %s not started: %s", self.path, exc)
+            return
+        self._process = process
+        # The lock is held while the compiler runs and dropped when it ends (the kernel drops
+        # it if this process dies first; the compiler then dies with it).
+        threading.Thread(target=_release_when_done, args=(process, lock), daemon=True).start()
 
     def _load(self) -> bool:
         self._pending = False

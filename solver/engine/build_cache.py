@@ -3,10 +3,11 @@
 A library is named after its function and a hash of its C source, the compiler and the
 flags (``name-<hash>.so``), so a worker, a second worker, the next start of the service
 and the test suite all load the one compiled library instead of each running the
-compiler again. One process compiles a given library: it holds ``<library>.lock`` (its
-process id inside) while the compiler runs; the others keep running on CasADi's virtual
-machine and load the library once it appears. A lock whose process has died is taken
-over. Directory: ``LOOPBEND_BUILD_CACHE``, else ``$XDG_CACHE_HOME/loopbend/build`` (default
+compiler again. One process compiles a given library: it holds a kernel lock (``flock``,
+through ``filelock``) on ``<library>.lock`` while its compiler runs; the others keep running
+on CasADi's virtual machine and load the library once it appears. The kernel drops the
+lock when its holder dies, however it dies, so a waiting process takes the build over.
+Directory: ``LOOPBEND_BUILD_CACHE``, else ``$XDG_CACHE_HOME/loopbend/build`` (default
 ``~/.cache/loopbend/build``); where it cannot be created, libraries go to the process's
 private build directory and are not shared.
 """
@@ -16,6 +17,8 @@ from __future__ import annotations
 import glob
 import hashlib
 import os
+
+from filelock import FileLock, Timeout
 
 CACHE_ENV = "LOOPBEND_BUILD_CACHE"
 """Environment variable naming the shared build directory."""
@@ -47,57 +50,39 @@ def library_path(directory: str, name: str, source: bytes, command: list[str]) -
     return os.path.join(directory, f"{name}-{digest.hexdigest()[:20]}.so")
 
 
-def _alive(pid: int) -> bool:
+def _file_lock(library: str) -> FileLock:
+    # thread_local=False: the thread that waits for the compiler releases it
+    return FileLock(library + ".lock", timeout=0, thread_local=False)
+
+
+def try_lock(library: str) -> FileLock | None:
+    """Take the right to compile ``library``: the held lock (release it with
+    :func:`release` once the build has ended), or None if another process holds it (or the
+    lock file cannot be made)."""
+    lock = _file_lock(library)
     try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except OSError:
-        return True  # exists, another user's
-    return True
-
-
-def try_lock(library: str) -> bool:
-    """Take the right to compile ``library``: True if this process now holds its lock (a
-    lock left by a dead process is taken over), False if a live process holds it."""
-    lock = library + ".lock"
-    for _ in range(2):
-        try:
-            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-        except FileExistsError:
-            if holder_alive(library):
-                return False
-            try:
-                os.unlink(lock)
-            except FileNotFoundError:
-                pass
-            continue
-        except OSError:
-            return False
-        with os.fdopen(fd, "w") as f:
-            f.write(str(os.getpid()))
-        return True
-    return False
+        lock.acquire()
+    except (Timeout, OSError):
+        return None
+    return lock
 
 
 def holder_alive(library: str) -> bool:
     """True while a live process holds the lock of ``library``."""
+    probe = _file_lock(library)
     try:
-        with open(library + ".lock") as f:
-            text = f.read().strip()
-    except FileNotFoundError:
-        return False
+        probe.acquire()
+    except Timeout:
+        return True
     except OSError:
-        return True
-    if not text.isdigit():  # being written this instant
-        return True
-    return _alive(int(text))
+        return False
+    probe.release()
+    return False
 
 
 def install(built: str, library: str) -> None:
-    """Move the freshly built file into place (atomically), drop the lock, prune old ones."""
+    """Move the freshly built file into place (atomically) and prune old ones."""
     os.replace(built, library)
-    release(library)
     name = os.path.basename(library).rsplit("-", 1)[0]
     others = sorted(
         glob.glob(os.path.join(os.path.dirname(library), f"{glob.escape(name)}-*.so")),
@@ -111,9 +96,7 @@ def install(built: str, library: str) -> None:
             pass
 
 
-def release(library: str) -> None:
-    """Drop the lock of ``library`` (if this process's compiler held it)."""
-    try:
-        os.unlink(library + ".lock")
-    except FileNotFoundError:
-        pass
+def release(lock: FileLock | None) -> None:
+    """Drop a lock taken by :func:`try_lock` (None: nothing to drop)."""
+    if lock is not None:
+        lock.release(force=True)

@@ -3,8 +3,9 @@
 ``python -m solver.engine.compiler_process PARENT_PID [--install BUILT LIBRARY] COMMAND...``:
 ``COMMAND`` (the compiler line) runs at the lowest CPU priority in a process group of its
 own; this process waits for it and exits with its code. With ``--install``, a successful
-build ``BUILT`` is moved to ``LIBRARY`` of the shared cache (``solver.engine.build_cache``) and,
-in every case, the cache's lock on ``LIBRARY`` is dropped and no partial file is left.
+build ``BUILT`` is moved to ``LIBRARY`` of the shared cache (``solver.engine.build_cache``) and
+in every case no partial file is left (the cache's lock is the asking process's: it drops it
+when this process ends, and the kernel does if it dies).
 When ``PARENT_PID`` (the solver process that asked for the build) dies, even by SIGKILL,
 this process is told (Linux ``prctl`` death signal) and kills the whole group, the
 compiler's own children (``cc1``, ``as``) included, so that a worker killed on a timeout
@@ -32,10 +33,8 @@ def main(argv: list[str]) -> int:
         built, library, command = command[1], command[2], command[3:]
 
     def clean_up() -> None:
-        if library is not None:
-            if built is not None and os.path.exists(built):
-                os.unlink(built)
-            build_cache.release(library)
+        if library is not None and built is not None and os.path.exists(built):
+            os.unlink(built)
 
     os.nice(19)
     child = subprocess.Popen(

@@ -24,6 +24,15 @@ import re
 LANES = 4
 """Points per lane function call (four doubles fill one AVX2 register)."""
 
+TESTED_CASADI = ("3.8",)
+"""CasADi minor versions whose generated C this rewrite is tested on (``pyproject.toml`` pins
+CasADi to them; ``tests/model/test_lanes_casadi.py`` fails on any other)."""
+
+
+def tested_casadi(version: str) -> bool:
+    """True if CasADi ``version`` (e.g. ``"3.8.2"``) is one of :data:`TESTED_CASADI`."""
+    return ".".join(version.split(".")[:2]) in TESTED_CASADI
+
 
 class Unsupported(ValueError):
     """The generated code has a form this rewrite does not know."""

@@ -1,5 +1,6 @@
-"""The shared build cache: one process compiles, the others load its library; a lock
-left by a dead process is taken over; a failed build leaves nothing behind."""
+"""The shared build cache: one process compiles, the others load its library; the lock of a
+process that died (SIGKILL) is taken over; a failed build leaves no partial file and no lock
+held."""
 
 from __future__ import annotations
 
@@ -22,6 +23,11 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 def _function(name: str = "cache_probe") -> ca.Function:
     x = ca.SX.sym("x", 3)
     return ca.Function(name, [x], [ca.sin(x) * ca.exp(x[0]) + ca.sumsqr(x)])
+
+
+def _libraries(directory) -> list[str]:
+    """Libraries and partial builds in ``directory`` (lock files stay: they hold no lock)."""
+    return sorted(p.name for p in directory.iterdir() if not p.name.endswith(".lock"))
 
 
 def _wait_ready(background: Background, timeout_s: float = 120.0) -> None:
@@ -53,7 +59,8 @@ def test_a_second_process_loads_the_library_the_first_built(tmp_path, monkeypatc
     first = Background(_function())
     assert first.compiling, "nothing cached: this process compiles"
     _wait_ready(first)
-    assert [p.name for p in tmp_path.iterdir()] == [os.path.basename(first.path)]
+    assert _libraries(tmp_path) == [os.path.basename(first.path)]
+    assert not build_cache.holder_alive(first.path)  # the lock went with the build
     x = np.array([0.3, -1.2, 2.0])
     assert first.get().class_name() == "External"
     assert np.array_equal(first.get()(x).full(), _function()(x).full())
@@ -72,23 +79,43 @@ def test_a_changed_function_gets_its_own_library(tmp_path, monkeypatch):
     assert np.allclose(b.get()(np.ones(3)).full().ravel(), np.cos(1.0))
 
 
+def _holder(lock_path: str) -> subprocess.Popen:
+    """Another process that takes the kernel lock on ``lock_path`` and keeps it."""
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import sys, time\n"
+            "from filelock import FileLock\n"
+            f"lock = FileLock({lock_path!r})\n"
+            "lock.acquire()\n"
+            "print('held', flush=True)\n"
+            "time.sleep(600)\n",
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    assert holder.stdout.readline().strip() == "held"
+    return holder
+
+
 def test_a_lock_of_a_dead_process_is_taken_over(tmp_path, monkeypatch):
     monkeypatch.setenv(build_cache.CACHE_ENV, str(tmp_path))
-    dead = subprocess.Popen([sys.executable, "-c", "pass"])
-    dead.wait()
     first = Background(_function("cache_probe_locked"))
     _wait_ready(first)
     path = first.path
     os.unlink(path)
-    with open(path + ".lock", "w") as f:
-        f.write(str(os.getpid()))  # a live holder: a second one waits, compiles nothing
-    waiting = Background(_function("cache_probe_locked"))
-    assert not waiting.compiling and not waiting.ready
-    with open(path + ".lock", "w") as f:
-        f.write(str(dead.pid))  # the holder died mid-build: the waiting one takes over
+    holder = _holder(path + ".lock")  # a live holder: a second one waits, compiles nothing
+    try:
+        assert build_cache.holder_alive(path)
+        waiting = Background(_function("cache_probe_locked"))
+        assert not waiting.compiling and not waiting.ready
+    finally:
+        holder.kill()  # the holder dies mid-build: the kernel drops its lock
+        holder.wait()
     _wait_ready(waiting)
     assert waiting.get().class_name() == "External"
-    assert not os.path.exists(path + ".lock")
+    assert not build_cache.holder_alive(path)
 
 
 def test_a_failed_build_leaves_no_lock_and_no_partial_file(tmp_path, monkeypatch):
@@ -100,4 +127,8 @@ def test_a_failed_build_leaves_no_lock_and_no_partial_file(tmp_path, monkeypatch
     assert broken.compiling
     broken._process.wait(timeout=60)
     assert broken.ready and broken.get().class_name() != "External"  # stays on the VM
-    assert list(tmp_path.iterdir()) == []
+    assert _libraries(tmp_path) == []  # no library, no partial file
+    deadline = time.monotonic() + 10
+    while build_cache.holder_alive(broken.path):  # the releasing thread runs on its own
+        assert time.monotonic() < deadline, "the failed build's lock is still held"
+        time.sleep(0.02)

@@ -10,7 +10,7 @@ import time
 import numpy as np
 import pytest
 
-from solver.engine import jit
+from solver.engine import build_cache, jit
 from solver.forward import rollout as ro
 from solver.forward import tangent
 from solver.model import parameters as prm
@@ -106,7 +106,10 @@ def test_background_compiler_dies_with_the_process_that_started_it(tmp_path):
     while _compilers_of(probe.pid) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not _compilers_of(probe.pid), "a compiler outlived the process that started it"
-    assert not list(tmp_path.iterdir()), "the killed build left a lock or a partial library"
+    left = [p for p in tmp_path.iterdir() if not p.name.endswith(".lock")]
+    assert not left, "the killed build left a partial library"
+    locks = list(tmp_path.glob("*.lock"))  # the file stays; the kernel lock went with its holder
+    assert locks and not any(build_cache.holder_alive(str(p)[: -len(".lock")]) for p in locks)
 
 
 def _name(pid: int) -> str:
