@@ -392,7 +392,7 @@ def solve_prescribed(
     free = np.setdiff1d(np.arange(n), fixed)
     u = np.zeros((n, values.shape[1]))
     u[fixed] = values
-    lu = spla.splu(k[free][:, free].tocsc(), permc_spec="COLAMD")
+    lu = spla.splu(k[free][:, free].tocsc(), permc_spec="MMD_AT_PLUS_A")
     u[free] = lu.solve(-(k[free][:, fixed] @ values))
     return u, time.perf_counter() - t0
 
@@ -426,3 +426,42 @@ def rigid_layer_stiffness(
     kk = u.T @ (fe.stiffness @ u)
     n_dofs = fe.stiffness.shape[0]
     return SolidResult(0.5 * (kk + kk.T), n_dofs, layer.tets.shape[0], time.perf_counter() - t0)
+
+
+def confined_slab_stiffness_N_per_mm(
+    surface: Surface,
+    n_layers: int,
+    youngs_modulus_MPa: float,
+    poisson_ratio: float,
+    direction: int,
+) -> float:
+    """Force per unit displacement of the bottom of an axis-aligned slab (``flat_surface``)
+    moved along axis ``direction`` (0 = x shear, 2 = z normal), top fixed, sides on rollers.
+
+    Rollers: no displacement normal to each side face; for the x shear the faces ``x =
+    const`` also hold ``y`` and ``z`` (the simple-shear field leaves them so), so the exact
+    solution is the film law's uniform strain and the FE must reproduce it.
+    """
+    layer = extrude(surface, n_layers)
+    fe = assemble(layer, youngs_modulus_MPa, poisson_ratio)
+    x = fe.node_mm
+    lo, hi = x.min(axis=0), x.max(axis=0)
+    on_x = np.isclose(x[:, 0], lo[0]) | np.isclose(x[:, 0], hi[0])
+    on_y = np.isclose(x[:, 1], lo[1]) | np.isclose(x[:, 1], hi[1])
+    bottom = _on(layer.inner, fe.mesh, fe.node)
+    top = _on(layer.outer, fe.mesh, fe.node)
+    held = {0: on_x, 1: on_y}  # component -> side nodes holding it at zero
+    if direction == 0:
+        held = {1: on_x | on_y, 2: on_x}
+    elif direction != 2:
+        raise ValueError(f"direction must be 0 (shear) or 2 (normal), got {direction}")
+    value = {}
+    for c, mask in held.items():
+        for n in np.flatnonzero(mask & ~bottom & ~top):
+            value[3 * n + c] = 0.0
+    for n in np.flatnonzero(bottom | top):
+        for c in range(3):
+            value[3 * n + c] = 1.0 if (bottom[n] and c == direction) else 0.0
+    fixed = np.array(sorted(value))
+    u, _ = solve_prescribed(fe.stiffness, fixed, np.array([[value[i]] for i in fixed]))
+    return float(u[:, 0] @ (fe.stiffness @ u[:, 0]))
