@@ -63,16 +63,16 @@ def _tilted_slab(length_mm: float, n: int) -> tuple[np.ndarray, np.ndarray, np.n
 
 
 def test_free_slab_edge_loss_scales_with_perimeter_over_area() -> None:
-    # Measured (2 layers, h = 0.2 mm): normal -17.8 % at L = 2.5 mm, -9.33 % at L = 5 mm
-    # (loss x L: 0.445 and 0.467 mm, ratio 0.95; an edge band of about 0.12 mm = 0.6 t all
-    # round); shear -0.89 % and -0.44 %.
+    # Measured (2 layers, h = 0.25 mm): normal -21.6 % at L = 2 mm, -11.5 % at L = 4 mm
+    # (loss x L: 0.432 and 0.459 mm, ratio 0.94; an edge band of about 0.115 mm = 0.57 t
+    # all round); shear -0.93 % and -0.46 %; shear-normal coupling 0.76 % and 0.40 % of ks A.
     loss_l = []
-    for length, n in ((2.5, 12), (5.0, 24)):
+    for length, n in ((2.0, 8), (4.0, 16)):
         k, normal, tangent = _tilted_slab(length, n)
         area = length**2
         normal_rel = normal @ k @ normal / (KN * area) - 1.0
         shear_rel = tangent @ k @ tangent / (KS * area) - 1.0
-        assert -0.20 < normal_rel < 0.0
+        assert -0.25 < normal_rel < 0.0
         assert -0.01 < shear_rel < 0.0
         assert abs(tangent @ k @ normal) < 0.01 * KS * area
         loss_l.append(-normal_rel * length)
