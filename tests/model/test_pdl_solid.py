@@ -91,7 +91,8 @@ def test_default_root_solid_fe_against_the_film_law() -> None:
     cr_fe = centre_of_resistance(k_fe_local, np.zeros(3))
     # Measured at this mesh (h = 1 mm, 1 layer, 24k dofs) against the film law, diagonal about
     # the film law's CR: +1.0 +5.1 +2.8 +3.7 +0.8 +4.7 %; CR 0.052 mm deeper. The finest
-    # meshes of the benchmark give +0.8 +4.0 +1.1 +2.7 +0.6 +3.8 % and 0.07 mm.
+    # mesh of the benchmark (h = 0.25 mm, 2 layers, 577k dofs) gives +0.4 +3.4 -0.2 +2.1
+    # +0.0 +3.3 % and 0.083 mm.
     rel = np.diag(stiffness_about(k_fe_local, np.zeros(3), cr_film)) / np.diag(
         stiffness_about(k_film_local, np.zeros(3), cr_film)
     )
