@@ -8,7 +8,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from solver.model.case import Case
+from solver.api import Case
 
 
 def _case_arguments(parser: argparse.ArgumentParser) -> None:
@@ -172,7 +172,7 @@ def cmd_optimise(args: argparse.Namespace) -> int:
 def cmd_validate(args: argparse.Namespace) -> int:
     if getattr(args, "holdout", False):
         return cmd_validate_holdout(args)
-    from solver.validation.paper import moment_driven_table, validate_against_paper
+    from solver.api import moment_driven_table, validate_against_paper
 
     if args.json and args.moments:
         columns = moment_driven_table(progress=_progress("moment-driven columns"))
@@ -205,7 +205,7 @@ def _progress(what: str):
 
 def _moment_table(columns: list) -> str:
     """Markdown: FE case x quantity rows, FE then one column per model variant."""
-    from solver.validation.paper import FE_BODILY_LIMIT_DEG, FE_LEG_ANGLES_DEG, FE_OPTIMUM_NMM
+    from solver.api import FE_BODILY_LIMIT_DEG, FE_LEG_ANGLES_DEG, FE_OPTIMUM_NMM
 
     def cell(value: object, fmt: str) -> str:
         return "-" if value is None else fmt.format(value)
@@ -465,10 +465,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from pydantic import ValidationError
 
     from app.services.sweep import write_table
-    from solver.studies import sweep
+    from solver.api import SweepSpec, run_sweep
 
     try:
-        spec = sweep.SweepSpec.model_validate(json.loads(Path(args.spec).read_text()))
+        spec = SweepSpec.model_validate(json.loads(Path(args.spec).read_text()))
     except (OSError, json.JSONDecodeError) as exc:
         print(f"error: cannot read {args.spec}: {exc}", file=sys.stderr)
         return 2
@@ -485,9 +485,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     report, close = _sweep_progress(total, not args.no_progress)
     try:
         if args.dask:
-            from solver.studies import sweep_dask
+            from solver.api import run_sweep_on_dask
 
-            table = sweep_dask.run(
+            table = run_sweep_on_dask(
                 spec,
                 args.dask,
                 batch_size=args.batch_size,
@@ -495,7 +495,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                 progress=report,
             )
         else:
-            table = sweep.run(spec, batch_size=args.batch_size, progress=report)
+            table = run_sweep(spec, batch_size=args.batch_size, progress=report)
     finally:
         close()
     write_table(table, out, spec.model_dump(mode="json", exclude_none=True))
@@ -629,17 +629,17 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
 
 def cmd_validate_holdout(args: argparse.Namespace) -> int:
-    from solver.validation import holdout
+    from solver.api import holdout, holdout_table
 
     progress = _Progress("hold-out")
-    folds = holdout.holdout(progress=lambda k, n: progress.update(f"fold {k} of {n} fitted"))
+    folds = holdout(progress=lambda k, n: progress.update(f"fold {k} of {n} fitted"))
     progress.done("done")
     if args.json:
         from dataclasses import asdict
 
         print(json.dumps([asdict(f) for f in folds], indent=2))
     else:
-        print(holdout.table(folds))
+        print(holdout_table(folds))
     return 0
 
 

@@ -90,7 +90,7 @@ CalibrateBody = limited_body(CalibrateRequest, CALIBRATE_EXAMPLES, "calibrate")
 def sweep_body() -> Any:
     """``Annotated[SweepSpec, Depends(...)]``: a sweep within the request limits (rows, steps,
     rows times steps; 422 ``limit_exceeded`` with the largest allowed)."""
-    from solver.studies.sweep import SweepSpec
+    from solver.api import SweepSpec
 
     return limited_body(SweepSpec, SWEEP_EXAMPLES, "sweep")
 

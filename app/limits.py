@@ -106,7 +106,7 @@ def check_scenarios(case: object, scenarios: list[dict], settings: Settings) -> 
     from pydantic import ValidationError
 
     from app.errors import validation_details
-    from solver.model.overrides import apply
+    from solver.api import apply_override
 
     limit = settings.max_scenarios
     if len(scenarios) > limit:
@@ -118,7 +118,7 @@ def check_scenarios(case: object, scenarios: list[dict], settings: Settings) -> 
     cases, details = [], []
     for i, override in enumerate(scenarios):
         try:
-            cases.append(apply(case, override))
+            cases.append(apply_override(case, override))
         except ValidationError as exc:
             for d in validation_details(exc.errors()):
                 field = d["field"] if d["field"] != "body" else ""

@@ -8,7 +8,7 @@ from pydantic import BaseModel, Field, model_validator
 from pydantic_core import PydanticCustomError
 
 from app.schemas import CaseBody, _Body
-from solver.studies.grid import axis_count
+from solver.api import axis_count
 
 
 def _ordered(start: float, stop: float) -> None:

@@ -19,8 +19,7 @@ from pydantic import (
 )
 from pydantic_core import PydanticCustomError
 
-from solver.model.case import BendBounds, Case
-from solver.model.overrides import CaseOverride
+from solver.api import BendBounds, Case, CaseOverride
 
 
 class _Body(BaseModel):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from solver.model.case import DEFAULT_CASE, Case
+from solver.api import DEFAULT_CASE, Case
 
 router = APIRouter(prefix="/v1", tags=["cases"])
 

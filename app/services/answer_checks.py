@@ -12,7 +12,7 @@ from app.errors import field_error
 
 def check_request(req: object) -> None:
     """The rules of ``sensitivity`` and ``uncertainty`` a JSON Schema cannot state."""
-    from solver.solves import catalogue as cat
+    from solver import api
 
     asked = [f for f in ("sensitivity", "uncertainty") if getattr(req, f)]
     if asked and req.objective != "final":
@@ -28,7 +28,7 @@ def check_request(req: object) -> None:
             raise field_error(
                 where, "low_not_above_high", f"low {rng.low:g} must not exceed high {rng.high:g}"
             )
-        lo, hi, lo_in, hi_in = cat.CATALOGUE[cat.INDEX[name]].schema_bounds()
+        lo, hi, lo_in, hi_in = api.CATALOGUE[api.CATALOGUE_INDEX[name]].schema_bounds()
         for side, v in (("low", rng.low), ("high", rng.high)):
             inside = (v >= lo if lo_in else v > lo) and (v <= hi if hi_in else v < hi)
             if not inside:
@@ -42,13 +42,13 @@ def check_request(req: object) -> None:
 
 def blocks(req: object, result: object) -> dict:
     """``{"sensitivity": ..., "uncertainty": ...}`` for an optimise ``result`` (as asked)."""
-    from solver.solves import bend_sensitivity as bs
+    from solver import api
 
     out: dict = {}
     if not (req.sensitivity or req.uncertainty):
         return out
     ok = result.status == "converged"
-    derivs = bs.derivatives(req.case, (result.m1_Nmm, result.m2_Nmm)) if ok else None
+    derivs = api.bend_derivatives(req.case, (result.m1_Nmm, result.m2_Nmm)) if ok else None
     why = (
         "the solve did not converge to zero final tip and rotation "
         f"(status {result.status}); the implicit-function rule does not apply"
@@ -91,7 +91,7 @@ def blocks(req: object, result: object) -> dict:
                 "largest_abs_rotation_deg": None,
             }
         else:
-            u = bs.uncertainty(
+            u = api.bend_uncertainty(
                 req.case,
                 derivs,
                 result.tip_back_deg,
@@ -103,7 +103,7 @@ def blocks(req: object, result: object) -> dict:
                 "every corner of the box"
                 if u.sampling == "corners"
                 else f"the first {len(u.points)} Halton points of the box (more than "
-                f"{bs.MAX_CORNER_PARAMETERS} parameters)"
+                f"{api.MAX_CORNER_PARAMETERS} parameters)"
             )
             out["uncertainty"] = {
                 "available": True,

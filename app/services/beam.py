@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 from app.schemas import BeamRequest, BeamResponse
-from solver.model import beam
+from solver.api import beam_estimate
 
 
 def beam_response(request: BeamRequest) -> BeamResponse:
     """Run the estimate (paper equations 2 to 5); the answer validates from its result."""
-    est = beam.estimate(request.case, request.net_force_N)
+    est = beam_estimate(request.case, request.net_force_N)
     return BeamResponse.model_validate(est, from_attributes=True)
 
 

@@ -17,10 +17,9 @@ def _nullable(grid: object) -> list[list[float | None]]:
 
 def map_result(req: MapRequest, progress: Progress | None = None):  # noqa: ANN201
     """The solver's BendMap for a validated request (``progress(points_done, points)``)."""
-    from solver.forward import rollout
-    from solver.studies.bendmap import bend_map
+    from solver.api import bend_map, note_request
 
-    rollout.note_request(req.case.steps)
+    note_request(req.case.steps)
     first, second, axes = req.axis_ranges()
     return bend_map(req.case, first, second, axes, progress=progress)
 
@@ -73,30 +72,35 @@ def _report_fraction(done: int, total: int) -> None:
 
 def render_map(payload: dict) -> tuple[bytes, str]:
     """Validate ``payload`` (a MapPlotRequest as JSON), compute the map, draw the figure."""
-    from solver.figures.mapplot import Marker, paper_markers, render_map_plot
-    from solver.figures.plot import CONTENT_TYPES, case_title
-    from solver.model import beam
-    from solver.solves import inverse
+    from solver.api import (
+        PLOT_CONTENT_TYPES,
+        Marker,
+        beam_estimate,
+        case_title,
+        optimise,
+        paper_markers,
+        render_map_plot,
+    )
 
     req = MapPlotRequest.model_validate(payload)
     result = map_result(req)
     moments = result.axes == "moments"
     markers = []
     if req.mark_optimum:
-        opt = inverse.optimise(req.case)
+        opt = optimise(req.case)
         x, y = (opt.m1_Nmm, opt.m2_Nmm) if moments else (opt.tip_back_deg, opt.toe_in_deg)
         markers.append(Marker(f"optimum (IPOPT, {opt.status}): {x:.1f} / {y:.1f}", x, y, "optimum"))
-    est = beam.estimate(req.case)
+    est = beam_estimate(req.case)
     tb, ti = est.suggested_tip_back_deg, est.suggested_toe_in_deg
     x, y = _to_axes(req, tb, ti) if moments else (tb, ti)
     markers.append(Marker(f"beam theory: {x:.1f} / {y:.1f}", x, y, "beam"))
     markers.extend(paper_markers(result.axes))
     data = render_map_plot(result, markers, fmt=req.format, title=case_title(req.case))
-    return data, CONTENT_TYPES[req.format]
+    return data, PLOT_CONTENT_TYPES[req.format]
 
 
 def _to_axes(req: MapRequest, tb_deg: float, ti_deg: float) -> tuple[float, float]:
-    from solver.model.bends import moments_from_angles
+    from solver.api import moments_from_angles
 
     s = req.case.section()
     m = req.case.mechanics

@@ -23,9 +23,9 @@ MAX_TOTAL_STEPS = 75_000
 
 
 def _bounds(spec: FitSpec) -> tuple[float, float]:
-    from solver.solves import catalogue as cat
+    from solver import api
 
-    default_low, default_high = cat.CATALOGUE[cat.INDEX[spec.name]].default_bounds()
+    default_low, default_high = api.CATALOGUE[api.CATALOGUE_INDEX[spec.name]].default_bounds()
     low = default_low if spec.low is None else spec.low
     high = default_high if spec.high is None else spec.high
     return low, high
@@ -38,7 +38,7 @@ def specs(req: CalibrateRequest) -> list[FitSpec]:
 
 def check_request(req: CalibrateRequest, max_steps: int) -> None:
     """Raise a 422 ServiceError for a body no fit can be made from (see the module doc)."""
-    from solver.solves import catalogue as cat
+    from solver import api
 
     n_obs = len(req.observations)
     if n_obs > MAX_OBSERVATIONS:
@@ -77,14 +77,14 @@ def check_request(req: CalibrateRequest, max_steps: int) -> None:
             f"the runs add up to {total} steps, above the limit of {MAX_TOTAL_STEPS} steps",
             "limit_exceeded",
         )
-    values = cat.values(req.case)
+    values = api.catalogue_values(req.case)
     seen: set[str] = set()
     for j, spec in enumerate(specs(req)):
         where = f"fit.{j}"
         if spec.name in seen:
             raise field_error(where, "unique_parameters", f"{spec.name} is named twice")
         seen.add(spec.name)
-        entry = cat.CATALOGUE[cat.INDEX[spec.name]]
+        entry = api.CATALOGUE[api.CATALOGUE_INDEX[spec.name]]
         lo_lim, hi_lim, lo_in, hi_in = entry.schema_bounds()
         low, high = _bounds(spec)
         for side, v in (("low", low), ("high", high)):
@@ -102,7 +102,7 @@ def check_request(req: CalibrateRequest, max_steps: int) -> None:
             raise field_error(
                 where, "low_below_high", f"{spec.name}: low {low:g} must be below high {high:g}"
             )
-        start = values[cat.INDEX[spec.name]] if spec.start is None else spec.start
+        start = values[api.CATALOGUE_INDEX[spec.name]] if spec.start is None else spec.start
         origin = "the case's value" if spec.start is None else "start"
         if not low <= start <= high:
             raise field_error(
@@ -118,7 +118,7 @@ def check_request(req: CalibrateRequest, max_steps: int) -> None:
                 f"{spec.name}: the start {start:g} "
                 f"({origin}) must be positive: the fit works on a log scale",
             )
-        if spec.name == "pdl_youngs_modulus_MPa" and not cat.uses_pdl_film(req.case):
+        if spec.name == "pdl_youngs_modulus_MPa" and not api.uses_pdl_film(req.case):
             raise field_error(
                 f"{where}",
                 "parameter_enters_model",
@@ -135,7 +135,7 @@ def check_request(req: CalibrateRequest, max_steps: int) -> None:
 
 
 def _observations(req: CalibrateRequest) -> list:
-    from solver.solves import calibrate as cal
+    from solver import api
 
     out = []
     for o in req.observations:
@@ -146,14 +146,14 @@ def _observations(req: CalibrateRequest) -> list:
                 continue
             for item in values if isinstance(values, list) else [values]:
                 if isinstance(item, Measured):
-                    ms.append(cal.Measurement(q, item.value, item.sigma or default, item.step))
+                    ms.append(api.Measurement(q, item.value, item.sigma or default, item.step))
                 else:
-                    ms.append(cal.Measurement(q, float(item), default))
+                    ms.append(api.Measurement(q, float(item), default))
         if isinstance(o.bends, BendMoments):
             bends = {"moments_Nmm": (o.bends.m1_Nmm, o.bends.m2_Nmm)}
         else:
             bends = {"angles_deg": (o.bends.tip_back_deg, o.bends.toe_in_deg)}
-        out.append(cal.Observation(tuple(ms), steps=o.steps, label=o.label, **bends))
+        out.append(api.CalibrationObservation(tuple(ms), steps=o.steps, label=o.label, **bends))
     return out
 
 
@@ -168,26 +168,25 @@ def calibrate(
     progress: Callable[[int, float], None] | None = None,
 ) -> dict:
     """Run the fit of ``req``; the CalibrateResponse as a JSON-able dict."""
-    from solver.solves import calibrate as cal
-    from solver.solves import catalogue as cat
+    from solver import api
 
     check_request(req, max_steps)
-    values = cat.values(req.case)
+    values = api.catalogue_values(req.case)
     fit = []
     for spec in specs(req):
         low, high = _bounds(spec)
-        start = values[cat.INDEX[spec.name]] if spec.start is None else spec.start
-        fit.append(cal.FitParameter(spec.name, low, high, float(start)))
-    priors = {k: cal.Prior(v.mean, v.sd) for k, v in req.priors.items()}
-    options = cal.Options(
+        start = values[api.CATALOGUE_INDEX[spec.name]] if spec.start is None else spec.start
+        fit.append(api.FitParameter(spec.name, low, high, float(start)))
+    priors = {k: api.FitPrior(v.mean, v.sd) for k, v in req.priors.items()}
+    options = api.CalibrationOptions(
         max_wall_s=max_wall_s, absolute_sigma=req.absolute_sigma, progress=progress
     )
-    r = cal.fit(req.case, _observations(req), fit, priors, options)
+    r = api.fit(req.case, _observations(req), fit, priors, options)
     return response(r)
 
 
 def response(r: object) -> dict:
-    """A ``solver.solves.calibrate.Result`` as the CalibrateResponse JSON."""
+    """A ``solver.api.fit`` result as the CalibrateResponse JSON."""
     params = []
     for p in r.parameters:
         interval = None
@@ -279,10 +278,10 @@ def response(r: object) -> dict:
 def calibrate_job(payload: dict) -> dict:
     """Worker job: a CalibrateRequest as JSON in, the CalibrateResponse as JSON out."""
     from app.settings import get_settings
-    from solver.forward import rollout
+    from solver import api
 
     req = CalibrateRequest.model_validate(payload)
     settings = get_settings()
     for o in req.observations:
-        rollout.note_request(o.steps or req.case.steps)
+        api.note_request(o.steps or req.case.steps)
     return calibrate(req, settings.max_steps, budget.ipopt_max_wall_s())

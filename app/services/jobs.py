@@ -34,15 +34,13 @@ DEFAULT_REQUESTS = (("simulate", {}), ("optimise", {}), ("optimise", {"objective
 def warm_up() -> None:
     """Build (and compile) the default solver functions once, at worker start."""
     from app.settings import get_settings
-    from solver.forward import simulate, tangent
-    from solver.solves import inverse, robust
-    from solver.studies import bendmap
+    from solver import api
 
-    simulate.warm_up()
-    inverse.warm_up(max_wall_s=get_settings().ipopt_max_wall_s)
-    bendmap.warm_up()
-    robust.warm_up(max_wall_s=get_settings().ipopt_max_wall_s)
-    tangent.warm_up()  # marks the default step count for calibration and sensitivity
+    api.warm_up_simulate()
+    api.warm_up_inverse(max_wall_s=get_settings().ipopt_max_wall_s)
+    api.warm_up_bend_map()
+    api.warm_up_robust(max_wall_s=get_settings().ipopt_max_wall_s)
+    api.warm_up_tangent()  # marks the default step count for calibration and sensitivity
     # Ready means fast: run the default requests once, so that whatever they build on
     # first use (beyond the functions above) is built before the worker takes requests.
     for name, payload in DEFAULT_REQUESTS:

@@ -22,7 +22,7 @@ from app.services.provenance import canonical_json, case_sha256, sha256_hex
 from app.settings import Settings
 
 KINDS = ("optimise", "simulate", "calibrate", "map", "sweep")
-REQUEST_MODELS = {"sweep": ("solver.studies.sweep", "SweepSpec")}
+REQUEST_MODELS = {"sweep": ("solver.api", "SweepSpec")}
 """Kinds whose request model is not ``<Kind>Request`` (module, name)."""
 
 

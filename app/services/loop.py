@@ -7,7 +7,7 @@ from app.schemas import LoopRequest, LoopResponse
 
 def loop_job(payload: dict) -> dict:
     """Worker job: a LoopRequest as JSON in, the LoopResponse as JSON out."""
-    from solver.forward.simulate import loop_force_system
+    from solver.api import loop_force_system
 
     req = LoopRequest.model_validate(payload)
     fs = loop_force_system(req.case, req.bracket_position_mm)

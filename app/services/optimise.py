@@ -10,19 +10,18 @@ from app.services.provenance import Stamped, stamp
 
 def optimise_job(payload: dict) -> dict:
     """Worker job: an OptimiseRequest as JSON in, the OptimiseResponse as JSON out."""
-    from solver.forward import rollout
-    from solver.solves import inverse
+    from solver import api
 
     req = OptimiseRequest.model_validate(payload)
     answer_checks.check_request(req)
-    rollout.note_request(req.case.steps)
+    api.note_request(req.case.steps)
     if req.objective == "robust":
         stamped = Stamped(_robust(req, budget.ipopt_max_wall_s()), stamp(req.case))
         return OptimiseResponse.model_validate(stamped, from_attributes=True).model_dump(
             mode="json"
         )
     guess = req.initial_guess
-    options = inverse.Options(
+    options = api.InverseOptions(
         objective=req.objective,
         weight_tip=req.weights.tip,
         weight_rotation=req.weights.rotation,
@@ -30,7 +29,7 @@ def optimise_job(payload: dict) -> dict:
         initial_guess_deg=None if guess is None else (guess.tip_back_deg, guess.toe_in_deg),
         max_wall_s=budget.ipopt_max_wall_s(),
     )
-    result = inverse.optimise(req.case, options)
+    result = api.optimise(req.case, options)
     stamped = Stamped(result, stamp(req.case))
     out = OptimiseResponse.model_validate(stamped, from_attributes=True).model_dump(mode="json")
     out.update(answer_checks.blocks(req, result))  # sensitivity / uncertainty, when asked
@@ -41,16 +40,15 @@ def optimise_job(payload: dict) -> dict:
 def _robust(req: OptimiseRequest, max_wall_s: float) -> object:
     """The robust solve over the request's scenarios (merged into its case); starts from the
     nominal answer, so ``initial_guess`` is not used."""
-    from solver.model.overrides import apply
-    from solver.solves import robust
+    from solver import api
 
     overrides = req.scenario_overrides()
-    cases = [apply(req.case, o) for o in overrides]
-    robust_options = robust.Options(
+    cases = [api.apply_override(req.case, o) for o in overrides]
+    robust_options = api.RobustOptions(
         measure=req.robust_measure,
         weight_tip=req.weights.tip,
         weight_rotation=req.weights.rotation,
         bounds=req.bounds,
         max_wall_s=max_wall_s,
     )
-    return robust.optimise(req.case, cases, robust_options, labels=overrides)
+    return api.optimise_robust(req.case, cases, robust_options, labels=overrides)

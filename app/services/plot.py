@@ -13,7 +13,7 @@ def render_plot(payload: dict) -> tuple[bytes, str]:
     Returns the image bytes and their content type. The history and bends are those
     /v1/simulate answers for the same body.
     """
-    from solver.figures.plot import CONTENT_TYPES, case_title, render_simulation_plot
+    from solver.api import PLOT_CONTENT_TYPES, case_title, render_simulation_plot
 
     request = PlotRequest.model_validate(payload)
     simulate_body = request.model_dump(mode="json", exclude={"format", "compare_without_bends"})
@@ -34,7 +34,7 @@ def render_plot(payload: dict) -> tuple[bytes, str]:
         compare_closed_at_step=unbent_closed_at,
         steps_requested=request.case.steps,
     )
-    return data, CONTENT_TYPES[request.format]
+    return data, PLOT_CONTENT_TYPES[request.format]
 
 
 def plot_job(payload: dict) -> dict:

@@ -15,7 +15,6 @@ import hashlib
 import json
 from functools import lru_cache
 from importlib import metadata
-from pathlib import Path
 from typing import Any
 
 from app import __version__
@@ -43,11 +42,10 @@ def sha256_hex(text: str) -> str:
 @lru_cache(maxsize=1)
 def model_fingerprint() -> str:
     """SHA-256 (hex) of the solver's source, its default case and its numerical libraries."""
-    import solver
-    from solver.model.case import Case
+    from solver.api import Case, source_root
 
     digest = hashlib.sha256()
-    root = Path(solver.__file__).resolve().parent
+    root = source_root()
     for path in sorted(root.rglob("*.py")):
         digest.update(path.relative_to(root).as_posix().encode() + b"\0")
         digest.update(path.read_bytes() + b"\0")

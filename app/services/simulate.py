@@ -8,11 +8,10 @@ from app.services.provenance import Stamped, stamp
 
 def simulate_job(payload: dict) -> dict:
     """Worker job: a SimulateRequest as JSON in, the SimulateResponse as JSON out."""
-    from solver.forward import rollout
-    from solver.forward.simulate import simulate
+    from solver.api import note_request, simulate
 
     req = SimulateRequest.model_validate(payload)
-    rollout.note_request(req.case.steps)
+    note_request(req.case.steps)
     if isinstance(req.bends, BendMoments):
         run = simulate(
             req.case,

@@ -18,12 +18,12 @@ Progress = Callable[[int, int], None]
 
 def sweep_job(payload: dict, progress: Progress | None = None) -> dict:
     """Worker job: a SweepSpec as JSON in, ``{"columns", "rows", ...}`` out."""
-    from solver.studies import sweep
+    from solver.api import SweepSpec, run_sweep
 
-    spec = sweep.SweepSpec.model_validate(payload)
+    spec = SweepSpec.model_validate(payload)
     if progress is None:  # a background job: the rows done become the job's progress
         progress = _report_fraction
-    table = sweep.run(spec, progress=progress)
+    table = run_sweep(spec, progress=progress)
     names = list(table)
     n = len(table["row"]) if table else 0
     errors = sum(e is not None for e in table.get("error", []))
