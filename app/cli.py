@@ -94,7 +94,7 @@ def _flatten(payload: dict, prefix: str = "") -> list[tuple[str, object]]:
 
 
 def cmd_beam(args: argparse.Namespace) -> int:
-    from app.schemas import BeamRequest
+    from app.schemas.beam import BeamRequest
     from app.services.beam import beam_response
 
     request = BeamRequest(case=case_from_args(args), net_force_N=args.net_force_N)
@@ -124,7 +124,7 @@ def _bends_payload(args: argparse.Namespace) -> dict:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from app.schemas import SimulateRequest
+    from app.schemas.simulate import SimulateRequest
     from app.services.simulate import simulate_job
 
     request = SimulateRequest.model_validate(
@@ -153,7 +153,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_optimise(args: argparse.Namespace) -> int:
-    from app.schemas import OptimiseRequest
+    from app.schemas.optimise import OptimiseRequest
     from app.services.optimise import optimise_job
 
     body: dict = {"case": case_from_args(args).model_dump(mode="json"), "objective": args.objective}
@@ -598,7 +598,7 @@ def _calibration_table(result: dict) -> str:
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
     from app.errors import ServiceError
-    from app.schemas import CalibrateRequest
+    from app.schemas.calibrate import CalibrateRequest
     from app.services.calibrate import calibrate
 
     with open(args.observations, encoding="utf-8") as fh:

@@ -16,27 +16,20 @@ from pydantic import BaseModel
 
 from app import limits
 from app.errors import ServiceError
-from app.map_schemas import MAP_EXAMPLES, MAP_PLOT_EXAMPLES, MapPlotRequest, MapRequest
 from app.pool import SolverPool
-from app.schemas import (
-    CALIBRATE_EXAMPLES,
-    OPTIMISE_EXAMPLES,
-    PAPER_CASE_EXAMPLES,
-    PLOT_EXAMPLES,
-    SIMULATE_EXAMPLES,
-    BeamRequest,
-    CalibrateRequest,
-    LoopRequest,
-    OptimiseRequest,
-    PlotRequest,
-    SimulateRequest,
-)
+from app.schemas.beam import BeamRequest
+from app.schemas.calibrate import CALIBRATE_EXAMPLES, CalibrateRequest
+from app.schemas.common import PAPER_CASE_EXAMPLES
+from app.schemas.loop import LoopRequest
+from app.schemas.map import MAP_EXAMPLES, MAP_PLOT_EXAMPLES, MapPlotRequest, MapRequest
+from app.schemas.optimise import OPTIMISE_EXAMPLES, OptimiseRequest
+from app.schemas.simulate import PLOT_EXAMPLES, SIMULATE_EXAMPLES, PlotRequest, SimulateRequest
+from app.schemas.sweep import SWEEP_EXAMPLES
 from app.security import OPEN_CLIENT
 from app.services.idempotency import KeyLocks
 from app.services.runner import JobRunner
 from app.settings import Settings
 from app.storage import Storage
-from app.sweep_schemas import SWEEP_EXAMPLES
 
 
 def get_app_settings(request: Request) -> Settings:

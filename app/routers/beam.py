@@ -6,7 +6,7 @@ from fastapi import APIRouter
 
 from app.deps import BeamBody
 from app.errors import ERROR_RESPONSES
-from app.schemas import BeamResponse
+from app.schemas.beam import BeamResponse
 from app.services.beam import beam_response
 
 router = APIRouter(prefix="/v1", tags=["beam theory"])

@@ -7,7 +7,7 @@ from fastapi.responses import Response
 
 from app.deps import MapBody, MapPlotBody, PoolDep
 from app.errors import SOLVER_RESPONSES
-from app.map_schemas import MapResponse
+from app.schemas.map import MapResponse
 from app.services import figures
 
 router = APIRouter(prefix="/v1", tags=["bend map"])

@@ -7,7 +7,7 @@ from fastapi import APIRouter
 from app import metrics
 from app.deps import CalibrateBody, PoolDep
 from app.errors import SOLVER_RESPONSES
-from app.schemas import CalibrateResponse
+from app.schemas.calibrate import CalibrateResponse
 
 router = APIRouter(prefix="/v1", tags=["calibration"])
 

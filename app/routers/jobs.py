@@ -17,7 +17,7 @@ from app.deps import (
     StorageDep,
 )
 from app.errors import ERROR_RESPONSES, IDEMPOTENCY_RESPONSES, ErrorResponse
-from app.schemas import JobCreate, JobPage, JobRecord, JobStatus
+from app.schemas.jobs import JobCreate, JobPage, JobRecord, JobStatus
 from app.services import background
 from app.services.records import job_json, json_response
 

@@ -8,7 +8,7 @@ from fastapi.responses import JSONResponse, Response
 from app import metrics
 from app.deps import PoolDep
 from app.errors import ErrorResponse, error_json
-from app.schemas import Readiness
+from app.schemas.ops import Readiness
 
 router = APIRouter(tags=["operations"])
 

@@ -7,7 +7,7 @@ from fastapi import APIRouter
 from app import metrics
 from app.deps import OptimiseBody, PoolDep
 from app.errors import SOLVER_RESPONSES
-from app.schemas import OptimiseResponse
+from app.schemas.optimise import OptimiseResponse
 from app.services import answer_checks
 
 router = APIRouter(prefix="/v1", tags=["inverse solve"])

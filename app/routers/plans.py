@@ -16,7 +16,7 @@ from app.deps import (
     StorageDep,
 )
 from app.errors import IDEMPOTENCY_RESPONSES, SOLVER_RESPONSES, ErrorResponse
-from app.schemas import PlanCreate, PlanPage, PlanRecord, RerunReport
+from app.schemas.plans import PlanCreate, PlanPage, PlanRecord, RerunReport
 from app.services import plans
 from app.services.records import json_response, plan_json
 

@@ -6,7 +6,8 @@ from fastapi import APIRouter
 
 from app.deps import LoopBody, PoolDep, SimulateBody
 from app.errors import SOLVER_RESPONSES
-from app.schemas import LoopResponse, SimulateResponse
+from app.schemas.loop import LoopResponse
+from app.schemas.simulate import SimulateResponse
 
 router = APIRouter(prefix="/v1", tags=["forward model"])
 

@@ -6,7 +6,7 @@ from fastapi import APIRouter
 
 from app.deps import PoolDep, SweepBody
 from app.errors import SOLVER_RESPONSES
-from app.sweep_schemas import SweepResponse
+from app.schemas.sweep import SweepResponse
 
 router = APIRouter(prefix="/v1", tags=["sweeps"])
 

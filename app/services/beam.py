@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from app.schemas import BeamRequest, BeamResponse
+from app.schemas.beam import BeamRequest, BeamResponse
 from solver.api import beam_estimate
 
 

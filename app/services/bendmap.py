@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-from app.map_schemas import MapPlotRequest, MapRequest
+from app.schemas.map import MapPlotRequest, MapRequest
 from app.services import figures
 
 Progress = Callable[[int, int], None]

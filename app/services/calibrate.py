@@ -14,7 +14,8 @@ from collections.abc import Callable
 
 from app import budget
 from app.errors import field_error
-from app.schemas import DEFAULT_SIGMA, BendMoments, CalibrateRequest, FitSpec, Measured
+from app.schemas.bends import BendMoments
+from app.schemas.calibrate import DEFAULT_SIGMA, CalibrateRequest, FitSpec, Measured
 
 MAX_OBSERVATIONS = 50
 """Most observations in one fit (422 ``limit_exceeded`` above)."""

@@ -22,7 +22,7 @@ from app.services.provenance import canonical_json, case_sha256, sha256_hex
 from app.settings import Settings
 
 KINDS = ("optimise", "simulate", "calibrate", "map", "sweep")
-REQUEST_MODELS = {"sweep": ("solver.api", "SweepSpec")}
+REQUEST_MODELS = {"sweep": ("app.schemas.sweep", "SweepSpec")}
 """Kinds whose request model is not ``<Kind>Request`` (module, name)."""
 
 
@@ -38,7 +38,7 @@ class Kind:
 def _model(kind: str, suffix: str) -> type[BaseModel] | None:
     """``<Kind><suffix>`` from ``app.schemas`` or the kind's own ``app.<kind>_schemas``."""
     name = f"{kind.capitalize()}{suffix}"
-    places = [("app.schemas", name), (f"app.{kind}_schemas", name)]
+    places = [("app.schemas", name), (f"app.schemas.{kind}", name)]
     if suffix == "Request" and kind in REQUEST_MODELS:
         places = [REQUEST_MODELS[kind]]
     for module_name, name in places:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from app.schemas import LoopRequest, LoopResponse
+from app.schemas.loop import LoopRequest, LoopResponse
 
 
 def loop_job(payload: dict) -> dict:

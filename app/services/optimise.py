@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from app import budget
-from app.schemas import OptimiseRequest, OptimiseResponse
+from app.schemas.optimise import OptimiseRequest, OptimiseResponse
 from app.services import answer_checks
 from app.services.provenance import Stamped, stamp
 

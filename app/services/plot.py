@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from app.schemas import PlotRequest
+from app.schemas.simulate import PlotRequest
 from app.services import figures
 from app.services.simulate import simulate_job
 

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from app.schemas import BendMoments, SimulateRequest, SimulateResponse, bends_note
+from app.schemas.bends import BendMoments, bends_note
+from app.schemas.simulate import SimulateRequest, SimulateResponse
 from app.services.provenance import Stamped, stamp
 
 

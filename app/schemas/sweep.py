@@ -1,9 +1,13 @@
-"""The answer of /v1/sweep (the request is ``solver.studies.sweep.SweepSpec``, the sweep file's
-JSON)."""
+"""POST /v1/sweep: the request is ``SweepSpec`` (``solver.api``, the sweep file's JSON, re-exported
+here), the answer the sweep's table."""
 
 from __future__ import annotations
 
 from pydantic import BaseModel, Field
+
+from solver.api import SweepSpec
+
+__all__ = ["SWEEP_EXAMPLES", "SweepResponse", "SweepSpec"]
 
 
 class SweepResponse(BaseModel):

@@ -7,7 +7,7 @@ from typing import Literal
 from pydantic import BaseModel, Field, model_validator
 from pydantic_core import PydanticCustomError
 
-from app.schemas import CaseBody, _Body
+from app.schemas.common import CaseBody, StrictBody
 from solver.api import axis_count
 
 
@@ -18,7 +18,7 @@ def _ordered(start: float, stop: float) -> None:
         )
 
 
-class AngleRange(_Body):
+class AngleRange(StrictBody):
     """Bend angles from ``start`` to ``stop`` (included when on the grid) every ``step``, deg."""
 
     start: float = Field(0.0, ge=-45, le=45, description="First value, deg.", examples=[0.0])
@@ -31,7 +31,7 @@ class AngleRange(_Body):
         return self
 
 
-class MomentRange(_Body):
+class MomentRange(StrictBody):
     """Moment pairs from ``start`` to ``stop`` (included when on the grid) every ``step``, N mm."""
 
     start: float = Field(0.0, ge=-2000, le=2000, description="First value, N mm.")
@@ -44,14 +44,14 @@ class MomentRange(_Body):
         return self
 
 
-class AngleGrid(_Body):
+class AngleGrid(StrictBody):
     """The grid as bend angles (what a clinician bends), deg; positive opposes tip / rotation."""
 
     tip_back_deg: AngleRange = Field(default_factory=AngleRange, description="Tip-back axis.")
     toe_in_deg: AngleRange = Field(default_factory=AngleRange, description="Toe-in axis.")
 
 
-class MomentGrid(_Body):
+class MomentGrid(StrictBody):
     """The grid as the paper's moment pairs m1 (tip-back) and m2 (toe-in), N mm."""
 
     m1_Nmm: MomentRange = Field(default_factory=MomentRange, description="m1 axis.")

@@ -1,0 +1,135 @@
+"""Bends in a request (angles or moment pairs, told by their keys) and in an answer (both)."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from pydantic import (
+    BaseModel,
+    Discriminator,
+    Field,
+    SerializerFunctionWrapHandler,
+    Tag,
+    model_serializer,
+)
+
+from app.schemas.common import StrictBody
+
+
+class SuggestedBends(BaseModel):
+    """Beam-theory bends: the predicted tip and rotation with play, to be bent in reverse."""
+
+    tip_back_deg: float = Field(description="Tip-back bend, deg (positive opposes mesial tip).")
+    toe_in_deg: float = Field(description="Toe-in bend, deg (positive opposes mesial-in rotation).")
+
+
+class _BendForm(StrictBody):
+    """One form of the bends; a member left out is taken as 0 and named in the answer."""
+
+    def taken_as_zero(self) -> list[str]:
+        """The members this request did not give (taken as 0), in field order."""
+        return [name for name in type(self).model_fields if name not in self.model_fields_set]
+
+    @model_serializer(mode="wrap")
+    def _only_given(self, handler: SerializerFunctionWrapHandler) -> dict[str, float]:
+        # Dump only the members the client gave: a worker re-validating the dump still
+        # knows which were taken as 0.
+        return {k: v for k, v in handler(self).items() if k in self.model_fields_set}
+
+
+class BendAngles(_BendForm):
+    """Bends as angles, what a clinician bends (degrees; positive opposes tip / rotation)."""
+
+    tip_back_deg: float = Field(
+        0.0, ge=-45, le=45, description="Tip-back bend, deg.", examples=[11.5]
+    )
+    toe_in_deg: float = Field(0.0, ge=-45, le=45, description="Toe-in bend, deg.", examples=[9.9])
+
+
+class BendMoments(_BendForm):
+    """Bends as the paper's moment pairs m1 (tip-back) and m2 (toe-in), N mm."""
+
+    m1_Nmm: float = Field(
+        0.0,
+        ge=-2000,
+        le=2000,
+        description="Tip-back moment pair m1 = beta_tb E Iy / h, N mm.",
+        examples=[200.0],
+    )
+    m2_Nmm: float = Field(
+        0.0,
+        ge=-2000,
+        le=2000,
+        description="Toe-in moment pair m2 = beta_ti E Iz / h, N mm.",
+        examples=[60.0],
+    )
+
+
+BOTH_FORMS_MESSAGE = (
+    "give angles or moments, not both: tip_back_deg and toe_in_deg (deg), or m1_Nmm and "
+    "m2_Nmm (N mm)"
+)
+
+
+def _bend_form(value: object) -> str | None:
+    """The form a bends object is, told by its keys (None when it mixes both forms)."""
+    if isinstance(value, dict):
+        keys = set(value)
+        angles, moments = (
+            keys & BendAngles.model_fields.keys(),
+            keys & BendMoments.model_fields.keys(),
+        )
+        if angles and moments:
+            return None
+        return "BendMoments" if moments else "BendAngles"
+    return "BendMoments" if isinstance(value, BendMoments) else "BendAngles"
+
+
+class _AnyOf:
+    """JSON Schema ``anyOf`` for the choice: ``{}`` (no bends) is valid as either form."""
+
+    def __get_pydantic_json_schema__(self, core_schema: Any, handler: Any) -> dict[str, Any]:
+        schema = handler(core_schema)
+        if "oneOf" in schema:
+            schema["anyOf"] = schema.pop("oneOf")
+        return schema
+
+
+BendInput = Annotated[
+    Annotated[BendAngles, Tag("BendAngles")] | Annotated[BendMoments, Tag("BendMoments")],
+    Discriminator(
+        _bend_form, custom_error_type="angles_or_moments", custom_error_message=BOTH_FORMS_MESSAGE
+    ),
+    _AnyOf(),
+]
+"""Bends as angles or as moment pairs, the form told by the keys given: errors name only
+the form that was meant, and keys of both forms are one error, ``angles_or_moments``. A
+member left out is 0 (``taken_as_zero()``). Use it wherever a request carries bends."""
+
+
+BENDS_DESCRIPTION = (
+    "Bends as angles {tip_back_deg, toe_in_deg} or as moment pairs {m1_Nmm, m2_Nmm}, not "
+    "both. A member left out is taken as 0 and the answer says so (bends.taken_as_zero and "
+    "warnings). Default: no bends."
+)
+
+
+def bends_note(taken_as_zero: list[str]) -> str | None:
+    """The sentence that says which bend members were not given and were taken as 0."""
+    if not taken_as_zero:
+        return None
+    return f"{' and '.join(taken_as_zero)} not given: taken as 0"
+
+
+class Bends(BaseModel):
+    """Bends in both forms (h per plane: case.mechanics bend_element_length_tip_mm / _toe_mm,
+    default bend_element_length_mm)."""
+
+    tip_back_deg: float = Field(description="Tip-back bend, deg (positive opposes mesial tip).")
+    toe_in_deg: float = Field(description="Toe-in bend, deg (positive opposes mesial-in).")
+    m1_Nmm: float = Field(description="Tip-back moment pair m1 = beta_tb E Iy / h, N mm.")
+    m2_Nmm: float = Field(description="Toe-in moment pair m2 = beta_ti E Iz / h, N mm.")
+    taken_as_zero: list[str] = Field(
+        default_factory=list,
+        description="Bend members the request did not give, taken as 0 (e.g. ['toe_in_deg']).",
+    )

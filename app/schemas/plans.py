@@ -1,0 +1,121 @@
+"""/v1/plans: stored, immutable records of a request and its answer, and their reruns."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, Field
+
+from app.schemas.common import StrictBody
+
+PLAN_KINDS = ("optimise", "simulate", "calibrate", "map", "sweep")
+
+
+PlanKind = Literal["optimise", "simulate", "calibrate", "map", "sweep"]
+
+
+class PlanCreate(StrictBody):
+    """A request to run and keep: its kind, the body its route takes, the clinic's id."""
+
+    kind: PlanKind = Field(
+        description="Which computation: the body of `request` is that of "
+        "POST /v1/<kind>. A kind this version cannot run yet answers 422 "
+        "`kind_unavailable`.",
+        examples=["optimise"],
+    )
+    request: dict[str, Any] = Field(
+        default_factory=dict,
+        description="The body of the kind's own route ({} = the paper's "
+        "case); stored with every default filled in.",
+        examples=[{}],
+    )
+    reference: str | None = Field(
+        None,
+        min_length=1,
+        max_length=128,
+        pattern=r"^[\x21-\x7e]+$",
+        description="The clinic's own opaque identifier of the case (e.g. a chart number "
+        "hash). Never a name, birth date or other personal data: it is stored and listed "
+        "as given (printable ASCII, no spaces).",
+        examples=["case-2026-0042"],
+    )
+
+
+class PlanSummary(BaseModel):
+    """A stored plan without its request and answer."""
+
+    id: str = Field(description="The plan's id (opaque).")
+    kind: str = Field(description="optimise, simulate, calibrate or map.")
+    reference: str | None = Field(description="The clinic's opaque identifier, as given.")
+    client: str = Field(description="The client (API key's name) that owns the plan.")
+    package_version: str = Field(description="loopbend version that computed it.")
+    model_version: str = Field(description="Package version + short model fingerprint.")
+    model_fingerprint: str = Field(
+        description="SHA-256 of the solver's source, defaults and numerical libraries."
+    )
+    case_sha256: str = Field(description="SHA-256 of the case as canonical JSON.")
+    requested_at: str = Field(description="When the request arrived (UTC, ISO 8601).")
+    created_at: str = Field(description="When the record was stored (UTC, ISO 8601).")
+
+
+class PlanRecord(PlanSummary):
+    """An immutable plan: what was asked (defaults filled in) and what was answered."""
+
+    request: dict[str, Any] = Field(description="The full request, every default filled in.")
+    response: dict[str, Any] = Field(description="The full answer, as the kind's route gave it.")
+
+
+class PlanPage(BaseModel):
+    """A page of plans, newest first."""
+
+    items: list[PlanSummary]
+    next_cursor: str | None = Field(
+        description="Pass as `cursor` for the next page; null at the end."
+    )
+
+
+class RerunSide(BaseModel):
+    package_version: str
+    model_version: str
+    model_fingerprint: str
+    response: dict[str, Any]
+
+
+class StoredSide(RerunSide):
+    created_at: str = Field(description="When the plan was stored.")
+
+
+class FreshSide(RerunSide):
+    computed_at: str = Field(description="When the rerun was computed.")
+
+
+class Difference(BaseModel):
+    path: str = Field(description="Dotted path of the field, e.g. bends.tip_back_deg.")
+    stored: Any = Field(description="The stored value (null if absent).")
+    rerun: Any = Field(description="Today's value (null if absent).")
+    abs_change: float | None = Field(None, description="|rerun - stored| for numbers.")
+
+
+class Tolerance(BaseModel):
+    relative: float
+    absolute: float
+
+
+class RerunReport(BaseModel):
+    """A plan recomputed with today's model, beside the stored answer."""
+
+    plan_id: str
+    kind: str
+    stored: StoredSide
+    rerun: FreshSide
+    same_model: bool = Field(description="True when the model fingerprint is unchanged.")
+    identical: bool = Field(
+        description="True when no field differs beyond the tolerance "
+        "(wall-clock timings are not compared)."
+    )
+    exactly_equal: bool = Field(
+        description="True when the answers are equal byte for byte "
+        "in canonical JSON, wall-clock timings aside."
+    )
+    differences: list[Difference] = Field(description="Fields that differ (at most 200).")
+    tolerance: Tolerance = Field(description="Numbers within this count as equal.")
