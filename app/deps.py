@@ -14,17 +14,9 @@ from typing import Annotated, Any
 from fastapi import Body, Depends, Header, Request
 from pydantic import BaseModel
 
-from app import limits
+from app import limits, registry
 from app.errors import ServiceError
 from app.pool import SolverPool
-from app.schemas.beam import BeamRequest
-from app.schemas.calibrate import CALIBRATE_EXAMPLES, CalibrateRequest
-from app.schemas.common import PAPER_CASE_EXAMPLES
-from app.schemas.loop import LoopRequest
-from app.schemas.map import MAP_EXAMPLES, MAP_PLOT_EXAMPLES, MapPlotRequest, MapRequest
-from app.schemas.optimise import OPTIMISE_EXAMPLES, OptimiseRequest
-from app.schemas.simulate import PLOT_EXAMPLES, SIMULATE_EXAMPLES, PlotRequest, SimulateRequest
-from app.schemas.sweep import SWEEP_EXAMPLES
 from app.security import OPEN_CLIENT
 from app.services.idempotency import KeyLocks
 from app.services.runner import JobRunner
@@ -49,10 +41,12 @@ def get_pool(request: Request) -> SolverPool:
 PoolDep = Annotated[SolverPool, Depends(get_pool)]
 
 
-def limited_body(model: type[BaseModel], examples: dict[str, Any], kind: str) -> Any:
-    """``Annotated[model, Depends(...)]``: the JSON body as ``model``, within the limits a
-    request of ``kind`` holds to (``app.limits.check_body``: 422 naming the field and the
-    rule otherwise)."""
+def limited_body(kind: str) -> Any:
+    """``Annotated[<kind's request model>, Depends(...)]``: the JSON body of ``kind`` (its
+    ``app.registry`` entry gives the model and the docs' examples), within the limits it
+    holds to (``app.limits.check_body``: 422 naming the field and the rule otherwise)."""
+    entry = registry.BY_NAME[kind]
+    model, examples = entry.request_model(), entry.openapi_examples()
 
     def within_limits(
         body: Annotated[model, Body(openapi_examples=examples)],  # type: ignore[valid-type]
@@ -64,31 +58,15 @@ def limited_body(model: type[BaseModel], examples: dict[str, Any], kind: str) ->
     return Annotated[model, Depends(within_limits)]
 
 
-SimulateBody = limited_body(SimulateRequest, SIMULATE_EXAMPLES, "simulate")
-PlotBody = limited_body(PlotRequest, PLOT_EXAMPLES, "plot")
-# The beam estimate and the loop's force system run no steps, but their case is the same
-# Case whose schema shows the one step limit: they hold to it too.
-BeamBody = limited_body(BeamRequest, PAPER_CASE_EXAMPLES, "beam")
-LoopBody = limited_body(LoopRequest, PAPER_CASE_EXAMPLES, "loop")
-# objective 'robust': every scenario a valid case (422 naming ``scenarios.<i>.<field>``),
-# at most LOOPBEND_MAX_SCENARIOS of them
-OptimiseBody = limited_body(OptimiseRequest, OPTIMISE_EXAMPLES, "optimise")
-# the grid's points, and points times steps
-MapBody = limited_body(MapRequest, MAP_EXAMPLES, "map")
-MapPlotBody = limited_body(MapPlotRequest, MAP_PLOT_EXAMPLES, "map_plot")
-# the rules of ``app.services.calibrate.check_request``
-CalibrateBody = limited_body(CalibrateRequest, CALIBRATE_EXAMPLES, "calibrate")
-
-
-def sweep_body() -> Any:
-    """``Annotated[SweepSpec, Depends(...)]``: a sweep within the request limits (rows, steps,
-    rows times steps; 422 ``limit_exceeded`` with the largest allowed)."""
-    from solver.api import SweepSpec
-
-    return limited_body(SweepSpec, SWEEP_EXAMPLES, "sweep")
-
-
-SweepBody = sweep_body()
+SimulateBody = limited_body("simulate")
+PlotBody = limited_body("plot")
+BeamBody = limited_body("beam")
+LoopBody = limited_body("loop")
+OptimiseBody = limited_body("optimise")
+MapBody = limited_body("map")
+MapPlotBody = limited_body("map_plot")
+CalibrateBody = limited_body("calibrate")
+SweepBody = limited_body("sweep")
 
 
 # ---- storage, the calling client, Idempotency-Key, the job runner

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+from app import registry
 from app.errors import ServiceError, field_error
 from app.settings import Settings
 
@@ -148,26 +149,35 @@ def check_sweep(spec: object, settings: Settings) -> int:
     return rows
 
 
+def check_robust_scenarios(body: object, settings: Settings) -> None:
+    """Objective 'robust' (kind 'optimise'): the scenarios, see ``check_scenarios``."""
+    if getattr(body, "objective", None) == "robust":
+        check_scenarios(body.case, body.scenario_overrides(), settings)
+
+
+def check_map_grid(body: object, settings: Settings) -> None:
+    """Kinds 'map' and 'map_plot': the grid's points, and points times steps."""
+    check_map_points(body.point_count(), body.case.steps, settings, field="grid")
+
+
+def check_calibration(body: object, settings: Settings) -> None:
+    """Kind 'calibrate': the rules of ``app.services.calibrate.check_request``."""
+    from app.services.calibrate import check_request
+
+    check_request(body, settings.max_steps)
+
+
 def check_body(kind: str, body: object, settings: Settings) -> None:
-    """Every limit a request of ``kind`` (a solver job's name) holds to, in one place for its
-    route (``app.deps``) and for plans and jobs (``app.services.kinds``, which puts the
-    fields under ``request.``): ``case.steps``;
-    ``history_every``, if the body has one; for 'optimise' with objective 'robust' the
-    scenarios; for 'map' and 'map_plot' the grid's points; for 'sweep' its rows; for
-    'calibrate' the rules of ``app.services.calibrate.check_request``."""
+    """Every limit a request of ``kind`` (its name in ``app.registry``) holds to, in one
+    place for its route (``app.deps``) and for plans and jobs (``app.services.kinds``, which
+    puts the fields under ``request.``): ``case.steps`` and ``history_every``, if the body
+    has them, then the kind's own check (its registry entry's ``limits``)."""
     case = getattr(body, "case", None)
     if case is not None and hasattr(case, "steps"):
         check_steps(case, settings, field="case.steps")
         every = getattr(body, "history_every", None)
         if every is not None:
             check_history(case.steps, every, settings, field="history_every")
-    if kind == "optimise" and getattr(body, "objective", None) == "robust":
-        check_scenarios(body.case, body.scenario_overrides(), settings)
-    if kind in ("map", "map_plot"):
-        check_map_points(body.point_count(), body.case.steps, settings, field="grid")
-    if kind == "sweep":
-        check_sweep(body, settings)
-    if kind == "calibrate":
-        from app.services.calibrate import check_request
-
-        check_request(body, settings.max_steps)
+    own = registry.BY_NAME[kind].limits_check()
+    if own is not None:
+        own(body, settings)

@@ -6,12 +6,11 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, Field
 
+from app.registry import PLAN_KINDS
 from app.schemas.common import StrictBody
 
-PLAN_KINDS = ("optimise", "simulate", "calibrate", "map", "sweep")
-
-
-PlanKind = Literal["optimise", "simulate", "calibrate", "map", "sweep"]
+PlanKind = Literal[PLAN_KINDS]  # type: ignore[valid-type]
+"""A kind a plan or a background job may hold: the plannable kinds of ``app.registry``."""
 
 
 class PlanCreate(StrictBody):

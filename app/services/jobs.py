@@ -4,27 +4,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from app.services.beam import beam_job
-from app.services.bendmap import map_job, map_plot_job
-from app.services.calibrate import calibrate_job
-from app.services.loop import loop_job
-from app.services.optimise import optimise_job
-from app.services.plot import plot_job
+from app import registry
 from app.services.provenance import model_fingerprint
-from app.services.simulate import simulate_job
-from app.services.sweep import sweep_job
 
-JOBS: dict[str, Callable[[dict], dict]] = {
-    "beam": beam_job,
-    "simulate": simulate_job,
-    "loop": loop_job,
-    "optimise": optimise_job,
-    "plot": plot_job,
-    "map": map_job,
-    "map_plot": map_plot_job,
-    "sweep": sweep_job,
-    "calibrate": calibrate_job,
-}
+JOBS: dict[str, Callable[[dict], dict]] = {k.name: k.job_function() for k in registry.REGISTRY}
+"""Job name -> job, one per ``app.registry`` entry (importing the service modules, which
+import the solver only when a job runs)."""
 
 
 DEFAULT_REQUESTS = (("simulate", {}), ("optimise", {}), ("optimise", {"objective": "trajectory"}))
