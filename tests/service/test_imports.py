@@ -89,7 +89,7 @@ def test_the_graph_sees_the_app():
     graph = import_graph()
     assert "app.services.jobs" in graph and "app.routers.simulate" in graph
     assert "app.deps" in graph["app.routers.simulate"]
-    assert "app.services.beam" in graph["app.cli"]  # a deferred import inside a function
+    assert "app.services.beam" in graph["app.cli.forward"]  # a deferred import inside a function
 
 
 def test_no_import_cycle_in_app():
