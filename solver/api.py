@@ -77,10 +77,10 @@ _NAMES: dict[str, tuple[str, str]] = {
     "CalibrationObservation": ("solver.solves.calibrate", "Observation"),
     "FitParameter": ("solver.solves.calibrate", "FitParameter"),
     "FitPrior": ("solver.solves.calibrate", "Prior"),
-    "CATALOGUE": ("solver.solves.catalogue", "CATALOGUE"),
-    "CATALOGUE_INDEX": ("solver.solves.catalogue", "INDEX"),
-    "catalogue_values": ("solver.solves.catalogue", "values"),
-    "uses_pdl_film": ("solver.solves.catalogue", "uses_pdl_film"),
+    "CATALOGUE": ("solver.solves.catalogue_entries", "CATALOGUE"),
+    "CATALOGUE_INDEX": ("solver.solves.catalogue_entries", "INDEX"),
+    "catalogue_values": ("solver.solves.catalogue_entries", "values"),
+    "uses_pdl_film": ("solver.solves.catalogue_entries", "uses_pdl_film"),
     "bend_derivatives": ("solver.solves.bend_sensitivity", "derivatives"),
     "bend_uncertainty": ("solver.solves.bend_sensitivity", "uncertainty"),
     "MAX_CORNER_PARAMETERS": ("solver.solves.bend_sensitivity", "MAX_CORNER_PARAMETERS"),
@@ -201,9 +201,9 @@ if TYPE_CHECKING:  # what type checkers and editors see; never run
     from solver.solves.calibrate import Observation as CalibrationObservation
     from solver.solves.calibrate import Options as CalibrationOptions
     from solver.solves.calibrate import Prior as FitPrior
-    from solver.solves.catalogue import CATALOGUE, uses_pdl_film
-    from solver.solves.catalogue import INDEX as CATALOGUE_INDEX
-    from solver.solves.catalogue import values as catalogue_values
+    from solver.solves.catalogue_entries import CATALOGUE, uses_pdl_film
+    from solver.solves.catalogue_entries import INDEX as CATALOGUE_INDEX
+    from solver.solves.catalogue_entries import values as catalogue_values
     from solver.solves.inverse import Options as InverseOptions
     from solver.solves.inverse import optimise
     from solver.solves.inverse import warm_up as warm_up_inverse

@@ -2,9 +2,11 @@
 
 Each check runs in a fresh interpreter (this test process has long since loaded CasADi):
 importing ``app.main``, every router and every schema module, the route dependencies and the
-registry, building the app and its OpenAPI document must leave ``casadi`` out of
-``sys.modules``. The second check shows the first can see CasADi: what a worker runs (the
-job table and the solver functions its warm-up builds) loads it.
+registry, building the app and its OpenAPI document, and the checks a route runs before it
+hands a body to a worker (every kind's limits on its examples, the optimise answer checks),
+must leave ``casadi`` out of ``sys.modules``. The second check shows the first can see
+CasADi: what a worker runs (the job table and the solver functions its warm-up builds)
+loads it.
 """
 
 from __future__ import annotations
@@ -28,7 +30,23 @@ from app.main import create_app
 from app.settings import Settings
 built = create_app(Settings(), warm_up=None)
 paths = len(built.openapi()["paths"])
-print(json.dumps({"casadi": "casadi" in sys.modules, "imported": imported, "paths": paths}))
+# what a route checks before handing the body to a worker: every kind's limits on its
+# examples, and the answer checks of /v1/optimise
+from app import limits, registry
+from app.services import answer_checks
+checked = 0
+for kind in registry.REGISTRY:
+    examples = [e["value"] for e in kind.openapi_examples().values()]
+    if kind.name == "optimise":
+        examples.append({"uncertainty": {"friction_coefficient": {"low": 0.1, "high": 0.3}}})
+    for example in examples:
+        body = kind.request_model().model_validate(example)
+        limits.check_body(kind.name, body, Settings())
+        if kind.name == "optimise":
+            answer_checks.check_request(body)
+        checked += 1
+print(json.dumps({"casadi": "casadi" in sys.modules, "imported": imported, "paths": paths,
+                  "checked": checked}))
 """
 
 WORKER_PROCESS = """
@@ -53,7 +71,7 @@ def fresh(code: str) -> dict:
 def test_the_http_process_imports_and_builds_the_app_without_casadi():
     seen = fresh(HTTP_PROCESS)
     assert "app.routers.simulate" in seen["imported"] and "app.schemas.sweep" in seen["imported"]
-    assert seen["paths"] > 10
+    assert seen["paths"] > 10 and seen["checked"] > 15
     assert seen["casadi"] is False, "importing the app loaded casadi"
 
 
