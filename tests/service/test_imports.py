@@ -8,68 +8,14 @@ routers) may import the routers; no router may import another, and nothing in
 
 from __future__ import annotations
 
-import ast
-from pathlib import Path
+from tests.imports import ROOT, find_cycle
+from tests.imports import import_graph as package_graph
 
-ROOT = Path(__file__).resolve().parents[2]
 APP = ROOT / "app"
 
 
-def module_name(path: Path) -> str:
-    parts = list(path.relative_to(ROOT).with_suffix("").parts)
-    if parts[-1] == "__init__":
-        parts.pop()
-    return ".".join(parts)
-
-
-def imports_of(path: Path, modules: set[str]) -> set[str]:
-    """The modules of ``modules`` that the file at ``path`` imports."""
-    found: set[str] = set()
-    name = module_name(path)
-    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
-        if isinstance(node, ast.Import):
-            names = [alias.name for alias in node.names]
-        elif isinstance(node, ast.ImportFrom):
-            base = node.module or ""
-            if node.level:
-                anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
-                base = ".".join([*anchor, base] if base else anchor)
-            # ``from app.routers import beam`` imports app.routers.beam
-            names = [base] + [f"{base}.{alias.name}" for alias in node.names]
-        else:
-            continue
-        found.update(name for name in names if name in modules)
-    return found
-
-
 def import_graph() -> dict[str, set[str]]:
-    files = {module_name(p): p for p in APP.rglob("*.py")}
-    modules = set(files)
-    return {name: imports_of(path, modules) - {name} for name, path in files.items()}
-
-
-def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
-    """One import cycle as a list of modules (first repeated at the end), or None."""
-    state: dict[str, int] = {}  # 1 = on the current path, 2 = done
-    path: list[str] = []
-
-    def visit(node: str) -> list[str] | None:
-        state[node] = 1
-        path.append(node)
-        for nxt in sorted(graph.get(node, ())):
-            if state.get(nxt) == 1:
-                return path[path.index(nxt) :] + [nxt]
-            if nxt not in state and (cycle := visit(nxt)):
-                return cycle
-        path.pop()
-        state[node] = 2
-        return None
-
-    for start in sorted(graph):
-        if start not in state and (cycle := visit(start)):
-            return cycle
-    return None
+    return package_graph(APP)
 
 
 def layer_violations(graph: dict[str, set[str]]) -> list[str]:
