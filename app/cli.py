@@ -633,13 +633,21 @@ def cmd_validate_holdout(args: argparse.Namespace) -> int:
 
     progress = _Progress("hold-out")
     folds = holdout.holdout(progress=lambda k, n: progress.update(f"fold {k} of {n} fitted"))
+    coupling = holdout.coupling_holdout(
+        progress=lambda k, n: progress.update(f"coupling fold {k} of {n} fitted")
+    )
     progress.done("done")
     if args.json:
         from dataclasses import asdict
 
-        print(json.dumps([asdict(f) for f in folds], indent=2))
+        out = {"default": [asdict(f) for f in folds]}
+        out.update({f"coupling_{frame}": [asdict(f) for f in fs] for frame, fs in coupling.items()})
+        print(json.dumps(out, indent=2))
     else:
         print(holdout.table(folds))
+        for frame, fs in coupling.items():
+            print(f"\nFitted {', '.join(holdout.COUPLING_FIT)}; the {frame} frame's angles:\n")
+            print(holdout.table(fs))
     return 0
 
 

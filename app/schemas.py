@@ -236,6 +236,17 @@ class ToothState(BaseModel):
         description="Molar's mesial movement over the anchorage's distal movement, both at "
         "their brackets; null while the anchorage has not moved distally (the fixed clamp)."
     )
+    tip_tooth_deg: float = Field(
+        description="Tip in the tooth's own frame, deg: about the molar's buccolingual axis "
+        "(the occlusal y turned about x by minus case.molar.crown_inclination_deg); + mesial "
+        "crown. Equals tip_deg when the crown is not inclined or "
+        "case.molar.crown_sets_tooth_frame is false."
+    )
+    rotation_tooth_deg: float = Field(
+        description="Rotation in the tooth's own frame, deg: about the molar's long axis; "
+        "+ mesial-in. Equals rotation_deg when the crown is not inclined or "
+        "case.molar.crown_sets_tooth_frame is false."
+    )
 
 
 class HistoryRow(ToothState):
@@ -366,6 +377,14 @@ class OptimiseRequest(CaseBody):
         "and rotation over all steps (upright throughout); 'robust': one pair of bends for "
         "all `scenarios` (see `robust_measure`).",
     )
+    objective_frame: Literal["occlusal", "tooth"] = Field(
+        "occlusal",
+        description="Which frame's tip and rotation the objective drives to zero: 'occlusal' "
+        "(tip_deg / rotation_deg, the occlusal-plane axes) or 'tooth' (tip_tooth_deg / "
+        "rotation_tooth_deg, the molar's own axes, see case.molar.crown_inclination_deg). "
+        "Objectives 'final' and 'trajectory'. The turn between them is orthogonal, so with "
+        "equal weights and reachable zero angles both give the same bends.",
+    )
     weights: Weights = Field(default_factory=Weights, description="Objective weights.")
     bounds: BendBounds = Field(default_factory=BendBounds, description="Bend bounds, deg.")
     initial_guess: BendAngles | None = Field(
@@ -392,6 +411,12 @@ class OptimiseRequest(CaseBody):
             raise PydanticCustomError(
                 "scenarios_need_robust",
                 f"scenarios are used by objective 'robust' only (objective is '{self.objective}')",
+            )
+        if self.objective_frame != "occlusal" and self.objective == "robust":
+            raise PydanticCustomError(
+                "objective_frame_not_robust",
+                f"objective_frame '{self.objective_frame}' is for objectives 'final' and "
+                "'trajectory' only; objective 'robust' reads the occlusal frame",
             )
         return self
 
@@ -751,6 +776,8 @@ CatalogueName = Literal[
     "bend_element_length_tip_mm",
     "bend_element_length_toe_mm",
     "protraction_force_N",
+    "loop_inclination_deg",
+    "crown_inclination_deg",
 ]
 """A fittable parameter: catalogue name = the Case field it sets (unit in the name)."""
 CATALOGUE_NAMES: tuple[str, ...] = get_args(CatalogueName)
@@ -841,13 +868,17 @@ class FitSpec(_Body):
 
     name: CatalogueName = Field(description="Catalogue name of the parameter.")
     low: float | None = Field(
-        None, ge=0, le=1e3, description="Lower bound; default the case schema's limit."
+        None, ge=-1e3, le=1e3, description="Lower bound; default the case schema's limit."
     )
     high: float | None = Field(
-        None, ge=0, le=1e3, description="Upper bound; default the case schema's limit."
+        None, ge=-1e3, le=1e3, description="Upper bound; default the case schema's limit."
     )
     start: float | None = Field(
-        None, gt=0, le=1e3, description="Start value; default the case's value."
+        None,
+        ge=-1e3,
+        le=1e3,
+        description="Start value; default the case's value. Positive, except for the signed "
+        "angles loop_inclination_deg and crown_inclination_deg (above -90).",
     )
 
 

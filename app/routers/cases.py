@@ -1,8 +1,10 @@
-"""GET /v1/cases/default: the paper's case with every default filled in."""
+"""GET /v1/cases/default: the paper's case with every default filled in; GET
+/v1/cases/fe-fitted: the case fitted on the paper's three FE cases, with its provenance."""
 
 from __future__ import annotations
 
 from fastapi import APIRouter
+from pydantic import BaseModel, Field
 
 from solver.model.case import DEFAULT_CASE, Case
 
@@ -22,3 +24,34 @@ router = APIRouter(prefix="/v1", tags=["cases"])
 )
 def get_default_case() -> Case:
     return DEFAULT_CASE
+
+
+class NamedCase(BaseModel):
+    """A named case and where its values come from."""
+
+    name: str = Field(description="The case's name (the last part of its path).")
+    description: str = Field(description="What the case is.")
+    case: Case = Field(description="The case, every field filled in; usable as a request's case.")
+    provenance: dict = Field(
+        description="How it was made: the fitted values with standard errors and 95 % "
+        "intervals, their correlation, the FE data fitted, forward runs at the FE's moment "
+        "pairs and the optimal bends (objective 'final'), each beside the default case's."
+    )
+
+
+@router.get(
+    "/cases/fe-fitted",
+    response_model=NamedCase,
+    summary="The case fitted on the paper's three FE cases",
+    description=(
+        "The paper's case with the per-plane bend element lengths and the loop's inclination "
+        "(loop.inclination_deg) fitted by calibration to the paper's three FE cases driven by "
+        "their moment pairs (0/0, 200/60, 320/50 N mm), with the fit's provenance and its "
+        "optimal bends and moments beside the default case's. A fit, not a default: "
+        "docs/VALIDATION.md gives its hold-out."
+    ),
+)
+def get_fe_fitted_case() -> NamedCase:
+    from solver.validation.fitted_case import load
+
+    return NamedCase.model_validate(load())

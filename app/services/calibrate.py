@@ -111,12 +111,13 @@ def check_request(req: CalibrateRequest, max_steps: int) -> None:
                 f"{spec.name}: the bounds [{low:g}, {high:g}] exclude the start "
                 f"{start:g} ({origin})",
             )
-        if not start > 0:
+        log_origin = float(cat.ORIGIN[cat.INDEX[spec.name]])
+        if not start > log_origin:
             raise field_error(
                 where,
                 "positive_start",
-                f"{spec.name}: the start {start:g} "
-                f"({origin}) must be positive: the fit works on a log scale",
+                f"{spec.name}: the start {start:g} ({origin}) must be above {log_origin:g}: "
+                f"the fit works on the log of {spec.name} - ({log_origin:g})",
             )
         if spec.name == "pdl_youngs_modulus_MPa" and not cat.uses_pdl_film(req.case):
             raise field_error(

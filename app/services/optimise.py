@@ -24,6 +24,7 @@ def optimise_job(payload: dict) -> dict:
     guess = req.initial_guess
     options = inverse.Options(
         objective=req.objective,
+        objective_frame=req.objective_frame,
         weight_tip=req.weights.tip,
         weight_rotation=req.weights.rotation,
         bounds=req.bounds,

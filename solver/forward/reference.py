@@ -10,6 +10,12 @@ matrices (rotation matrices for the turned PDL and the anchorage frame), and the
 is solved per plane from the compliance system written out directly. The anchorage unit is
 stepped as a second body with its own compliance. Slow (Python loop, one quadrature per
 step); for checks, not for the service.
+
+The loop's inclination and the crown's inclination (MODEL.md 3.2, 3.3) are written with
+rotation matrices here: the kink ``R_x(kappa) (0, -tb, ti)``, the compliance turned into the
+slot's axes as the full 6x6 ``T Cw T^T`` (``T = diag(Rs^T, Rs^T)``), the misfit and rotation
+read in those axes, the slot's loads turned back with ``Rs``, and the tooth-frame angles as
+``Rt^T theta``.
 """
 
 from __future__ import annotations
@@ -56,6 +62,12 @@ def _small_rotation(w: np.ndarray) -> np.ndarray:
     return np.eye(3) + np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
 
 
+def _rot_x(angle: float) -> np.ndarray:
+    """Exact rotation matrix about +x by ``angle`` (rad)."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
 def simulate_reference(
     params: np.ndarray, bends_rad: np.ndarray, n_steps: int, loads: list | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -75,11 +87,17 @@ def simulate_reference(
     mu, force, c0 = v.friction_coefficient, v.protraction_force_N, v.clamp_x_mm
     play_y, play_z = v.play_tip_rad, v.play_rotation_rad
     offset, bent, turns = v.helix_offset_mm, v.bent_rest_shape, v.pdl_turns_with_tooth
-    beta = np.array([0.0, -b.tip_back_rad, b.toe_in_rad])
-    apex = np.array([a, 0.0, -diameter])
+    kappa = v.loop_inclination_rad
+    r_loop = _rot_x(kappa)
+    beta = r_loop @ np.array([0.0, -b.tip_back_rad, b.toe_in_rad])
+    apex = np.array([a, 0.0, 0.0]) + r_loop @ np.array([0.0, 0.0, -diameter])
+    r_slot = _rot_x(-v.crown_turns_slot * v.crown_inclination_rad)
+    t_slot = np.zeros((6, 6))
+    t_slot[:3, :3] = t_slot[3:, 3:] = r_slot.T
+    r_tooth = _rot_x(-v.crown_sets_tooth_frame * v.crown_inclination_rad)
     premolar0 = np.array([c0, -offset, 0.0])
     limit = a - 0.5 * diameter - 0.5 * width
-    general = offset != 0.0 or (bent != 0.0 and np.any(beta != 0.0))
+    general = offset != 0.0 or kappa != 0.0 or (bent != 0.0 and np.any(beta != 0.0))
 
     u = np.zeros(3)
     theta = np.zeros(3)
@@ -109,12 +127,15 @@ def simulate_reference(
                     geom.ea_N,
                     offset,
                     tuple(bent * beta),
+                    inclination_rad=kappa,
                 )
             else:
                 cw = flexibility_quadrature(rel[0], geom)
-            psi = theta - theta_unit - beta
-            f_z, m_y = _plane(cw, 2, 4, rel[2] - w0[2], psi[1], play_y, f_prev)
-            f_y, m_z = _plane(cw, 1, 5, rel[1] - w0[1], psi[2], play_z, f_prev)
+            cw = t_slot @ cw @ t_slot.T  # in the slot's axes
+            psi = r_slot.T @ (theta - theta_unit - beta)
+            d = r_slot.T @ (rel - w0)
+            f_z, m_y = _plane(cw, 2, 4, d[2], psi[1], play_y, f_prev)
+            f_y, m_z = _plane(cw, 1, 5, d[1], psi[2], play_z, f_prev)
             edges = np.array(
                 [
                     f_z / 2 + m_y / width,
@@ -125,8 +146,8 @@ def simulate_reference(
             )
             friction = mu * np.sum(np.sqrt(edges**2 + EPS_ABS_N**2))
             r_unit = _small_rotation(theta_unit)
-            f_wire = r_unit @ np.array([friction, f_y, f_z])
-            m_wire = r_unit @ np.array([0.0, m_y, m_z])
+            f_wire = r_unit @ r_slot @ np.array([friction, f_y, f_z])
+            m_wire = r_unit @ r_slot @ np.array([0.0, m_y, m_z])
             premolar = premolar0 + u_unit
             towards = premolar - rb
             pull = force * towards / np.linalg.norm(towards)
@@ -163,6 +184,8 @@ def simulate_reference(
             anchorage_mesial_mm=u_unit[0],
             anchorage_extrusion_mm=u_unit[2],
             anchorage_tip_deg=_DEG * theta_unit[1],
+            tip_tooth_deg=_DEG * (r_tooth.T @ theta)[1],
+            rotation_tooth_deg=-_DEG * (r_tooth.T @ theta)[2],
         )
     return STATE.pack(
         u_cr_mm=u,

@@ -101,6 +101,19 @@ OUTPUTS = Layout(
             "anchorage unit's rotation about y, + mesial crown "
             "(towards the midline), - distal (into the space)",
         ),
+        Entry(
+            "tip_tooth_deg",
+            1,
+            "deg",
+            "tip about the tooth's own buccolingual axis (the occlusal y turned by the crown "
+            "inclination about x), + mesial crown",
+        ),
+        Entry(
+            "rotation_tooth_deg",
+            1,
+            "deg",
+            "rotation about the tooth's own long axis, + mesial-in (minus the component)",
+        ),
         Entry("closed", 1, "0/1", "1 from the step that would close the space on"),
     ],
 )
@@ -128,6 +141,36 @@ COMPLIANCE = {
     "rz_Fx": (5, 0),
 }
 COMPLIANCE_ENTRIES = tuple(COMPLIANCE.values())
+"""In the slot's own axes (turned about x by ``solver.model.parameters.slot_roll_rad``; the
+global axes when the slot is not turned)."""
+
+# Global entries the slot-frame ones are turned from: the (uy, uz, ry, rz) block and its
+# axial column (the x row and column do not turn about x).
+GLOBAL_ENTRIES = (
+    (1, 1), (1, 2), (2, 2), (1, 4), (1, 5), (2, 4), (2, 5), (4, 4), (4, 5), (5, 5),
+    (1, 0), (2, 0), (4, 0), (5, 0),
+)  # fmt: skip
+
+
+def _slot_rows(c, s) -> dict[int, tuple[tuple[int, object], ...]]:
+    """Rows of ``T = R_x(alpha)^T`` per dof: slot-frame dof = sum coefficient * global dof."""
+    return {
+        0: ((0, 1.0),),
+        1: ((1, c), (2, s)),
+        2: ((1, -s), (2, c)),
+        4: ((4, c), (5, s)),
+        5: ((4, -s), (5, c)),
+    }
+
+
+def _turned_entry(g: dict, rows: dict, i: int, j: int):
+    """``(T C T^T)_ij`` from the global entries ``g`` (symmetric, keyed as GLOBAL_ENTRIES)."""
+    total = 0.0
+    for gi, ci in rows[i]:
+        for gj, cj in rows[j]:
+            key = (gi, gj) if (gi, gj) in g else (gj, gi)
+            total = total + ci * cj * g[key]
+    return total
 
 
 def cubic_entry_name(name: str) -> str:
@@ -148,22 +191,25 @@ def _cross(a: ca.SX, b: ca.SX) -> ca.SX:
 
 @lru_cache(maxsize=1)
 def _general_entries_function() -> ca.Function:
-    """``(xb, shape, offset, beta) -> the COMPLIANCE entries`` of ``solver.model.centerline`` as one
-    SX function (built once; calling it inlines it, which is much faster than re-tracing the
-    quadrature in Python). ``shape`` = (C0, a, D, EIy, EIz, GJ, EA)."""
+    """``(xb, shape, offset, beta, inclination) -> the GLOBAL_ENTRIES`` of
+    ``solver.model.centerline`` as one SX function (built once; calling it inlines it, which
+    is much faster than re-tracing the quadrature in Python). ``shape`` = (C0, a, D, EIy,
+    EIz, GJ, EA)."""
     xb = ca.SX.sym("xb")
     shape = ca.SX.sym("shape", 7)
     offset = ca.SX.sym("offset")
     beta = ca.SX.sym("beta", 3)
+    inclination = ca.SX.sym("inclination")
     values = flexibility_entries_general(
         xb,
         *[shape[k] for k in range(7)],
         offset,
         [beta[k] for k in range(3)],
-        tuple(COMPLIANCE.values()),
+        GLOBAL_ENTRIES,
+        inclination_rad=inclination,
     )
-    out = ca.vertcat(*[values[e] for e in COMPLIANCE.values()])
-    return ca.Function("centerline_entries", [xb, shape, offset, beta], [out])
+    out = ca.vertcat(*[values[e] for e in GLOBAL_ENTRIES])
+    return ca.Function("centerline_entries", [xb, shape, offset, beta, inclination], [out])
 
 
 def _cubic_coefficients(p: ca.SX, bends: ca.SX) -> tuple[list[ca.SX | None], ...]:
@@ -173,16 +219,20 @@ def _cubic_coefficients(p: ca.SX, bends: ca.SX) -> tuple[list[ca.SX | None], ...
     ``xb``); interpolating at ``xb = a * (0, 1/3, 2/3, 1)`` recovers it. The planar closed form
     (``solver.model.wire``) plus the helix and bent-centerline correction: the Gauss quadrature of
     ``solver.model.centerline`` on the actual centerline minus the same quadrature on the planar
-    one, which is exactly zero for a zero offset with the bent rest shape off (or no bends).
+    one, which is exactly zero for a zero offset and a zero loop inclination with the bent rest
+    shape off (or no bends). The entries are then turned into the slot's own axes (the slot
+    turned with the crown, ``T Cw T^T``, ``T = R_x(alpha)^T``; the identity for alpha = 0).
     ``None`` marks an entry that is structurally zero (symmetry), dropped from the step.
     """
     geom = prm.wire_geometry(p)
     v = prm.PARAMS.unpack(p)
     a = v.loop_x_mm
     b = prm.BENDS.unpack(bends)
-    beta = bend_rotation_rad(b.tip_back_rad, b.toe_in_rad)
+    ck, sk = ca.cos(v.loop_inclination_rad), ca.sin(v.loop_inclination_rad)
+    beta = bend_rotation_rad(b.tip_back_rad, b.toe_in_rad, ck, sk)
     beta_g = [v.bent_rest_shape * beta[k] for k in range(3)]
-    entries = tuple(COMPLIANCE.values())
+    roll = prm.slot_roll_rad(p)
+    rows = _slot_rows(ca.cos(roll), ca.sin(roll))
     shape = ca.vertcat(
         v.clamp_x_mm, a, v.loop_diameter_mm, v.eiy_Nmm2, v.eiz_Nmm2, v.gj_Nmm2, v.ea_N
     )
@@ -191,11 +241,13 @@ def _cubic_coefficients(p: ca.SX, bends: ca.SX) -> tuple[list[ca.SX | None], ...
     for t in _CUBIC_NODES:
         xb = a * float(t)
         closed = flexibility_entries(xb, geom)
-        actual = general(xb, shape, v.helix_offset_mm, ca.vertcat(*beta_g))
-        planar = general(xb, shape, 0.0, ca.DM.zeros(3))
-        samples.append(
-            {(i, j): closed[i][j] + (actual[k] - planar[k]) for k, (i, j) in enumerate(entries)}
-        )
+        actual = general(xb, shape, v.helix_offset_mm, ca.vertcat(*beta_g), v.loop_inclination_rad)
+        planar = general(xb, shape, 0.0, ca.DM.zeros(3), 0.0)
+        g = {
+            (i, j): closed[i][j] + (actual[k] - planar[k])
+            for k, (i, j) in enumerate(GLOBAL_ENTRIES)
+        }
+        samples.append({(i, j): _turned_entry(g, rows, i, j) for i, j in COMPLIANCE.values()})
     out = []
     for i, j in COMPLIANCE.values():
         values = ca.vertcat(*[ca.SX(s[(i, j)]) for s in samples])
@@ -230,6 +282,9 @@ def _constants_layout(kept: list[str]) -> Layout:
             Entry("clamp_x_mm", 1, "mm", "premolar clamp position C0"),
             Entry("closure_limit_mm", 1, "mm", "largest bracket x before it meets the loop"),
             Entry("loop_diameter_mm", 1, "mm", "loop diameter D"),
+            Entry("loop_inclination_cos_sin", 2, "-", "cos, sin of the loop's inclination"),
+            Entry("slot_roll_cos_sin", 2, "-", "cos, sin of the slot's turn about x"),
+            Entry("tooth_frame_cos_sin", 2, "-", "cos, sin of the tooth frame's turn about x"),
             *[
                 Entry(
                     cubic_entry_name(k),
@@ -286,6 +341,9 @@ def _derived(p: ca.SX, bends: ca.SX) -> tuple[ca.Function, Layout]:
         clamp_x_mm=v.clamp_x_mm,
         closure_limit_mm=prm.closure_limit_mm(p),
         loop_diameter_mm=v.loop_diameter_mm,
+        loop_inclination_cos_sin=_cos_sin(v.loop_inclination_rad),
+        slot_roll_cos_sin=_cos_sin(prm.slot_roll_rad(p)),
+        tooth_frame_cos_sin=_cos_sin(prm.tooth_frame_rad(p)),
         kinv=v.kinv,
         helix_offset_mm=v.helix_offset_mm,
         pdl_turns_with_tooth=v.pdl_turns_with_tooth,
@@ -296,6 +354,20 @@ def _derived(p: ca.SX, bends: ca.SX) -> tuple[ca.Function, Layout]:
         "rollout_constants", [p, bends], [derived_expr], ["params", "bends_rad"], ["constants"]
     )
     return derived, constants
+
+
+def _cos_sin(angle: ca.SX) -> ca.SX:
+    return ca.vertcat(ca.cos(angle), ca.sin(angle))
+
+
+def _to_slot(cs: ca.SX, y: ca.SX, z: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """Global (y, z) components in the slot's axes (``R_x(alpha)^T``; ``cs`` = cos, sin)."""
+    return cs[0] * y + cs[1] * z, cs[0] * z - cs[1] * y
+
+
+def _from_slot(cs: ca.SX, y: ca.SX, z: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """Slot-frame (y, z) components in the global axes (``R_x(alpha)``)."""
+    return cs[0] * y - cs[1] * z, cs[1] * y + cs[0] * z
 
 
 class _Contact(NamedTuple):
@@ -324,10 +396,13 @@ def _contact(c, s) -> _Contact:
     rel = rb - u_a - _cross(th_a, rb - clamp0)
     xb = rel[0]
     cw = {k: _horner(_cubic_of(c, k), xb) for k in COMPLIANCE}
-    beta = bend_rotation_rad(c.tip_back_rad, c.toe_in_rad)
-    w0 = unloaded_offset_mm(xb, c.loop_x_mm, c.loop_diameter_mm, beta)  # only y, z used
-    d_y, d_z = rel[1] - w0[1], rel[2] - w0[2]
-    psi_y, psi_z = theta[1] - th_a[1] - beta[1], theta[2] - th_a[2] - beta[2]
+    ck, sk = c.loop_inclination_cos_sin[0], c.loop_inclination_cos_sin[1]
+    beta = bend_rotation_rad(c.tip_back_rad, c.toe_in_rad, ck, sk)  # about the loop's axes
+    w0 = unloaded_offset_mm(xb, c.loop_x_mm, c.loop_diameter_mm, beta, ck, sk)  # y, z used
+    # Misfit and rotation in the slot's own axes (turned with the crown; else global).
+    slot = c.slot_roll_cos_sin
+    d_y, d_z = _to_slot(slot, rel[1] - w0[1], rel[2] - w0[2])
+    psi_y, psi_z = _to_slot(slot, theta[1] - th_a[1] - beta[1], theta[2] - th_a[2] - beta[2])
     f_prev = s.friction_prev_N
     f_z, m_y = plane_loads(
         d_z, psi_y, c.play_tip_rad, f_prev,
@@ -338,7 +413,10 @@ def _contact(c, s) -> _Contact:
         cw["uy_Fy"], cw["uy_Mz"], cw["rz_Mz"], cw["uy_Fx"], cw["rz_Fx"],
     )  # fmt: skip
     friction = friction_force(f_y, m_z, f_z, m_y, c.bracket_width_mm, c.friction_coefficient)
-    # Loads the bracket applies to the wire, turned from the unit's frame to the global one.
+    # Loads the bracket applies to the wire, turned from the slot's axes to the unit's frame
+    # and from the unit's frame to the global one.
+    f_y, f_z = _from_slot(slot, f_y, f_z)
+    m_y, m_z = _from_slot(slot, m_y, m_z)
     f_w_local = ca.vertcat(friction, f_y, f_z)
     m_w_local = ca.vertcat(0.0, m_y, m_z)
     f_w = f_w_local + _cross(th_a, f_w_local)
@@ -422,6 +500,8 @@ def _step(constants: Layout) -> tuple[ca.Function, ca.Function]:
         anchorage_mm_rad=sag_kept,
     )
     rb_kept = r0 + u_kept + e0 + _cross(theta_kept, e0)
+    frame = c.tooth_frame_cos_sin  # the rotation vector in the tooth's axes: R_x(tau)^T theta
+    th_tooth_y, th_tooth_z = _to_slot(frame, theta_kept[1], theta_kept[2])
     y = OUTPUTS.join(
         tip_deg=_DEG * theta_kept[1],
         rotation_deg=-_DEG * theta_kept[2],
@@ -434,6 +514,8 @@ def _step(constants: Layout) -> tuple[ca.Function, ca.Function]:
         anchorage_mesial_mm=sag_kept[0],
         anchorage_extrusion_mm=sag_kept[1],
         anchorage_tip_deg=_DEG * sag_kept[2],
+        tip_tooth_deg=_DEG * th_tooth_y,
+        rotation_tooth_deg=-_DEG * th_tooth_z,
     )
     step = ca.Function(
         "rollout_step", [x, q], [x_next, y], ["state", "constants"], ["state_next", "outputs"]

@@ -50,6 +50,11 @@ class StepRecord:
     """Anchorage unit's vertical movement at the premolar bracket, mm; + occlusal."""
     anchorage_tip_deg: float = 0.0
     """Anchorage unit's tip, deg; + mesial crown (towards the midline), - distal."""
+    tip_tooth_deg: float = 0.0
+    """Tip about the tooth's own buccolingual axis, deg (the occlusal-frame tip when the
+    crown is not inclined or ``molar.crown_sets_tooth_frame`` is false)."""
+    rotation_tooth_deg: float = 0.0
+    """Rotation about the tooth's own long axis, deg, + mesial-in."""
 
     @property
     def molar_to_anchorage_ratio(self) -> float | None:
@@ -170,6 +175,8 @@ _KINEMATICS = [
         "anchorage_mesial_mm",
         "anchorage_extrusion_mm",
         "anchorage_tip_deg",
+        "tip_tooth_deg",
+        "rotation_tooth_deg",
     )
 ]
 _MIN_ANCHORAGE_MOVEMENT_MM = 1e-9

@@ -61,22 +61,43 @@ def _pack(x: Any, y: Any, z: Any) -> Any:
     return ca.vertcat(x, y, z)
 
 
-def bend_rotation_rad(tip_back_rad: Any, toe_in_rad: Any) -> Any:
-    """Small rotation vector ``beta = (0, -tip_back, +toe_in)`` (rad) of the distal part."""
-    return _pack(0.0, -tip_back_rad, toe_in_rad)
+def bend_rotation_rad(
+    tip_back_rad: Any, toe_in_rad: Any, inclination_cos: Any = 1.0, inclination_sin: Any = 0.0
+) -> Any:
+    """Small rotation vector (rad) of the distal part: the kinks about the loop's own axes,
+    ``beta = R_x(kappa) (0, -tip_back, +toe_in)``.
+
+    The tip-back acts about the loop's normal ``(0, cos kappa, sin kappa)`` and the toe-in
+    about its in-plane vertical ``(0, -sin kappa, cos kappa)``; ``kappa`` is the loop's
+    inclination about ``+x`` (``loop.inclination_deg``; negative: apex lingual), given as its
+    cosine and sine. ``kappa = 0``: ``(0, -tip_back, +toe_in)``. With ``kappa < 0`` a tip-back
+    carries a toe-in component ``-sin(kappa) tip_back``.
+    """
+    by = inclination_cos * -tip_back_rad - inclination_sin * toe_in_rad
+    bz = inclination_sin * -tip_back_rad + inclination_cos * toe_in_rad
+    return _pack(0.0, by, bz)
 
 
-def unloaded_offset_mm(xb_mm: Any, loop_x_mm: Any, loop_diameter_mm: Any, beta: Any) -> Any:
+def unloaded_offset_mm(
+    xb_mm: Any,
+    loop_x_mm: Any,
+    loop_diameter_mm: Any,
+    beta: Any,
+    inclination_cos: Any = 1.0,
+    inclination_sin: Any = 0.0,
+) -> Any:
     """Displacement ``beta x (r_b - r_k)`` (mm) of the unloaded wire at the bracket.
 
-    ``r_b = (xb, 0, 0)``, ``r_k = (a, 0, -D)``; ``beta`` is any length-3 indexable
-    (NumPy array, list, CasADi vector).  For ``xb < a`` a tip-back moves the wire at
-    the bracket gingivally (``-z``) and a toe-in moves it lingually (``-y``).
+    ``r_b = (xb, 0, 0)``, ``r_k = (a, D sin kappa, -D cos kappa)`` (the apex of the loop
+    inclined by ``kappa`` about ``+x``); ``beta`` is any length-3 indexable (NumPy array,
+    list, CasADi vector).  For ``xb < a`` a tip-back moves the wire at the bracket
+    gingivally (``-z``) and a toe-in moves it lingually (``-y``).
     """
     dx = xb_mm - loop_x_mm
-    dz = loop_diameter_mm  # dy = 0
+    dy = -loop_diameter_mm * inclination_sin
+    dz = loop_diameter_mm * inclination_cos
     bx, by, bz = beta[0], beta[1], beta[2]
-    return _pack(by * dz, bz * dx - bx * dz, -by * dx)
+    return _pack(by * dz - bz * dy, bz * dx - bx * dz, bx * dy - by * dx)
 
 
 def moments_from_angles(

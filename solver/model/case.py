@@ -81,6 +81,18 @@ class Loop(_Strict):
         "(0.635 mm for 0.025 in) for a helix wound from a straight wire.",
         examples=[0.0],
     )
+    inclination_deg: float = Field(
+        0.0,
+        ge=-60.0,
+        le=60.0,
+        description="Inclination kappa of the loop plane about the wire's axis (+x, mesial) at "
+        "the loop, deg, right-handed: negative turns the apex lingually (kappa = -15 puts the "
+        "apex D sin 15 deg = 0.78 mm lingual of the legs for D = 3 mm), positive buccally. The "
+        "section turns with the loop and the tip-back / toe-in kinks act about the loop's own "
+        "axes (its normal and its in-plane vertical), as the FE applies its moment pairs at "
+        "the apex. 0 = the loop in the vertical xz plane (the paper's beam model).",
+        examples=[0.0],
+    )
 
 
 class Brackets(_Strict):
@@ -287,6 +299,30 @@ class Molar(_Strict):
         "step (K = T K0 T^T, T the small rotation) instead of keeping it in the initial axes.",
         examples=[False],
     )
+    crown_inclination_deg: float = Field(
+        0.0,
+        ge=-45.0,
+        le=45.0,
+        description="Buccolingual inclination of the molar's long axis from the occlusal-plane "
+        "normal (+z), deg: negative crown-lingual, positive crown-buccal (a turn of -this "
+        "about +x, mesial). Mandibular first molars are typically about -20 deg "
+        "(crown-lingual). Its effects are switched by crown_turns_slot and "
+        "crown_sets_tooth_frame; 0 = the long axis on the occlusal-plane normal.",
+        examples=[0.0],
+    )
+    crown_turns_slot: bool = Field(
+        True,
+        description="With crown_inclination_deg: the tube's slot turned with the crown about x "
+        "(the contact law's two planes and their play in the slot's own axes).",
+        examples=[True],
+    )
+    crown_sets_tooth_frame: bool = Field(
+        True,
+        description="With crown_inclination_deg: the answer's tooth-frame angles are read in "
+        "the tooth's own axes (tip about its buccolingual axis, rotation about its long axis); "
+        "false: the tooth frame is the occlusal-plane frame.",
+        examples=[True],
+    )
 
     @field_validator("substructure_stiffness")
     @classmethod
@@ -429,6 +465,12 @@ class Case(_Strict):
                 "helix_needs_a_loop",
                 f"loop.helix_offset_mm ({self.loop.helix_offset_mm}) must be 0 when "
                 "loop.diameter_mm is 0: a plain wire has no helix whose legs could be offset",
+            )
+        if self.loop.diameter_mm == 0.0 and self.loop.inclination_deg != 0.0:
+            raise PydanticCustomError(
+                "inclination_needs_a_loop",
+                f"loop.inclination_deg ({self.loop.inclination_deg}) must be 0 when "
+                "loop.diameter_mm is 0: a plain wire has no loop plane to incline",
             )
         return self
 

@@ -55,6 +55,22 @@ def _sqrt(x: Any) -> Any:
     return ca.sqrt(x)
 
 
+def _cos(x: Any) -> Any:
+    if isinstance(x, float | int | np.floating):
+        return float(np.cos(x))
+    import casadi as ca
+
+    return ca.cos(x)
+
+
+def _sin(x: Any) -> Any:
+    if isinstance(x, float | int | np.floating):
+        return float(np.sin(x))
+    import casadi as ca
+
+    return ca.sin(x)
+
+
 def _cross(a: list, b: list) -> list:
     return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 
@@ -88,10 +104,14 @@ def centerline_samples(
     loop_diameter_mm: Any,
     offset_mm: Any = 0.0,
     beta: Any = (0.0, 0.0, 0.0),
+    inclination_rad: Any = 0.0,
 ) -> tuple[list[tuple[list, list, list, Any]], list]:
     """Quadrature samples ``(r, t, e2, ds)`` from the clamp to the bracket, and the bracket point.
 
-    Lengths in mm; ``beta`` (rad) the rigid rotation of the part distal to the apex.
+    Lengths in mm; ``beta`` (rad) the rigid rotation of the part distal to the apex;
+    ``inclination_rad`` (kappa) turns the turn's hanging part ``(0, 0, r (cos phi - 1))``
+    about ``+x`` (``R_x(kappa)``: kappa < 0 puts the apex lingual) and its section's ``e2``
+    from ``y`` to the loop's normal ``(0, cos kappa, sin kappa)``.
     """
     u, w = _gauss(N_LEG)
     v, wv = _gauss(N_HALF_TURN)
@@ -99,7 +119,8 @@ def centerline_samples(
     ey = [0.0, 1.0, 0.0]
     ex = [-1.0, 0.0, 0.0]  # running distally; the sign of t does not matter (it enters squared)
     rm = cayley_minus_identity(beta)
-    apex = [a, -0.5 * o, -2.0 * r]
+    ck, sk = _cos(inclination_rad), _sin(inclination_rad)
+    apex = [a, -0.5 * o + 2.0 * r * sk, -2.0 * r * ck]
 
     def bend(point: list) -> list:
         return [
@@ -110,17 +131,19 @@ def centerline_samples(
     for uu, ww in zip(u, w, strict=True):  # mesial leg, clamp to loop
         out.append(([c0 + (a - c0) * uu, -o, 0.0], ex, ey, (c0 - a) * ww))
     pitch = o / (2.0 * pi)
-    norm = _sqrt(r * r + pitch * pitch + _TINY)
     for half in (0, 1):
         for vv, ww in zip(v, wv, strict=True):
             phi = pi * (half + vv)
             s_, c_ = float(np.sin(phi)), float(np.cos(phi))
-            point = [a + r * s_, -o + pitch * phi, r * (c_ - 1.0)]
-            t = [r * c_ / norm, pitch / norm, -r * s_ / norm]
-            ty = t[1]
-            scale = 1.0 / _sqrt(1.0 - ty * ty)
-            e2 = [-ty * t[0] * scale, (1.0 - ty * ty) * scale, -ty * t[2] * scale]
-            ds = pi * norm * ww
+            hang = r * (c_ - 1.0)  # R_x(kappa) (0, 0, hang) = (0, -hang sk, hang ck)
+            point = [a + r * s_, -o + pitch * phi - hang * sk, hang * ck]
+            # |d point / d phi|^2 = r^2 + pitch^2 + 2 pitch r sin(phi) sin(kappa)
+            norm_k = _sqrt(r * r + pitch * pitch + 2.0 * pitch * r * s_ * sk + _TINY)
+            t = [r * c_ / norm_k, (pitch + r * s_ * sk) / norm_k, -r * s_ * ck / norm_k]
+            nt = t[1] * ck + t[2] * sk  # loop normal n = (0, ck, sk), made normal to t
+            scale = 1.0 / _sqrt(1.0 - nt * nt)
+            e2 = [(0.0 - nt * t[0]) * scale, (ck - nt * t[1]) * scale, (sk - nt * t[2]) * scale]
+            ds = pi * norm_k * ww
             if half == 1:
                 point, t, e2 = bend(point), _turn(rm, t), _turn(rm, e2)
             out.append((point, t, e2, ds))
@@ -144,6 +167,7 @@ def flexibility_entries_general(
     beta: Any = (0.0, 0.0, 0.0),
     entries: tuple[tuple[int, int], ...] | None = None,
     loop_only: bool = False,
+    inclination_rad: Any = 0.0,
 ) -> dict[tuple[int, int], Any]:
     """``Cw(xb)`` entries ``(i, j)`` (loads Fx..Mz -> ux..rz; mm/N, 1/N, rad/(N mm)).
 
@@ -153,7 +177,7 @@ def flexibility_entries_general(
     if entries is None:
         entries = tuple((i, j) for i in range(6) for j in range(i, 6))
     samples, rb = centerline_samples(
-        xb_mm, clamp_x_mm, loop_x_mm, loop_diameter_mm, offset_mm, beta
+        xb_mm, clamp_x_mm, loop_x_mm, loop_diameter_mm, offset_mm, beta, inclination_rad
     )
     if loop_only:
         samples = samples[N_LEG : N_LEG + 2 * N_HALF_TURN]
@@ -190,6 +214,7 @@ def flexibility_matrix_general(
     offset_mm: float = 0.0,
     beta: Any = (0.0, 0.0, 0.0),
     loop_only: bool = False,
+    inclination_rad: float = 0.0,
 ) -> np.ndarray:
     """Numeric 6x6 ``Cw`` of :func:`flexibility_entries_general` (symmetric)."""
     acc = flexibility_entries_general(
@@ -204,6 +229,7 @@ def flexibility_matrix_general(
         offset_mm,
         tuple(beta),
         loop_only=loop_only,
+        inclination_rad=inclination_rad,
     )
     out = np.zeros((6, 6))
     for (i, j), value in acc.items():

@@ -70,6 +70,20 @@ PARAMS = Layout(
             "fixed clamp)",
             tuple(f"anchorage_compliance_{i}{j}" for i in "xzr" for j in "xzr"),
         ),
+        Entry(
+            "loop_inclination_rad",
+            1,
+            "rad",
+            "loop plane turned about +x (negative: apex lingual); the kinks about its axes",
+        ),
+        Entry(
+            "crown_inclination_rad",
+            1,
+            "rad",
+            "molar long axis from the occlusal normal, buccolingual (negative: crown lingual)",
+        ),
+        Entry("crown_turns_slot", 1, "0/1", "1: the slot turned with the crown"),
+        Entry("crown_sets_tooth_frame", 1, "0/1", "1: tooth-frame angles in the tooth's axes"),
     ],
 )
 """Layout of the rollout parameter vector (one line per entry)."""
@@ -167,6 +181,10 @@ def parameter_vector(case: Case) -> np.ndarray:
         bent_rest_shape=float(case.mechanics.bent_rest_shape),
         pdl_turns_with_tooth=float(case.molar.pdl_turns_with_tooth),
         anchorage_compliance=anchorage_compliance(case),
+        loop_inclination_rad=math.radians(case.loop.inclination_deg),
+        crown_inclination_rad=math.radians(case.molar.crown_inclination_deg),
+        crown_turns_slot=float(case.molar.crown_turns_slot),
+        crown_sets_tooth_frame=float(case.molar.crown_sets_tooth_frame),
     )
 
 
@@ -187,6 +205,20 @@ def closure_limit_mm(p: object) -> object:
     """Largest bracket position ``a - D/2 - W/2`` (mm) before the bracket meets the loop."""
     v = PARAMS.unpack(p)
     return v.loop_x_mm - 0.5 * v.loop_diameter_mm - 0.5 * v.bracket_width_mm
+
+
+def slot_roll_rad(p: object) -> object:
+    """Turn of the molar's slot about +x (rad): minus the crown inclination when the slot
+    follows the crown (a crown-lingual -20 deg turns the slot by +20 deg), else 0."""
+    v = PARAMS.unpack(p)
+    return -v.crown_turns_slot * v.crown_inclination_rad
+
+
+def tooth_frame_rad(p: object) -> object:
+    """Turn of the tooth's own axes about +x (rad) the tooth-frame angles are read in: minus
+    the crown inclination when ``crown_sets_tooth_frame``, else 0 (the occlusal frame)."""
+    v = PARAMS.unpack(p)
+    return -v.crown_sets_tooth_frame * v.crown_inclination_rad
 
 
 def as_dict(p: np.ndarray) -> dict[str, float]:

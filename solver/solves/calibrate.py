@@ -4,7 +4,9 @@ Weighted least squares ``min sum ((y(theta) - y_obs) / sigma)^2`` (plus Gaussian
 terms ``((theta - mean) / sd)^2``) with IPOPT, exact Jacobians from the tangent-linear
 rollout (``solver.forward.tangent``) through the exact map ``theta -> params`` of
 ``solver.solves.catalogue``, the Gauss-Newton Hessian ``2 J^T J``, and every parameter on a log
-scale (all catalogue parameters are positive): the decision is ``z = log theta``.
+scale: the decision is ``z = log(theta - origin)`` with the catalogue's ``origin`` (0 for the
+positive parameters, below the schema's limit for the signed angles, e.g. -90 deg for the
+loop's inclination); "relative" standard errors are relative to ``theta - origin``.
 
 Uncertainty (Gauss-Newton): ``cov_z = s^2 (J_z^T J_z)^-1`` with ``s^2 = SSR / (n - p)`` when
 ``n > p`` (else, or with ``absolute_sigma``, ``s^2 = 1``: the sigmas are taken as given);
@@ -221,7 +223,7 @@ class _Problem:
 
     def theta(self, z: np.ndarray) -> np.ndarray:
         th = self.map.theta_ref.copy()
-        th[self.idx] = np.exp(z)
+        th[self.idx] = cat.ORIGIN[self.idx] + np.exp(z)
         return th
 
     def model(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -231,7 +233,7 @@ class _Problem:
         nf, nd = len(self.idx), self.nd
         y = np.zeros(len(self.rows))
         jac = np.zeros((len(self.rows), nf))
-        scale = th[self.idx]  # d theta / d z
+        scale = th[self.idx] - cat.ORIGIN[self.idx]  # d theta / d z
         seeds_p = np.zeros((params.size, nd))
         seeds_p[:, :nf] = dparams[:, self.idx] * scale
         n_q = len(tangent.QUANTITIES)
@@ -262,12 +264,13 @@ class _Problem:
         r = (y - self.y_obs) / self.sigma
         jr = jac / self.sigma[:, None]
         if self.priors:
-            th = np.exp(z)
+            origin = cat.ORIGIN[self.idx]
+            th = origin + np.exp(z)
             extra_r, extra_j = [], []
             for j, prior in self.priors:
                 extra_r.append((th[j] - prior.mean) / prior.sd)
                 row = np.zeros(len(self.idx))
-                row[j] = th[j] / prior.sd
+                row[j] = (th[j] - origin[j]) / prior.sd
                 extra_j.append(row)
             r = np.concatenate([r, extra_r])
             jr = np.vstack([jr, extra_j])
@@ -363,6 +366,11 @@ _MESSAGES = {
 }
 
 
+def origins(parameters: list[FitParameter]) -> np.ndarray:
+    """The catalogue's log-scale origin of each fitted parameter (``z = log(theta - origin)``)."""
+    return np.array([cat.ORIGIN[cat.INDEX[f.name]] for f in parameters], dtype=float)
+
+
 def check_inputs(
     case: Case, observations: list[Observation], fit: list[FitParameter], priors: dict[str, Prior]
 ) -> None:
@@ -377,12 +385,13 @@ def check_inputs(
     for f in fit:
         if f.name not in cat.INDEX:
             raise ValueError(f"fit: unknown parameter {f.name!r}; known: {', '.join(cat.NAMES)}")
-        if not 0.0 <= f.low < f.high:
-            raise ValueError(f"fit.{f.name}: need 0 <= low < high, got {f.low}, {f.high}")
-        if not f.low <= f.start <= f.high or f.start <= 0.0:
+        origin = float(cat.ORIGIN[cat.INDEX[f.name]])
+        if not origin <= f.low < f.high:
+            raise ValueError(f"fit.{f.name}: need {origin:g} <= low < high, got {f.low}, {f.high}")
+        if not f.low <= f.start <= f.high or f.start <= origin:
             raise ValueError(
                 f"fit.{f.name}: start {f.start} outside the bounds "
-                f"[{f.low}, {f.high}] (or not positive)"
+                f"[{f.low}, {f.high}] (or not above {origin:g})"
             )
     if len(set(names)) != len(names):
         raise ValueError("fit: a parameter is named twice")
@@ -411,7 +420,8 @@ def fit(
     problem = _Problem(
         start_case, observations, parameters, priors, options.compiled, options.progress
     )
-    z0 = np.log([f.start for f in parameters])
+    origin = origins(parameters)
+    z0 = np.log([f.start for f in parameters] - origin)
     if not np.all(np.isfinite(problem.residuals(z0)[0])):
         raise ValueError(
             "the model cannot be evaluated at the start (the rollout diverges or "
@@ -441,8 +451,8 @@ def fit(
         },
     )
     with np.errstate(divide="ignore"):
-        lbz = np.log([f.low for f in parameters])
-    ubz = np.log([f.high for f in parameters])
+        lbz = np.log([f.low for f in parameters] - origin)
+    ubz = np.log([f.high for f in parameters] - origin)
     t0 = time.perf_counter()
     sol = solver(x0=z0, lbx=lbz, ubx=ubz)
     wall_ms = 1e3 * (time.perf_counter() - t0)
@@ -498,7 +508,8 @@ def _summarise(
     ssr = float(r @ r)
     scaled = dof > 0 and not options.absolute_sigma
     s2 = ssr / dof if scaled else 1.0
-    theta = np.exp(z)
+    origin = origins(parameters)
+    theta = origin + np.exp(z)
     u, sv, vt = np.linalg.svd(jz, full_matrices=False)
     sv_max = float(sv.max()) if sv.size else 0.0
     singular = sv.size < n_par or sv_max == 0.0 or sv.min() < 1e-10 * sv_max
@@ -523,9 +534,13 @@ def _summarise(
                 start=f.start,
                 low=f.low,
                 high=f.high,
-                standard_error=None if se_z is None else float(theta[j] * se_z),
-                interval_low=None if se_z is None else float(math.exp(z[j] - quantile * se_z)),
-                interval_high=None if se_z is None else float(math.exp(z[j] + quantile * se_z)),
+                standard_error=None if se_z is None else float((theta[j] - origin[j]) * se_z),
+                interval_low=None
+                if se_z is None
+                else float(origin[j] + math.exp(z[j] - quantile * se_z)),
+                interval_high=None
+                if se_z is None
+                else float(origin[j] + math.exp(z[j] + quantile * se_z)),
                 relative_standard_error=se_z,
                 at_bound=at,
             )

@@ -15,7 +15,10 @@ rollout is exact by AD):
   own stiffness (given about the bracket) is moved to the new CR, ``K^-1`` about the CR =
   ``T^-1 K_b^-1 T^-T``;
 - ``bend_element_length_tip_mm``, ``bend_element_length_toe_mm``: only through bends given
-  as moment pairs, ``beta = m h / (E I)`` (a bend given as an angle does not depend on h).
+  as moment pairs, ``beta = m h / (E I)`` (a bend given as an angle does not depend on h);
+- ``loop_inclination_deg``, ``crown_inclination_deg``: entries of the parameter vector (in
+  rad); their cosines and sines are taken inside the rollout. Signed: the fit works on
+  ``log(value - origin)`` with ``origin`` -90 deg, below their schema limits.
 
 ``tests/model/test_catalogue.py`` checks the map against ``parameter_vector`` of the case
 with the values put in, so a change of the rollout's inputs cannot slip past it.
@@ -32,7 +35,7 @@ import numpy as np
 from pydantic import BaseModel
 
 from solver.model import parameters as prm
-from solver.model.case import Case, Mechanics, Molar, Pdl
+from solver.model.case import Case, Loop, Mechanics, Molar, Pdl
 
 
 @dataclass(frozen=True)
@@ -43,6 +46,8 @@ class Parameter:
     path: tuple[str, ...]
     model: type[BaseModel]
     description: str
+    origin: float = 0.0
+    """The fit works on ``log(value - origin)``: 0 for the positive parameters."""
 
     @property
     def field(self) -> str:
@@ -112,12 +117,28 @@ CATALOGUE: tuple[Parameter, ...] = (
         Mechanics,
         "protraction force P, N",
     ),
+    Parameter(
+        "loop_inclination_deg",
+        ("loop", "inclination_deg"),
+        Loop,
+        "loop plane's inclination about the wire axis, deg (negative: apex lingual)",
+        origin=-90.0,
+    ),
+    Parameter(
+        "crown_inclination_deg",
+        ("molar", "crown_inclination_deg"),
+        Molar,
+        "molar long axis from the occlusal normal, deg (negative: crown lingual)",
+        origin=-90.0,
+    ),
 )
 NAMES: tuple[str, ...] = tuple(p.name for p in CATALOGUE)
 INDEX = {name: k for k, name in enumerate(NAMES)}
 H_TIP, H_TOE = INDEX["bend_element_length_tip_mm"], INDEX["bend_element_length_toe_mm"]
 PDL_E = INDEX["pdl_youngs_modulus_MPa"]
 N = len(CATALOGUE)
+ORIGIN = np.array([p.origin for p in CATALOGUE], dtype=float)
+"""Log-scale origin per catalogue entry (``z = log(value - origin)``)."""
 
 
 def values(case: Case) -> np.ndarray:
@@ -185,6 +206,8 @@ def params_map() -> ca.Function:
     v = prm.PARAMS.unpack_dict(scaled)
     v["friction_coefficient"] = t["friction_coefficient"]
     v["protraction_force_N"] = t["protraction_force_N"]
+    v["loop_inclination_rad"] = t["loop_inclination_deg"] * (math.pi / 180.0)
+    v["crown_inclination_rad"] = t["crown_inclination_deg"] * (math.pi / 180.0)
     r_cr = ca.vertcat(v["r_cr0_mm"][0], -t["cr_lingual_mm"], -t["cr_apical_mm"])
     v["r_cr0_mm"] = r_cr
     t_inv = ca.SX.eye(6)

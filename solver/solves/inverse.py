@@ -8,6 +8,11 @@ Hessian ``2 J^T J`` of the least-squares objective. Objectives, residuals in deg
 - ``trajectory``: the mean over all steps of ``w_tip tip_k^2 + w_rot rot_k^2``
   (upright throughout, not only at the end).
 
+The residuals are read in the frame ``objective_frame`` names: ``occlusal`` (MODEL.md 1) or
+``tooth`` (tip about the molar's buccolingual axis, rotation about its long axis, both turned
+by the crown inclination about x: ``tip_t = c tip - s rot``, ``rot_t = s tip + c rot``). The
+turn is orthogonal, so with equal weights and a reachable zero both frames give the same bends.
+
 Built once per process per (step count, objective) with the case as NLP parameters.
 Bends: m1 = beta_tb E Iy / h, m2 = beta_ti E Iz / h (positive oppose tip / rotation).
 Every answer is verified by an independent forward run of the returned bends.
@@ -41,6 +46,7 @@ M_SCALE_NMM = 100.0
 """Scale of the decision variables: z = m / 100 N mm is of order one."""
 
 Objective = Literal["final", "trajectory"]
+ObjectiveFrame = Literal["occlusal", "tooth"]
 
 NLP_PARAMS = Layout(
     "NLP parameters",
@@ -50,6 +56,12 @@ NLP_PARAMS = Layout(
         Entry("bend_element_length_toe_mm", 1, "mm", "h of m2 = beta_ti E Iz / h"),
         Entry("weight_tip", 1, "-", "objective weight of the tip"),
         Entry("weight_rotation", 1, "-", "objective weight of the rotation"),
+        Entry(
+            "frame_cos_sin",
+            2,
+            "-",
+            "cos, sin of the objective frame's turn about x (1, 0: the occlusal frame)",
+        ),
     ],
 )
 """Layout of the NLP parameter vector (the case and the objective's weights)."""
@@ -64,6 +76,8 @@ class Options:
     objective: Objective = "final"
     weight_tip: float = 1.0
     weight_rotation: float = 1.0
+    objective_frame: ObjectiveFrame = "occlusal"
+    """Which frame's tip and rotation the objective drives to zero."""
     bounds: BendBounds = field(default_factory=BendBounds)
     initial_guess_deg: tuple[float, float] | None = None
     """(tip_back_deg, toe_in_deg); None = the beam-theory suggestion, clipped to the bounds."""
@@ -139,6 +153,21 @@ def _symbols() -> tuple[ca.MX, ca.MX, ca.MX, ca.MX, ca.MX]:
     return z, p_nlp, params, dbends_dz * z, dbends_dz
 
 
+def _in_frame(p_nlp: ca.MX, tip: ca.MX, rot: ca.MX) -> tuple[ca.MX, ca.MX]:
+    """(tip, rotation) read in the objective's frame (``frame_cos_sin`` of the NLP params)."""
+    cs = NLP_PARAMS.unpack(p_nlp).frame_cos_sin
+    return cs[0] * tip - cs[1] * rot, cs[1] * tip + cs[0] * rot
+
+
+def frame_cos_sin(case: Case, frame: ObjectiveFrame) -> tuple[float, float]:
+    """(cos, sin) of the objective frame's turn about x: the tooth frame's turn
+    (``solver.model.parameters.tooth_frame_rad``) for ``tooth``, (1, 0) for ``occlusal``."""
+    if frame == "occlusal":
+        return 1.0, 0.0
+    tau = float(prm.tooth_frame_rad(prm.parameter_vector(case)))
+    return math.cos(tau), math.sin(tau)
+
+
 def _weights(p_nlp: ca.MX) -> ca.MX:
     n = NLP_PARAMS.unpack(p_nlp)
     return ca.vertcat(ca.sqrt(n.weight_tip), ca.sqrt(n.weight_rotation))
@@ -153,10 +182,11 @@ def _residual_expression(
     sw = _weights(p_nlp)
     if objective == "final":
         theta = final[ro.STATE["theta_rad"]]
-        angles = ca.vertcat(theta[1], -theta[2]) * (180.0 / math.pi)
+        angles = ca.vertcat(*_in_frame(p_nlp, theta[1], -theta[2])) * (180.0 / math.pi)
         return z, p_nlp, sw * angles
-    tip = outputs[ro.OUTPUTS["tip_deg"], :].T
-    rot = outputs[ro.OUTPUTS["rotation_deg"], :].T
+    tip, rot = _in_frame(
+        p_nlp, outputs[ro.OUTPUTS["tip_deg"], :].T, outputs[ro.OUTPUTS["rotation_deg"], :].T
+    )
     return z, p_nlp, ca.vertcat(sw[0] * tip, sw[1] * rot) / math.sqrt(n_steps)
 
 
@@ -169,14 +199,20 @@ def _gauss_newton_terms(objective: Objective, n_steps: int, compiled: bool) -> c
         angles, jac = sensitivity.final_angles_and_jacobian_function(n_steps, compiled)(
             params, bends
         )
-        r = sw * angles
-        j = ca.diag(sw) @ ca.reshape(jac, 2, 2) @ ca.diag(dbends_dz)
+        r = sw * ca.vertcat(*_in_frame(p_nlp, angles[0], angles[1]))
+        jac = ca.reshape(jac, 2, 2)
+        jac = ca.vertcat(*_in_frame(p_nlp, jac[0, :], jac[1, :]))
+        j = ca.diag(sw) @ jac @ ca.diag(dbends_dz)
     else:
         angles, jac = sensitivity.angles_and_jacobian_function(n_steps, compiled)(params, bends)
         scale = 1.0 / math.sqrt(n_steps)
-        r = scale * ca.vertcat(sw[0] * angles[0, :].T, sw[1] * angles[1, :].T)
-        j_tip = ca.horzcat(jac[0, :].T, jac[2, :].T)
-        j_rot = ca.horzcat(jac[1, :].T, jac[3, :].T)
+        tip, rot = _in_frame(p_nlp, angles[0, :].T, angles[1, :].T)
+        r = scale * ca.vertcat(sw[0] * tip, sw[1] * rot)
+        j_tip, j_rot = _in_frame(
+            p_nlp,
+            ca.horzcat(jac[0, :].T, jac[2, :].T),
+            ca.horzcat(jac[1, :].T, jac[3, :].T),
+        )
         j = scale * ca.vertcat(sw[0] * j_tip, sw[1] * j_rot) @ ca.diag(dbends_dz)
     return ca.Function(
         "gauss_newton_terms",
@@ -229,8 +265,10 @@ class _FinalTerms:
             self._constants(params, bends), self._n_steps, True, threads=1
         )
         sw = np.sqrt([n.weight_tip, n.weight_rotation])
-        r = sw * angles[:, 0]
-        j = (sw[:, None] * jac[:, 0].reshape(2, 2, order="F")) * dbends_dz[None, :]
+        c, s = np.asarray(n.frame_cos_sin, dtype=float)
+        turn = np.array([[c, -s], [s, c]])  # occlusal -> objective frame
+        r = sw * (turn @ angles[:, 0])
+        j = (sw[:, None] * (turn @ jac[:, 0].reshape(2, 2, order="F"))) * dbends_dz[None, :]
         return np.array(r @ r), 2.0 * (j.T @ r), 2.0 * (j.T @ j)
 
 
@@ -378,6 +416,7 @@ def optimise(case: Case, options: Options | None = None) -> Result:
         bend_element_length_toe_mm=h[1],
         weight_tip=options.weight_tip,
         weight_rotation=options.weight_rotation,
+        frame_cos_sin=frame_cos_sin(case, options.objective_frame),
     )
     solver = _solver(
         options.objective,

@@ -10,6 +10,11 @@ each plane: the quantity the paper's own angle/moment pairs leave undetermined, 
 3.2 and 5.2) and the friction coefficient (the clinically uncertain input that sets the
 distance travelled). "Under 1 deg" is read as 0 with sigma 0.5 deg; printed angles carry
 sigma 0.5 deg and distances 0.2 mm (the fit's s rescales them together).
+
+The coupling hold-out (``coupling_holdout``, issue 21): fitted are the two element lengths and
+the loop's inclination (``loop.inclination_deg``, the kinks about the inclined loop's axes),
+read either in the occlusal frame or in the molar's own frame at the normative crown
+inclination ``CROWN_INCLINATION_DEG`` (the reading only: the slot is not turned).
 """
 
 from __future__ import annotations
@@ -32,16 +37,43 @@ FE_CASES: tuple[tuple[str, tuple[float, float], dict[str, float]], ...] = (
 )
 """(label, moments, FE final values); 200/60 is the paper's 'bodily: under 1 deg'."""
 DEFAULT_FIT = ("bend_element_length_tip_mm", "bend_element_length_toe_mm", "friction_coefficient")
+COUPLING_FIT = ("bend_element_length_tip_mm", "bend_element_length_toe_mm", "loop_inclination_deg")
+"""Issue 21's fit: the per-plane element lengths and the loop's inclination."""
+CROWN_INCLINATION_DEG = -20.0
+"""Buccolingual crown inclination of a mandibular first molar, deg (crown lingual): the two
+mandibular first molars of the open CBCT set Open-Full-Jaw, patient 26, lean 24 and 12 deg
+lingually (MODEL.md 5.5; mean 18 deg); -20 deg is also the lower-first-molar tube torque
+commonly quoted for the MBT prescription (docs/VALIDATION.md says what was and was not
+checked)."""
+_TOOTH_QUANTITY = {"tip_deg": "tip_tooth_deg", "rotation_deg": "rotation_tooth_deg"}
 
 
-def fe_observation(index: int) -> cal.Observation:
-    """FE case ``index`` as a calibration observation (final values at the case's steps)."""
+def fe_observation(index: int, frame: str = "occlusal") -> cal.Observation:
+    """FE case ``index`` as a calibration observation (final values at the case's steps);
+    ``frame`` "tooth": the FE's angles compared with the model's tooth-frame angles."""
     label, moments, values = FE_CASES[index]
+    rename = _TOOTH_QUANTITY if frame == "tooth" else {}
     ms = tuple(
-        cal.Measurement(q, v, DISTANCE_SIGMA_MM if q == "mesial_mm" else ANGLE_SIGMA_DEG)
+        cal.Measurement(
+            rename.get(q, q), v, DISTANCE_SIGMA_MM if q == "mesial_mm" else ANGLE_SIGMA_DEG
+        )
         for q, v in values.items()
     )
     return cal.Observation(ms, moments_Nmm=moments, label=label)
+
+
+def reading_case(case: Case = DEFAULT_CASE, frame: str = "occlusal") -> Case:
+    """``case`` for a reading frame: "tooth" sets the normative crown inclination with the
+    tooth-frame reading only (the slot not turned); "occlusal" returns ``case``."""
+    if frame == "occlusal":
+        return case
+    data = case.model_dump(mode="json")
+    data["molar"].update(
+        crown_inclination_deg=CROWN_INCLINATION_DEG,
+        crown_turns_slot=False,
+        crown_sets_tooth_frame=True,
+    )
+    return Case.model_validate(data)
 
 
 @dataclass(frozen=True)
@@ -70,7 +102,7 @@ def _predict(case: Case, obs: cal.Observation, result: cal.Result | None) -> lis
     names = [p.name for p in result.parameters] if result else ["friction_coefficient"]
     fit = [cal.FitParameter(n, 0.0, math.inf, float(cat.values(case)[cat.INDEX[n]])) for n in names]
     problem = cal._Problem(case, [obs], fit, {}, None)
-    z = np.log([f.start for f in fit])
+    z = np.log(np.array([f.start for f in fit]) - cal.origins(fit))
     y, jac = problem.model(z)
     cov = None
     if result is not None and result.correlation is not None:
@@ -85,9 +117,13 @@ def _predict(case: Case, obs: cal.Observation, result: cal.Result | None) -> lis
 
 
 def holdout(
-    case: Case = DEFAULT_CASE, names: tuple[str, ...] = DEFAULT_FIT, progress: object = None
+    case: Case = DEFAULT_CASE,
+    names: tuple[str, ...] = DEFAULT_FIT,
+    progress: object = None,
+    frame: str = "occlusal",
 ) -> list[Fold]:
-    """Fit on two FE cases, predict the third, for each choice of the held-out case."""
+    """Fit on two FE cases, predict the third, for each choice of the held-out case
+    (``frame``: which of the model's angles the FE's are compared with)."""
     folds = []
     for k in range(len(FE_CASES)):
         train = [i for i in range(len(FE_CASES)) if i != k]
@@ -99,8 +135,8 @@ def holdout(
             )
             for n in names
         ]
-        result = cal.fit(case, [fe_observation(i) for i in train], fit)
-        held = fe_observation(k)
+        result = cal.fit(case, [fe_observation(i, frame) for i in train], fit)
+        held = fe_observation(k, frame)
         folds.append(
             Fold(
                 held_out=FE_CASES[k][0],
@@ -115,6 +151,15 @@ def holdout(
         if callable(progress):
             progress(k + 1, len(FE_CASES))
     return folds
+
+
+def coupling_holdout(progress: object = None) -> dict[str, list[Fold]]:
+    """Issue 21's hold-out: ``COUPLING_FIT`` on two FE cases, the third predicted, in the
+    occlusal frame and in the tooth frame at ``CROWN_INCLINATION_DEG``."""
+    return {
+        frame: holdout(reading_case(DEFAULT_CASE, frame), COUPLING_FIT, progress, frame)
+        for frame in ("occlusal", "tooth")
+    }
 
 
 def table(folds: list[Fold]) -> str:

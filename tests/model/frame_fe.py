@@ -257,3 +257,44 @@ def moment_pair_leg_rotation(
     u[free] = spla.splu(k[free][:, free].tocsc()).solve(f[free])
     rotation = u[6 * i_distal + 3 : 6 * i_distal + 6] - u[6 * i_mesial + 3 : 6 * i_mesial + 6]
     return rotation, float(np.linalg.norm(nodes[i_apex] - nodes[i_apex - 1]))
+
+
+def inclined_centerline_nodes(
+    xb: float,
+    clamp_x: float,
+    loop_x: float,
+    diameter: float,
+    inclination_rad: float,
+    n_turn: int = 400,
+    leg_element_mm: float = 0.25,
+    free_end_mm: float = 2.0,
+) -> tuple[np.ndarray, list[np.ndarray], int]:
+    """The planar turn of :func:`centerline_nodes` turned rigidly about the wire's axis (the
+    line ``y = z = 0``) by ``inclination_rad`` (right-handed about +x), its section with it:
+    the loop elements' ``e2`` hint is the turned ``y``; the legs keep ``e2 = y``. Returns the
+    nodes, the per-element ``e2`` hints and the bracket node."""
+    c, s = np.cos(inclination_rad), np.sin(inclination_rad)
+    turn = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+    ey = np.array([0.0, 1.0, 0.0])
+    r = 0.5 * diameter
+    nodes = [np.array([clamp_x, 0.0, 0.0])]
+    hints: list[np.ndarray] = []
+    for p in _segment(nodes[-1], np.array([loop_x, 0.0, 0.0]), leg_element_mm):
+        nodes.append(p)
+        hints.append(ey)
+    axis_point = np.array([loop_x, 0.0, 0.0])
+    for k in range(1, n_turn + 1):
+        phi = 2.0 * np.pi * k / n_turn
+        planar = np.array([loop_x + r * np.sin(phi), 0.0, r * (np.cos(phi) - 1.0)])
+        nodes.append(axis_point + turn @ (planar - axis_point))
+        hints.append(turn @ ey)
+    nodes[-1] = axis_point.copy()
+    for p in _segment(nodes[-1], np.array([xb, 0.0, 0.0]), leg_element_mm):
+        nodes.append(p)
+        hints.append(ey)
+    i_bracket = len(nodes) - 1
+    if free_end_mm > 0.0:
+        for p in _segment(nodes[-1], np.array([xb - free_end_mm, 0.0, 0.0]), leg_element_mm):
+            nodes.append(p)
+            hints.append(ey)
+    return np.array(nodes), hints, i_bracket

@@ -44,7 +44,8 @@ def _relative(a: np.ndarray, b: np.ndarray) -> float:
 def test_map_equals_the_parameter_vector_of_the_changed_case(seed, body):
     case = Case.model_validate(body)
     mapping = cat.Mapping(case)
-    theta = mapping.theta_ref * np.exp(0.3 * np.random.default_rng(seed).standard_normal(cat.N))
+    spread = np.exp(0.3 * np.random.default_rng(seed).standard_normal(cat.N))
+    theta = cat.ORIGIN + (mapping.theta_ref - cat.ORIGIN) * spread  # the signed angles too
     direct = prm.parameter_vector(cat.with_values(case, dict(zip(cat.NAMES, theta, strict=True))))
     mapped, _ = mapping.params(theta)
     assert _relative(mapped, direct) < 1e-12
@@ -68,7 +69,7 @@ def test_jacobian_matches_central_differences_of_the_parameter_vector():
     theta = mapping.theta_ref
     _, jac = mapping.params(theta)
     for k, name in enumerate(cat.NAMES):
-        h = 1e-6 * theta[k]
+        h = 1e-6 * (theta[k] - cat.ORIGIN[k])
         up = prm.parameter_vector(cat.with_values(case, {name: theta[k] + h}))
         down = prm.parameter_vector(cat.with_values(case, {name: theta[k] - h}))
         fd = (up - down) / (2 * h)

@@ -153,6 +153,7 @@ def test_the_final_terms_through_the_steps_library_equal_casadis(bent_rest_shape
         bend_element_length_toe_mm=case.mechanics.h_toe_mm(),
         weight_tip=1.0,
         weight_rotation=2.0,
+        frame_cos_sin=(np.cos(0.35), np.sin(0.35)),  # a tooth frame: both paths turn alike
     )
     for z in ([0.0, 0.0], [2.2, 1.7], [3.0, -1.0], [0.4, 2.6]):
         fast = terms(np.array(z), p)

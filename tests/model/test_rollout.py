@@ -63,7 +63,9 @@ def test_compliance_cubics_reproduce_the_closed_form():
 
 
 def test_step_is_lean_and_functions_are_built_once():
-    assert ro.step_function().n_instructions() < 600
+    # 558 before issue 21; the kink about the inclined loop's axes, the slot's own axes and
+    # the two tooth-frame outputs add 46 (the rollout's speed: benchmarks/bench_coupling.py).
+    assert ro.step_function().n_instructions() < 650
     assert ro.rollout_function(N_SHORT, False) is ro.rollout_function(N_SHORT, False)
     assert ro.final_angles_function(N_SHORT) is ro.final_angles_function(N_SHORT)
 

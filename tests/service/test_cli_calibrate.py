@@ -12,6 +12,7 @@ from app.schemas import CALIBRATE_EXAMPLES
 from solver.forward.simulate import simulate
 from solver.model.case import Case
 from solver.solves import catalogue as cat
+from solver.validation import holdout
 
 BODY = copy.deepcopy(CALIBRATE_EXAMPLES["paper_fe_moments"]["value"])
 
@@ -43,7 +44,9 @@ def test_calibrate_command_rejects_a_bad_body(tmp_path, capsys):
 
 def test_holdout_predictions_are_forward_runs_of_the_fitted_case(capsys):
     assert main(["validate", "--holdout", "--json"]) == 0
-    folds = json.loads(capsys.readouterr().out)
+    tables = json.loads(capsys.readouterr().out)
+    assert set(tables) == {"default", "coupling_occlusal", "coupling_tooth"}
+    folds = tables["default"]
     assert [f["held_out"] for f in folds] == [
         "m1/m2 0/0 N mm",
         "m1/m2 200/60 N mm",
@@ -54,8 +57,9 @@ def test_holdout_predictions_are_forward_runs_of_the_fitted_case(capsys):
         "m1/m2 200/60 N mm": (200.0, 60.0),
         "m1/m2 320/50 N mm": (320.0, 50.0),
     }
-    for f in folds:
-        fitted = cat.with_values(Case(), {p["name"]: p["value"] for p in f["parameters"]})
+    for key, f in [(k, f) for k, fs in tables.items() for f in fs]:
+        base = holdout.reading_case(Case(), "tooth" if key == "coupling_tooth" else "occlusal")
+        fitted = cat.with_values(base, {p["name"]: p["value"] for p in f["parameters"]})
         m1, m2 = moments[f["held_out"]]
         final = simulate(fitted, m1_Nmm=m1, m2_Nmm=m2, history_every=fitted.steps).final
         for pred in f["predictions"]:
