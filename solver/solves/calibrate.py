@@ -44,6 +44,8 @@ MAX_OBSERVATIONS = 50
 CORRELATION_LIMIT = 0.95
 RELATIVE_ERROR_LIMIT = 0.5
 SINGULAR_RATIO_LIMIT = 1e-3
+_EXP_MAX = 700.0
+"""Largest exponent of an interval end (a hopeless fit's interval stays finite: e^700)."""
 
 
 @dataclass(frozen=True)
@@ -537,10 +539,10 @@ def _summarise(
                 standard_error=None if se_z is None else float((theta[j] - origin[j]) * se_z),
                 interval_low=None
                 if se_z is None
-                else float(origin[j] + math.exp(z[j] - quantile * se_z)),
+                else float(origin[j] + math.exp(min(z[j] - quantile * se_z, _EXP_MAX))),
                 interval_high=None
                 if se_z is None
-                else float(origin[j] + math.exp(z[j] + quantile * se_z)),
+                else float(origin[j] + math.exp(min(z[j] + quantile * se_z, _EXP_MAX))),
                 relative_standard_error=se_z,
                 at_bound=at,
             )

@@ -63,7 +63,7 @@ def build() -> dict:
     """Fit on all three FE cases and describe the result (about a minute)."""
     from solver.solves import calibrate as cal
     from solver.solves import catalogue as cat
-    from solver.validation.holdout import COUPLING_FIT, FE_CASES, fe_observation
+    from solver.validation.holdout import COUPLING_FIT, COUPLING_WALL_S, FE_CASES, fe_observation
 
     fit = [
         cal.FitParameter(
@@ -73,7 +73,9 @@ def build() -> dict:
         )
         for n in COUPLING_FIT
     ]
-    result = cal.fit(DEFAULT_CASE, [fe_observation(i) for i in range(len(FE_CASES))], fit)
+    options = cal.Options(max_iterations=300, max_wall_s=COUPLING_WALL_S)
+    observations = [fe_observation(i) for i in range(len(FE_CASES))]
+    result = cal.fit(DEFAULT_CASE, observations, fit, options=options)
     case = result.case
     return {
         "name": NAME,

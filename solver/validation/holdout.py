@@ -45,6 +45,8 @@ mandibular first molars of the open CBCT set Open-Full-Jaw, patient 26, lean 24 
 lingually (MODEL.md 5.5; mean 18 deg); -20 deg is also the lower-first-molar tube torque
 commonly quoted for the MBT prescription (docs/VALIDATION.md says what was and was not
 checked)."""
+COUPLING_WALL_S = 120.0
+"""IPOPT's wall-time limit per coupling fit, s (the service's 5 s stops some of them early)."""
 _TOOTH_QUANTITY = {"tip_deg": "tip_tooth_deg", "rotation_deg": "rotation_tooth_deg"}
 
 
@@ -121,6 +123,7 @@ def holdout(
     names: tuple[str, ...] = DEFAULT_FIT,
     progress: object = None,
     frame: str = "occlusal",
+    options: cal.Options | None = None,
 ) -> list[Fold]:
     """Fit on two FE cases, predict the third, for each choice of the held-out case
     (``frame``: which of the model's angles the FE's are compared with)."""
@@ -135,7 +138,7 @@ def holdout(
             )
             for n in names
         ]
-        result = cal.fit(case, [fe_observation(i, frame) for i in train], fit)
+        result = cal.fit(case, [fe_observation(i, frame) for i in train], fit, options=options)
         held = fe_observation(k, frame)
         folds.append(
             Fold(
@@ -156,8 +159,9 @@ def holdout(
 def coupling_holdout(progress: object = None) -> dict[str, list[Fold]]:
     """Issue 21's hold-out: ``COUPLING_FIT`` on two FE cases, the third predicted, in the
     occlusal frame and in the tooth frame at ``CROWN_INCLINATION_DEG``."""
+    options = cal.Options(max_iterations=300, max_wall_s=COUPLING_WALL_S)
     return {
-        frame: holdout(reading_case(DEFAULT_CASE, frame), COUPLING_FIT, progress, frame)
+        frame: holdout(reading_case(DEFAULT_CASE, frame), COUPLING_FIT, progress, frame, options)
         for frame in ("occlusal", "tooth")
     }
 
