@@ -27,16 +27,11 @@ from solver.forward import tangent
 from solver.model.case import Case
 from solver.solves import catalogue as cat
 
-_P_DIRECTIONS = [
-    cat.INDEX[n]
-    for n in (
-        "friction_coefficient",
-        "pdl_youngs_modulus_MPa",
-        "cr_apical_mm",
-        "cr_lingual_mm",
-        "protraction_force_N",
-    )
-]
+_P_DIRECTIONS = [k for k in range(cat.N) if k not in (cat.H_TIP, cat.H_TOE)]
+"""Catalogue entries that enter through the parameter vector (the element lengths enter
+through the bends)."""
+_ND = 7
+"""Directions per tangent rollout (the warmed-up ``tangent.final_function`` width)."""
 MAX_CORNER_PARAMETERS = 3
 SAMPLED_POINTS = 64
 
@@ -66,21 +61,31 @@ def derivatives(
     h = theta[[cat.H_TIP, cat.H_TOE]]
     ei = mapping.ei_Nmm2
     bends = m * h / ei
-    seeds_p = np.zeros((params.size, 7))
-    seeds_b = np.zeros((2, 7))
-    seeds_p[:, :5] = dparams[:, _P_DIRECTIONS]
-    seeds_b[0, 5] = seeds_b[1, 6] = 1.0
+    n_p = len(_P_DIRECTIONS)
+    seeds_p = np.zeros((params.size, n_p + 2))
+    seeds_b = np.zeros((2, n_p + 2))
+    seeds_p[:, :n_p] = dparams[:, _P_DIRECTIONS]
+    seeds_b[0, n_p] = seeds_b[1, n_p + 1] = 1.0
     from solver.forward import rollout as ro
 
-    _, dstate = tangent.final_function(case.steps, 7, compiled)(params, bends, seeds_p, seeds_b)
-    dstate = dstate.full()
+    final = tangent.final_function(case.steps, _ND, compiled)
     theta_rows = ro.STATE["theta_rad"]
-    # final tip = theta_y, rotation = -theta_z, in degrees
-    dr = np.degrees(np.vstack([dstate[theta_rows.start + 1], -dstate[theta_rows.start + 2]]))
-    dr_db = dr[:, 5:7]
+    chunks = []
+    for start in range(0, n_p + 2, _ND):  # directions in groups of _ND, the last padded
+        cols = slice(start, min(start + _ND, n_p + 2))
+        sp, sb = np.zeros((params.size, _ND)), np.zeros((2, _ND))
+        width = cols.stop - cols.start
+        sp[:, :width], sb[:, :width] = seeds_p[:, cols], seeds_b[:, cols]
+        dstate = final(params, bends, sp, sb)[1].full()[:, :width]
+        # final tip = theta_y, rotation = -theta_z, in degrees
+        chunks.append(
+            np.degrees(np.vstack([dstate[theta_rows.start + 1], -dstate[theta_rows.start + 2]]))
+        )
+    dr = np.hstack(chunks)
+    dr_db = dr[:, n_p : n_p + 2]
     dr_dm = dr_db * (h / ei)[None, :]
     dr_dtheta = np.zeros((2, cat.N))
-    dr_dtheta[:, _P_DIRECTIONS] = dr[:, :5]
+    dr_dtheta[:, _P_DIRECTIONS] = dr[:, :n_p]
     dr_dtheta[:, cat.H_TIP] = dr_db[:, 0] * m[0] / ei[0]
     dr_dtheta[:, cat.H_TOE] = dr_db[:, 1] * m[1] / ei[1]
     dm = -np.linalg.solve(dr_dm, dr_dtheta)

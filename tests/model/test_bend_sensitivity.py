@@ -26,7 +26,7 @@ def optimum():
 def test_derivatives_match_central_differences_of_repeated_solves(optimum, name):
     case, _, d = optimum
     value = cat.values(case)[cat.INDEX[name]]
-    h = 1e-4 * value
+    h = 1e-4 * (value - cat.ORIGIN[cat.INDEX[name]])  # the signed angles: 0.009 deg
     up = inverse.optimise(cat.with_values(case, {name: value + h}))
     down = inverse.optimise(cat.with_values(case, {name: value - h}))
     assert up.success and down.success

@@ -159,7 +159,7 @@ def test_optimise_with_sensitivity_and_uncertainty(client):
     assert body["bends"] == plain["bends"]
     sens = body["sensitivity"]
     assert sens["available"] and set(sens["parameters"]) == set(CATALOGUE_NAMES)
-    assert len(CATALOGUE_NAMES) == 7  # the issue's catalogue: every one of them
+    assert len(CATALOGUE_NAMES) == 9  # the catalogue with the two inclinations (issue 21)
     u = body["uncertainty"]
     assert u["sampling"] == "corners" and len(u["points"]) == 4
     tb = u["tip_back_deg"]
