@@ -65,15 +65,16 @@ def fe_observation(index: int, frame: str = "occlusal") -> cal.Observation:
 
 
 def reading_case(case: Case = DEFAULT_CASE, frame: str = "occlusal") -> Case:
-    """``case`` for a reading frame: "tooth" sets the normative crown inclination with the
-    tooth-frame reading only (the slot not turned); "occlusal" returns ``case``."""
+    """``case`` for a variant: "tooth" sets the crown inclination ``CROWN_INCLINATION_DEG``
+    with the tooth-frame reading only (the slot not turned); "slot" the same inclination
+    with the slot turned and the occlusal reading; "occlusal" returns ``case``."""
     if frame == "occlusal":
         return case
     data = case.model_dump(mode="json")
     data["molar"].update(
         crown_inclination_deg=CROWN_INCLINATION_DEG,
-        crown_turns_slot=False,
-        crown_sets_tooth_frame=True,
+        crown_turns_slot=frame == "slot",
+        crown_sets_tooth_frame=frame == "tooth",
     )
     return Case.model_validate(data)
 
@@ -156,13 +157,22 @@ def holdout(
     return folds
 
 
-def coupling_holdout(progress: object = None) -> dict[str, list[Fold]]:
-    """Issue 21's hold-out: ``COUPLING_FIT`` on two FE cases, the third predicted, in the
-    occlusal frame and in the tooth frame at ``CROWN_INCLINATION_DEG``."""
+def coupling_holdout(
+    progress: object = None, variants: tuple[str, ...] = ("occlusal", "tooth")
+) -> dict[str, list[Fold]]:
+    """Issue 21's hold-out: ``COUPLING_FIT`` on two FE cases, the third predicted, per variant
+    of :func:`reading_case` (default: the occlusal frame and the tooth frame at
+    ``CROWN_INCLINATION_DEG``; "slot": the slot turned by it, read in the occlusal frame)."""
     options = cal.Options(max_iterations=300, max_wall_s=COUPLING_WALL_S)
     return {
-        frame: holdout(reading_case(DEFAULT_CASE, frame), COUPLING_FIT, progress, frame, options)
-        for frame in ("occlusal", "tooth")
+        v: holdout(
+            reading_case(DEFAULT_CASE, v),
+            COUPLING_FIT,
+            progress,
+            "tooth" if v == "tooth" else "occlusal",
+            options,
+        )
+        for v in variants
     }
 
 
