@@ -44,17 +44,25 @@ def _times_ms(fn, runs: int) -> list[float]:
     return out
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__)
+def arguments(doc: str) -> argparse.Namespace:
+    """The command line of this benchmark and of those that reuse :func:`compare`."""
+    ap = argparse.ArgumentParser(description=doc)
     ap.add_argument("--rounds", type=int, default=10)
     ap.add_argument("--runs", type=int, default=50, help="rollouts per round and case")
     ap.add_argument("--solves", type=int, default=5, help="optimise calls per round and case")
-    args = ap.parse_args()
+    return ap.parse_args()
 
+
+def main() -> None:
     cases = {
         "default (mechanisms off)": Case(),
         "every mechanism on": Case.model_validate(EVERY_MECHANISM),
     }
+    compare(cases, arguments(__doc__))
+
+
+def compare(cases: dict[str, Case], args: argparse.Namespace) -> None:
+    """Interleaved timings of the compiled rollout and of optimise, the first case the base."""
     bends = prm.bend_vector(11.3, 1.76)  # about the paper's 200 / 60 N mm at h = 1 mm
     ro.mark_hot(1500)
     rollout = ro.rollout_function(1500)

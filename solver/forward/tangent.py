@@ -40,14 +40,7 @@ from solver.model import parameters as prm
 
 _LOG = logging.getLogger(__name__)
 
-QUANTITIES = (
-    "tip_deg",
-    "rotation_deg",
-    "mesial_mm",
-    "net_force_N",
-    "tip_tooth_deg",
-    "rotation_tooth_deg",
-)
+QUANTITIES = ("tip_deg", "rotation_deg", "mesial_mm", "net_force_N")
 """Per-step outputs a calibration observes (``solver.forward.rollout.OUTPUTS`` names)."""
 SELECT_COLUMNS = 16
 """Steps picked per call of ``outputs_function`` (more steps: several calls)."""

@@ -34,6 +34,7 @@ from scipy.special import stdtrit  # t quantile (scipy.stats imports for seconds
 
 from solver.forward import rollout as ro
 from solver.forward import tangent
+from solver.model import parameters as prm
 from solver.model.case import Case
 from solver.solves import callbacks
 from solver.solves import catalogue as cat
@@ -44,13 +45,19 @@ MAX_OBSERVATIONS = 50
 CORRELATION_LIMIT = 0.95
 RELATIVE_ERROR_LIMIT = 0.5
 SINGULAR_RATIO_LIMIT = 1e-3
+QUANTITIES = (*tangent.QUANTITIES, "tip_tooth_deg", "rotation_tooth_deg")
+"""Observable quantities: the tangent rollout's, and the tip and rotation in the tooth's own
+frame (``solver.forward.rollout.OUTPUTS``), turned here from the occlusal tip and rotation
+by the tooth frame's angle (``solver.model.parameters.tooth_frame_rad``), derivatives
+included (a fitted crown inclination turns the frame)."""
+_TIP, _ROT = tangent.QUANTITIES.index("tip_deg"), tangent.QUANTITIES.index("rotation_deg")
 _EXP_MAX = 700.0
 """Largest exponent of an interval end (a hopeless fit's interval stays finite: e^700)."""
 
 
 @dataclass(frozen=True)
 class Measurement:
-    """One observed value: ``quantity`` (``tangent.QUANTITIES``) after ``step`` (None: the
+    """One observed value: ``quantity`` (``QUANTITIES``) after ``step`` (None: the
     observation's last step), with its standard deviation ``sigma`` (same unit)."""
 
     quantity: str
@@ -196,7 +203,7 @@ class _Problem:
                 step = m.step or last
                 if not 1 <= step <= last:
                     raise ValueError(f"observations[{i}]: step {step} outside 1..{last}")
-                rows.append((i, tangent.QUANTITIES.index(m.quantity), step, m.value, m.sigma))
+                rows.append((i, QUANTITIES.index(m.quantity), step, m.value, m.sigma))
         if not rows:
             raise ValueError("no observed values")
         self.rows = rows
@@ -239,6 +246,12 @@ class _Problem:
         seeds_p = np.zeros((params.size, nd))
         seeds_p[:, :nf] = dparams[:, self.idx] * scale
         n_q = len(tangent.QUANTITIES)
+        # The tooth frame's turn tau (rad) and d tau / d z, for the tooth-frame quantities.
+        v = prm.PARAMS.unpack(params)
+        tau = float(prm.tooth_frame_rad(params))
+        dtau = -v.crown_sets_tooth_frame * dparams[prm.PARAMS["crown_inclination_rad"], self.idx]
+        dtau = dtau * scale
+        c, s = math.cos(tau), math.sin(tau)
         for i, o in enumerate(self.observations):
             angles = np.radians(o.angles_deg)
             moments = None if o.moments_Nmm is None else np.asarray(o.moments_Nmm)
@@ -250,8 +263,19 @@ class _Problem:
                 values, derivs = values.full(), derivs.full()
                 for k, col in where:
                     q = self.rows[k][1]
-                    y[k] = values[q, col]
-                    jac[k, :] = derivs[[n_q * d + q for d in range(nf)], col]
+                    if q < n_q:
+                        y[k] = values[q, col]
+                        jac[k, :] = derivs[[n_q * d + q for d in range(nf)], col]
+                        continue
+                    tip, rot = values[_TIP, col], values[_ROT, col]
+                    d_tip = derivs[[n_q * d + _TIP for d in range(nf)], col]
+                    d_rot = derivs[[n_q * d + _ROT for d in range(nf)], col]
+                    if QUANTITIES[q] == "tip_tooth_deg":  # c tip - s rot
+                        y[k] = c * tip - s * rot
+                        jac[k, :] = c * d_tip - s * d_rot - (s * tip + c * rot) * dtau
+                    else:  # rotation_tooth_deg: s tip + c rot
+                        y[k] = s * tip + c * rot
+                        jac[k, :] = s * d_tip + c * d_rot + (c * tip - s * rot) * dtau
         return y, jac
 
     def residuals(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -556,7 +580,7 @@ def _summarise(
         Residual(
             observation=row[0],
             label=problem.observations[row[0]].label,
-            quantity=tangent.QUANTITIES[row[1]],
+            quantity=QUANTITIES[row[1]],
             step=row[2],
             observed=row[3],
             model=float(y[k]),

@@ -26,6 +26,7 @@ from solver.model.case import Case
 from solver.model.centerline import centerline_samples, flexibility_matrix_general
 from solver.model.section import Section
 from solver.solves import calibrate as cal
+from solver.solves import catalogue as cat
 from tests.model.frame_fe import inclined_centerline_nodes, polyline_flexibility
 
 GOLDEN = Path(__file__).with_name("data") / "golden_main_5212035.json"
@@ -162,3 +163,29 @@ def test_calibration_recovers_a_known_inclination_within_its_standard_errors():
     assert p.standard_error is not None and 0.0 < p.standard_error < 2.0
     assert abs(p.value - truth) < 3.0 * p.standard_error, (p.value, p.standard_error)
     assert p.interval_low < truth < p.interval_high
+
+
+def test_tooth_frame_observations_have_exact_jacobians_in_a_fitted_crown_inclination():
+    case = _case({"molar": {"crown_inclination_deg": -20.0, "crown_turns_slot": False}}, 200)
+    ms = tuple(cal.Measurement(q, 0.0, 0.5) for q in ("tip_tooth_deg", "rotation_tooth_deg"))
+    obs = [cal.Observation(ms, moments_Nmm=(200.0, 60.0))]
+    fit = [
+        cal.FitParameter("crown_inclination_deg", -45.0, 45.0, -20.0),
+        cal.FitParameter("loop_inclination_deg", -60.0, 60.0, -10.0),
+    ]
+    problem = cal._Problem(
+        cat.with_values(case, {"loop_inclination_deg": -10.0}), obs, fit, {}, False
+    )
+    z = np.log(np.array([-20.0, -10.0]) - cal.origins(fit))
+    y, jac = problem.model(z)
+    final = simulate(
+        cat.with_values(case, {"loop_inclination_deg": -10.0}), m1_Nmm=200.0, m2_Nmm=60.0
+    ).final
+    assert y == pytest.approx([final.tip_tooth_deg, final.rotation_tooth_deg], abs=1e-9)
+    for j in range(2):
+        h = 1e-5
+        up, down = z.copy(), z.copy()
+        up[j] += h
+        down[j] -= h
+        fd = (problem.model(up)[0] - problem.model(down)[0]) / (2 * h)
+        assert jac[:, j] == pytest.approx(fd, rel=1e-6, abs=1e-6 * np.abs(jac).max())
