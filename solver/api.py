@@ -32,6 +32,8 @@ moment_driven_table                     the FE cases driven by their moment pair
 FE_BODILY_LIMIT_DEG, FE_LEG_ANGLES_DEG  the paper's printed FE figures
 FE_OPTIMUM_NMM                          the paper's optimal moment pairs m1, m2 (N mm)
 holdout, holdout_table                  fit on two FE cases, predict the third; its table
+coupling_holdout, COUPLING_FIT          the same with the loop inclination fitted too
+load_fitted_case                        the case fitted on all three FE cases (provenance)
 PLOT_CONTENT_TYPES, case_title          image format -> content type; a case's title
 render_simulation_plot                  tip, rotation and movement against step
 Marker, paper_markers, render_map_plot  the bend map figure and its markers
@@ -78,6 +80,7 @@ _NAMES: dict[str, tuple[str, str]] = {
     "FitParameter": ("solver.solves.calibrate", "FitParameter"),
     "FitPrior": ("solver.solves.calibrate", "Prior"),
     "CATALOGUE": ("solver.solves.catalogue_entries", "CATALOGUE"),
+    "CATALOGUE_ORIGIN": ("solver.solves.catalogue_entries", "ORIGIN"),
     "CATALOGUE_INDEX": ("solver.solves.catalogue_entries", "INDEX"),
     "catalogue_values": ("solver.solves.catalogue_entries", "values"),
     "uses_pdl_film": ("solver.solves.catalogue_entries", "uses_pdl_film"),
@@ -97,6 +100,9 @@ _NAMES: dict[str, tuple[str, str]] = {
     "FE_OPTIMUM_NMM": ("solver.validation.paper", "FE_OPTIMUM_NMM"),
     "holdout": ("solver.validation.holdout", "holdout"),
     "holdout_table": ("solver.validation.holdout", "table"),
+    "coupling_holdout": ("solver.validation.holdout", "coupling_holdout"),
+    "COUPLING_FIT": ("solver.validation.holdout", "COUPLING_FIT"),
+    "load_fitted_case": ("solver.validation.fitted_case", "load"),
     # figures
     "PLOT_CONTENT_TYPES": ("solver.figures.plot", "CONTENT_TYPES"),
     "case_title": ("solver.figures.plot", "case_title"),
@@ -122,6 +128,7 @@ __all__ = [
     "CaseOverride",
     "CATALOGUE",
     "CATALOGUE_INDEX",
+    "CATALOGUE_ORIGIN",
     "catalogue_values",
     "DEFAULT_CASE",
     "FE_BODILY_LIMIT_DEG",
@@ -132,6 +139,9 @@ __all__ = [
     "FitPrior",
     "holdout",
     "holdout_table",
+    "coupling_holdout",
+    "COUPLING_FIT",
+    "load_fitted_case",
     "InverseOptions",
     "loop_force_system",
     "Marker",
@@ -203,6 +213,7 @@ if TYPE_CHECKING:  # what type checkers and editors see; never run
     from solver.solves.calibrate import Prior as FitPrior
     from solver.solves.catalogue_entries import CATALOGUE, uses_pdl_film
     from solver.solves.catalogue_entries import INDEX as CATALOGUE_INDEX
+    from solver.solves.catalogue_entries import ORIGIN as CATALOGUE_ORIGIN
     from solver.solves.catalogue_entries import values as catalogue_values
     from solver.solves.inverse import Options as InverseOptions
     from solver.solves.inverse import optimise
@@ -216,7 +227,8 @@ if TYPE_CHECKING:  # what type checkers and editors see; never run
     from solver.studies.sweep import run as run_sweep
     from solver.studies.sweep_dask import run as run_sweep_on_dask
     from solver.studies.sweep_spec import SweepSpec
-    from solver.validation.holdout import holdout
+    from solver.validation.fitted_case import load as load_fitted_case
+    from solver.validation.holdout import COUPLING_FIT, coupling_holdout, holdout
     from solver.validation.holdout import table as holdout_table
     from solver.validation.paper import (
         FE_BODILY_LIMIT_DEG,

@@ -100,17 +100,25 @@ def _paper_table(rows: list[dict]) -> str:
 
 
 def cmd_validate_holdout(args: argparse.Namespace) -> int:
-    from solver.api import holdout, holdout_table
+    from solver.api import COUPLING_FIT, coupling_holdout, holdout, holdout_table
 
     progress = StatusLine("hold-out")
     folds = holdout(progress=lambda k, n: progress.update(f"fold {k} of {n} fitted"))
+    coupling = coupling_holdout(
+        progress=lambda k, n: progress.update(f"coupling fold {k} of {n} fitted")
+    )
     progress.done("done")
     if args.json:
         from dataclasses import asdict
 
-        print(json.dumps([asdict(f) for f in folds], indent=2))
+        out = {"default": [asdict(f) for f in folds]}
+        out.update({f"coupling_{frame}": [asdict(f) for f in fs] for frame, fs in coupling.items()})
+        print(json.dumps(out, indent=2))
     else:
         print(holdout_table(folds))
+        for frame, fs in coupling.items():
+            print(f"\nFitted {', '.join(COUPLING_FIT)}; the {frame} frame's angles:\n")
+            print(holdout_table(fs))
     return 0
 
 

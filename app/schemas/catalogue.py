@@ -17,6 +17,8 @@ CatalogueName = Literal[
     "bend_element_length_tip_mm",
     "bend_element_length_toe_mm",
     "protraction_force_N",
+    "loop_inclination_deg",
+    "crown_inclination_deg",
 ]
 """A fittable parameter: catalogue name = the Case field it sets (unit in the name)."""
 

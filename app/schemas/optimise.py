@@ -54,6 +54,14 @@ class OptimiseRequest(CaseBody):
         "and rotation over all steps (upright throughout); 'robust': one pair of bends for "
         "all `scenarios` (see `robust_measure`).",
     )
+    objective_frame: Literal["occlusal", "tooth"] = Field(
+        "occlusal",
+        description="Which frame's tip and rotation the objective drives to zero: 'occlusal' "
+        "(tip_deg / rotation_deg, the occlusal-plane axes) or 'tooth' (tip_tooth_deg / "
+        "rotation_tooth_deg, the molar's own axes, see case.molar.crown_inclination_deg). "
+        "Objectives 'final' and 'trajectory'. The turn between them is orthogonal, so with "
+        "equal weights and reachable zero angles both give the same bends.",
+    )
     weights: Weights = Field(default_factory=Weights, description="Objective weights.")
     bounds: BendBounds = Field(default_factory=BendBounds, description="Bend bounds, deg.")
     initial_guess: BendAngles | None = Field(
@@ -80,6 +88,12 @@ class OptimiseRequest(CaseBody):
             raise PydanticCustomError(
                 "scenarios_need_robust",
                 f"scenarios are used by objective 'robust' only (objective is '{self.objective}')",
+            )
+        if self.objective_frame != "occlusal" and self.objective == "robust":
+            raise PydanticCustomError(
+                "objective_frame_not_robust",
+                f"objective_frame '{self.objective_frame}' is for objectives 'final' and "
+                "'trajectory' only; objective 'robust' reads the occlusal frame",
             )
         return self
 

@@ -36,6 +36,17 @@ class ToothState(BaseModel):
         description="Molar's mesial movement over the anchorage's distal movement, both at "
         "their brackets; null while the anchorage has not moved distally (the fixed clamp)."
     )
+    tip_tooth_deg: float = Field(
+        description="Tip in the tooth's own frame, deg: about the molar's buccolingual axis "
+        "(the occlusal y turned about x by minus case.molar.crown_inclination_deg); + mesial "
+        "crown. Equals tip_deg when the crown is not inclined or "
+        "case.molar.crown_sets_tooth_frame is false."
+    )
+    rotation_tooth_deg: float = Field(
+        description="Rotation in the tooth's own frame, deg: about the molar's long axis; "
+        "+ mesial-in. Equals rotation_deg when the crown is not inclined or "
+        "case.molar.crown_sets_tooth_frame is false."
+    )
 
 
 class HistoryRow(ToothState):

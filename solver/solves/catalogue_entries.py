@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import BaseModel
 
-from solver.model.case import Case, Mechanics, Molar, Pdl
+from solver.model.case import Case, Loop, Mechanics, Molar, Pdl
 
 
 @dataclass(frozen=True)
@@ -23,6 +23,8 @@ class Parameter:
     path: tuple[str, ...]
     model: type[BaseModel]
     description: str
+    origin: float = 0.0
+    """The fit works on ``log(value - origin)``: 0 for the positive parameters."""
 
     @property
     def field(self) -> str:
@@ -92,12 +94,28 @@ CATALOGUE: tuple[Parameter, ...] = (
         Mechanics,
         "protraction force P, N",
     ),
+    Parameter(
+        "loop_inclination_deg",
+        ("loop", "inclination_deg"),
+        Loop,
+        "loop plane's inclination about the wire axis, deg (negative: apex lingual)",
+        origin=-90.0,
+    ),
+    Parameter(
+        "crown_inclination_deg",
+        ("molar", "crown_inclination_deg"),
+        Molar,
+        "molar long axis from the occlusal normal, deg (negative: crown lingual)",
+        origin=-90.0,
+    ),
 )
 NAMES: tuple[str, ...] = tuple(p.name for p in CATALOGUE)
 INDEX = {name: k for k, name in enumerate(NAMES)}
 H_TIP, H_TOE = INDEX["bend_element_length_tip_mm"], INDEX["bend_element_length_toe_mm"]
 PDL_E = INDEX["pdl_youngs_modulus_MPa"]
 N = len(CATALOGUE)
+ORIGIN = np.array([p.origin for p in CATALOGUE], dtype=float)
+"""Log-scale origin per catalogue entry (``z = log(value - origin)``)."""
 
 
 def values(case: Case) -> np.ndarray:
