@@ -93,6 +93,11 @@ class Difference(BaseModel):
     stored: Any = Field(description="The stored value (null if absent).")
     rerun: Any = Field(description="Today's value (null if absent).")
     abs_change: float | None = Field(None, description="|rerun - stored| for numbers.")
+    added: bool = Field(
+        False,
+        description="True for a field the answer gained since the plan was stored (the "
+        "stored side lacks it); an added field does not make the answers differ.",
+    )
 
 
 class Tolerance(BaseModel):
@@ -109,8 +114,9 @@ class RerunReport(BaseModel):
     rerun: FreshSide
     same_model: bool = Field(description="True when the model fingerprint is unchanged.")
     identical: bool = Field(
-        description="True when no field differs beyond the tolerance "
-        "(wall-clock timings are not compared)."
+        description="True when no field differs beyond the tolerance (wall-clock timings "
+        "and the provenance stamps model_version, model_fingerprint and case_sha256 are not "
+        "compared; fields added to the answer since are listed but do not count)."
     )
     exactly_equal: bool = Field(
         description="True when the answers are equal byte for byte "

@@ -134,7 +134,7 @@ async def rerun(
             "response": fresh,
         },
         "same_model": plan.model_fingerprint == provenance.model_fingerprint(),
-        "identical": not changed,
+        "identical": not diff.changed(changed),
         "exactly_equal": same_bytes,
         "differences": changed,
         "tolerance": {"relative": diff.REL_TOL, "absolute": diff.ABS_TOL},

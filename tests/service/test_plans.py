@@ -135,6 +135,47 @@ def test_rerun_shows_what_changed_against_an_older_answer(api):
     assert report["differences"][0]["abs_change"] == pytest.approx(0.5)
 
 
+def test_a_plan_from_before_a_file_move_still_reruns_identical(api):
+    """A model whose files moved (another fingerprint in the stored answer's stamps) and whose
+    answer gained fields since: the numbers are the same, so the rerun says identical, names
+    the added fields and that the model changed."""
+    from app.db.ids import new_id, utcnow
+
+    plan = api.post("/v1/plans", {"kind": "simulate", "request": {}}).json()
+    older = json.loads(stored_row(api, plan["id"]).response_json)
+    older["model_version"] = "0.1.0+1b177b8ed669"
+    older["case_sha256"] = "f" * 64
+    del older["final"]["tip_tooth_deg"]
+    row = Plan(
+        id=new_id("pl"),
+        client=plan["client"],
+        kind="simulate",
+        reference=None,
+        request_json=canonical(plan["request"]).decode(),
+        response_json=canonical(older).decode(),
+        package_version="0.1.0",
+        model_version="0.1.0+1b177b8ed669",
+        model_fingerprint="1" * 64,
+        case_sha256="f" * 64,
+        requested_at=utcnow(),
+        created_at=utcnow(),
+    )
+
+    def insert(session):
+        with session.begin():
+            session.add(row)
+
+    api.storage.run(insert)
+    report = api.post(f"/v1/plans/{row.id}/rerun", {}).json()
+    assert report["same_model"] is False and report["identical"] is True, report
+    assert [d["path"] for d in report["differences"]] == ["final.tip_tooth_deg"]
+    assert report["differences"][0].get("added") is True, report["differences"]
+    older["final"]["tip_deg"] += 1e-6  # a real change still shows
+    assert [
+        d["path"] for d in diff.changed(diff.differences(older, report["rerun"]["response"]))
+    ] == ["final.tip_deg"]
+
+
 def test_plans_are_listed_newest_first_a_page_at_a_time(api):
     reference = f"page-{uuid.uuid4().hex[:8]}"
     made = [
