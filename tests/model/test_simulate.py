@@ -1,4 +1,4 @@
-"""Public entry points, physics checks and the comparison with the paper (MODEL.md 3.7)."""
+"""Public entry points and physics checks (the comparison with the paper: test_paper_validation)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,6 @@ from solver.forward.simulate import (
     simulate,
 )
 from solver.model.case import Case
-from solver.validation.paper import validate_against_paper
 
 DEFAULT = Case()
 PLAY_TIP_DEG = math.degrees(0.004 * 25.4 / 4.0)  # (slot height - w) / W
@@ -119,6 +118,12 @@ def test_halving_the_force_roughly_halves_the_tip_beyond_play(no_bends):
     assert ratio_rot == pytest.approx(0.5, rel=0.15)
 
 
+TIP_RESIDUAL_TOLERANCE_DEG = 0.30
+"""Largest measured tip residual against beam theory with play (0.23 deg) plus about 25 %."""
+ROTATION_RESIDUAL_TOLERANCE_DEG = 0.20
+"""Largest measured rotation residual (0.16 deg) plus about 25 %."""
+
+
 @pytest.mark.parametrize("mu", [0.1, 0.15, 0.3])
 def test_steady_tip_and_rotation_match_beam_theory_with_play(mu):
     """Paper equations 2-3 with play, at the final span C = C0 - mesial travel.
@@ -128,10 +133,14 @@ def test_steady_tip_and_rotation_match_beam_theory_with_play(mu):
     wire end by C[ry, Fx] * friction (about +0.8 deg of tip); once the molar has extruded
     about 1 mm, the pull P tilts gingivally (about -0.15 N) and the transverse force it
     balances rotates the wire end by about -1 deg; the tip lags the shrinking span by a few
-    tenths of a degree (relaxation over some hundred steps). These partly cancel; the sum is
-    below 1 deg for the tip. Rotation has no axial coupling (the loop lies in xz) and the
-    buccal tilt of P is small: 0.5 deg. Both tolerances are below the slot play (1.46 and
-    1.09 deg), so a missing play would fail.
+    tenths of a degree (relaxation over some hundred steps). These partly cancel.
+
+    Measured residuals (rollout minus formula, deg), mu = 0.1 / 0.15 / 0.3: tip -0.23 /
+    -0.15 / +0.11, rotation -0.11 / -0.14 / -0.16. Tolerances: the largest measured residual
+    plus about 25 %: 0.30 deg (tip) and 0.20 deg (rotation). Measured with planted bugs
+    (benchmarks/mutations.py): the friction's axial feedback removed moves the tip residual
+    to about -0.85 deg at every mu; the two slot plays swapped move it to -0.60 (mu = 0.1)
+    and the rotation residual to +0.25; each fails here.
     """
     case = Case.model_validate({"mechanics": {"friction_coefficient": mu}})
     f = simulate(case).final
@@ -143,26 +152,9 @@ def test_steady_tip_and_rotation_match_beam_theory_with_play(mu):
     twist = (math.pi * d / 2) / section.gj_Nmm2
     rot = math.degrees(force * ll * ((span + math.pi * d / 2) / section.eiz_Nmm2 + twist))
     rot += PLAY_ROT_DEG
-    assert f.tip_deg == pytest.approx(tip, abs=1.0)
-    assert f.rotation_deg == pytest.approx(rot, abs=0.5)
+    assert f.tip_deg == pytest.approx(tip, abs=TIP_RESIDUAL_TOLERANCE_DEG)
+    assert f.rotation_deg == pytest.approx(rot, abs=ROTATION_RESIDUAL_TOLERANCE_DEG)
     assert f.net_force_N == pytest.approx(force, rel=0.03)
-
-
-# ----------------------------------------------------------------------------- the paper
-
-
-@pytest.fixture(scope="module")
-def paper_table():
-    return validate_against_paper()
-
-
-def test_paper_no_bend_case_within_model_md_tolerances(paper_table):
-    # MODEL.md 3.7: a careful implementation lands within about 2 deg (tip, rotation) and
-    # about 15 % (distance) of the FE model's no-bend result.
-    row = paper_table[0]
-    assert abs(row.model_tip_deg - 9.6) <= 2.0
-    assert abs(row.model_rotation_deg - 5.4) <= 2.0
-    assert abs(row.model_mesial_mm - 4.6) <= 0.15 * 4.6
 
 
 # ----------------------------------------------------------------------------- rejections

@@ -1,10 +1,14 @@
-"""README's headline numbers, pinned to the digits it prints.
+"""Regression pins: README's headline numbers, the model's own output, to the digits printed.
 
-The expected values below are copied from README.md's tables (the beam table, the model
-beside the paper's FE cases, the optimal bends), not from a run: a change of the model
-that moves any printed digit fails here and has to be documented. Each is computed
-through the service layer, the code the routes and the command line call. The last test
-checks that README still prints these digits.
+These are NOT validation. README's numbers were printed by ``loopbend validate`` from this
+very model, so the values below are the model's output from an earlier run, held fixed: a
+change of the model that moves any printed digit fails here, and README (and
+docs/VALIDATION.md) must then be updated with it. What these numbers are compared against
+(the paper's printed values, with the known gaps bounded) is
+tests/model/test_paper_validation.py. Each pin is computed through the service layer, the
+code the routes and the command line call; the last test checks that README still prints
+these digits. The IPOPT iteration count is not pinned (it is no physical property and moves
+with IPOPT's version): convergence and a sane upper bound are.
 """
 
 from __future__ import annotations
@@ -27,7 +31,8 @@ def _case(**sections: dict) -> dict:
     return case
 
 
-# README "Beam theory: the moment arms": (case, net force, F/P, tip, rotation); None = blank
+# Regression pins of README "Beam theory: the moment arms": (case, net force, F/P, tip,
+# rotation) as the model printed them; None = blank
 BEAM_TABLE = [
     ("base", _case(), None, 0.514, 8.90, 3.50),
     ("mu=0.1", _case(mechanics={"friction_coefficient": 0.1}), None, 0.613, 10.62, None),
@@ -43,7 +48,7 @@ BEAM_TABLE = [
     [row[1:] for row in BEAM_TABLE],
     ids=[row[0] for row in BEAM_TABLE],
 )
-def test_beam_table(case, net_force_N, ratio, tip, rotation):
+def test_pinned_beam_table(case, net_force_N, ratio, tip, rotation):
     out = beam_job({"case": case, "net_force_N": net_force_N})
     if ratio is not None:
         assert round(out["net_force_ratio"], 3) == ratio
@@ -52,12 +57,13 @@ def test_beam_table(case, net_force_N, ratio, tip, rotation):
         assert round(out["rotation_deg"], 2) == rotation
 
 
-def test_beam_slot_play():
+def test_pinned_beam_slot_play():
     out = beam_job({"case": _case()})
     assert (round(out["play_tip_deg"], 2), round(out["play_rotation_deg"], 2)) == (1.46, 1.09)
 
 
-# README "The model beside the paper's FE results": bends -> tip, rotation, mesial (mm)
+# Regression pins of README "The model beside the paper's FE results": bends -> the model's
+# tip, rotation, mesial (mm) as printed
 FE_CASES = [
     ((0.0, 0.0), 10.38, 4.52, 4.17),
     ((11.5, 9.9), 1.60, -4.73, 2.09),
@@ -68,7 +74,7 @@ FE_CASES = [
 @pytest.mark.parametrize(
     "bends,tip,rotation,mesial", FE_CASES, ids=["no-bends", "11.5-9.9", "14.2-18.7"]
 )
-def test_the_fe_cases(bends, tip, rotation, mesial):
+def test_pinned_fe_cases(bends, tip, rotation, mesial):
     body = {"bends": {"tip_back_deg": bends[0], "toe_in_deg": bends[1]}, "history_every": 1500}
     final = simulate_job(body)["final"]
     assert round(final["tip_deg"], 2) == tip
@@ -76,14 +82,15 @@ def test_the_fe_cases(bends, tip, rotation, mesial):
     assert round(final["mesial_mm"], 2) == mesial
 
 
-def test_no_bends_net_force():
+def test_pinned_no_bends_net_force():
     final = simulate_job({"history_every": 1500})["final"]
     assert round(final["net_force_N"], 2) == 1.02
 
 
-def test_optimal_bends_final():
+def test_pinned_optimal_bends_final():
     out = optimise_job({})
-    assert out["solver"]["status"] == "converged" and out["solver"]["iterations"] == 6
+    assert out["solver"]["status"] == "converged"
+    assert 0 < out["solver"]["iterations"] <= 50  # converged, not a pinned IPOPT count
     bends = out["bends"]
     assert (round(bends["tip_back_deg"], 2), round(bends["toe_in_deg"], 2)) == (12.70, 5.05)
     assert (round(bends["m1_Nmm"]), round(bends["m2_Nmm"])) == (224, 172)
@@ -92,14 +99,14 @@ def test_optimal_bends_final():
     assert (round(beam["tip_back_deg"], 2), round(beam["toe_in_deg"], 2)) == (12.31, 5.33)
 
 
-def test_optimal_bends_trajectory():
+def test_pinned_optimal_bends_trajectory():
     out = optimise_job({"objective": "trajectory"})
     bends, final = out["bends"], out["final"]
     assert (round(bends["tip_back_deg"], 2), round(bends["toe_in_deg"], 2)) == (13.64, 5.42)
     assert (round(final["tip_deg"], 2), round(final["rotation_deg"], 2)) == (-0.72, -0.32)
 
 
-def test_readme_prints_these_digits():
+def test_readme_prints_the_pinned_digits():
     text = README.read_text()
     for row in (
         "| 0.514 (paper 0.515) | 8.90 (8.9) | 3.50 (3.5) |",
