@@ -124,12 +124,18 @@ def test_ad_derivatives_of_final_tip_and_rotation_match_central_differences(over
     assert np.degrees(np.asarray(jac_ad)) == pytest.approx(fd, rel=1e-6)
 
 
-def test_optimise_verifies_its_answer_with_every_mechanism_on():
+def test_optimise_answer_with_every_mechanism_on_checked_by_the_numpy_reference():
+    """The solve's bends (every mechanism on, 300 steps to keep the reference's Python loop
+    short) through the NumPy reference, a second implementation: the molar ends upright,
+    and the reported verification is what the reference computes."""
     from solver.solves import inverse
 
-    case = Case.model_validate(EVERYTHING)
+    case = Case.model_validate({**EVERYTHING, "steps": 300})
     result = inverse.optimise(case)
     assert result.status == "converged"
-    check = simulate(case, result.tip_back_deg, result.toe_in_deg, history_every=case.steps)
-    assert abs(check.final.tip_deg) < 1e-6 and abs(check.final.rotation_deg) < 1e-6
-    assert result.verified.tip_deg == pytest.approx(check.final.tip_deg, abs=1e-9)
+    bends = prm.bend_vector(result.tip_back_deg, result.toe_in_deg)
+    _, out = simulate_reference(prm.parameter_vector(case), bends, case.steps)
+    tip_deg, rotation_deg = out[-1, ANGLES]
+    assert abs(tip_deg) < 1e-5 and abs(rotation_deg) < 1e-5
+    assert result.verified.tip_deg == pytest.approx(tip_deg, abs=1e-6)
+    assert result.verified.rotation_deg == pytest.approx(rotation_deg, abs=1e-6)

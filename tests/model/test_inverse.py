@@ -9,6 +9,7 @@ import pytest
 from scipy.optimize import minimize
 
 from solver.forward import rollout as ro
+from solver.forward.reference import simulate_reference
 from solver.forward.simulate import simulate
 from solver.model import parameters as prm
 from solver.model.bends import moments_from_angles
@@ -37,13 +38,20 @@ def test_default_case_converges_to_bodily_movement(default_answer):
     assert 0 < r.iterations < 50
 
 
-def test_verification_is_an_independent_forward_run(default_answer):
+def test_verification_agrees_with_the_numpy_reference(default_answer):
+    """The answer's bends through the plain NumPy reference (a second implementation of the
+    rollout, solver.forward.reference), not through simulate(), which the solve itself uses:
+    the molar ends upright there too, and the reported verification is what it computes."""
     r = default_answer
-    run = simulate(Case(), tip_back_deg=r.tip_back_deg, toe_in_deg=r.toe_in_deg)
-    assert run.final.tip_deg == pytest.approx(r.verified_tip_deg, abs=1e-9)
-    assert run.final.rotation_deg == pytest.approx(r.verified_rotation_deg, abs=1e-9)
-    unbent = simulate(Case())
-    assert unbent.final.tip_deg > 1.0  # without the bends the molar does tip
+    case = Case()
+    bends = prm.bend_vector(r.tip_back_deg, r.toe_in_deg)
+    _, out = simulate_reference(prm.parameter_vector(case), bends, case.steps)
+    tip_deg, rotation_deg = out[-1, ro.OUTPUTS["tip_deg"]], out[-1, ro.OUTPUTS["rotation_deg"]]
+    assert abs(tip_deg) < 0.05 and abs(rotation_deg) < 0.05
+    assert r.verified_tip_deg == pytest.approx(tip_deg, abs=1e-6)
+    assert r.verified_rotation_deg == pytest.approx(rotation_deg, abs=1e-6)
+    _, unbent = simulate_reference(prm.parameter_vector(case), np.zeros(2), case.steps)
+    assert unbent[-1, ro.OUTPUTS["tip_deg"]] > 1.0  # without the bends the molar does tip
 
 
 def test_moments_and_angles_are_consistent(default_answer):

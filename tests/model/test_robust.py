@@ -7,6 +7,8 @@ import pytest
 
 from solver.engine import jit
 from solver.forward import batch
+from solver.forward import rollout as ro
+from solver.forward.reference import simulate_reference
 from solver.forward.simulate import simulate
 from solver.model import parameters as prm
 from solver.model.case import Case
@@ -53,9 +55,12 @@ def test_worst_case_is_no_worse_than_the_nominal_answer(worst: robust.Result):
     assert report.worst_robust.abs_max_deg <= report.worst_nominal.abs_max_deg + 1e-9
     # the paper's friction range matters: the nominal bends are clearly beaten
     assert report.worst_robust.abs_max_deg < report.worst_nominal.abs_max_deg - 0.1
-    # the base case (friction 0.15) at the robust bends: a forward run of the base case
-    run = simulate(BASE, worst.tip_back_deg, worst.toe_in_deg, history_every=BASE.steps)
-    assert worst.final == run.final
+    # the base case (friction 0.15) at the robust bends, through the NumPy reference (a
+    # second implementation of the rollout, not the one the solve used)
+    bends = prm.bend_vector(worst.tip_back_deg, worst.toe_in_deg)
+    _, out = simulate_reference(prm.parameter_vector(BASE), bends, BASE.steps)
+    for name in ("tip_deg", "rotation_deg", "mesial_mm", "net_force_N"):
+        assert getattr(worst.final, name) == pytest.approx(out[-1, ro.OUTPUTS[name]], abs=1e-6)
 
 
 def test_per_scenario_figures_are_independent_forward_runs(
