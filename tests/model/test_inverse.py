@@ -82,19 +82,64 @@ def test_nelder_mead_on_the_forward_model_finds_the_same_bends(default_answer):
     assert nm.x[1] == pytest.approx(default_answer.toe_in_deg, abs=0.1)
 
 
-def _mean_square_tip(case: Case, tip_back_deg: float, toe_in_deg: float) -> float:
+def _mean_squares(case: Case, tip_back_deg: float, toe_in_deg: float) -> np.ndarray:
+    """(mean tip^2, mean rotation^2) over the steps, deg^2, from a forward run's history."""
     run = simulate(case, tip_back_deg=tip_back_deg, toe_in_deg=toe_in_deg, history_every=1)
-    tips = np.array([row.tip_deg for row in run.history if row.step > 0])
-    return float(np.mean(tips**2))
+    angles = np.array([(row.tip_deg, row.rotation_deg) for row in run.history if row.step > 0])
+    assert len(angles) == case.steps
+    return np.mean(angles**2, axis=0)
 
 
 def test_trajectory_objective_keeps_the_tooth_more_upright(default_answer):
+    """The trajectory objective is the mean over the steps of tip^2 + rotation^2 (weights 1):
+    its answer has the smaller value of that sum than the final objective's answer, and the
+    value IPOPT reports is the one a forward run's history gives."""
     case = Case()
     traj = optimise(case, Options(objective="trajectory"))
     assert traj.status == "converged" and traj.success
-    assert _mean_square_tip(case, traj.tip_back_deg, traj.toe_in_deg) < _mean_square_tip(
-        case, default_answer.tip_back_deg, default_answer.toe_in_deg
-    )
+    upright = _mean_squares(case, traj.tip_back_deg, traj.toe_in_deg)
+    final_only = _mean_squares(case, default_answer.tip_back_deg, default_answer.toe_in_deg)
+    assert upright.sum() < final_only.sum()
+    assert traj.objective_value == pytest.approx(upright.sum(), rel=1e-6)
+
+
+WEIGHTINGS = ((10.0, 1.0), (1.0, 10.0))
+"""(weight_tip, weight_rotation) pairs: tip-heavy, rotation-heavy."""
+
+
+@pytest.fixture(scope="module")
+def weighted_trajectories(built_once) -> dict[tuple[float, float], inverse.Result]:
+    case = Case()
+    return {
+        w: optimise(case, Options(objective="trajectory", weight_tip=w[0], weight_rotation=w[1]))
+        for w in WEIGHTINGS
+    }
+
+
+def test_trajectory_weights_act_on_their_own_angle(weighted_trajectories):
+    """Weighting the tip more keeps the tip smaller (and lets the rotation grow) than
+    weighting the rotation more: a swap of the two weights inverts both comparisons."""
+    case = Case()
+    tip_heavy, rotation_heavy = (weighted_trajectories[w] for w in WEIGHTINGS)
+    assert tip_heavy.success and rotation_heavy.success
+    a = _mean_squares(case, tip_heavy.tip_back_deg, tip_heavy.toe_in_deg)
+    b = _mean_squares(case, rotation_heavy.tip_back_deg, rotation_heavy.toe_in_deg)
+    assert a[0] < b[0] and a[1] > b[1]
+
+
+def test_weighted_trajectory_answer_is_the_minimum_of_the_weighted_history(
+    weighted_trajectories,
+):
+    """At the tip-heavy answer the weighted mean square computed from forward runs
+    (10 tip^2 + rotation^2) matches IPOPT's objective and no nearby bend pair does better."""
+    case = Case()
+    w = np.array(WEIGHTINGS[0])
+    r = weighted_trajectories[WEIGHTINGS[0]]
+    centre = np.array([r.tip_back_deg, r.toe_in_deg])
+    at_answer = float(w @ _mean_squares(case, *centre))
+    assert r.objective_value == pytest.approx(at_answer, rel=1e-6)
+    for offset in ((0.05, 0.0), (-0.05, 0.0), (0.0, 0.05), (0.0, -0.05)):
+        assert float(w @ _mean_squares(case, *(centre + offset))) >= at_answer - 1e-9
 
 
 def test_bounds_that_exclude_the_answer_are_reported(default_answer):
