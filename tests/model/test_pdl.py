@@ -195,14 +195,49 @@ def test_default_mesial_stiffness_in_model_range():
     assert k00 == pytest.approx(quad.weights_mm2 @ (KN * nx2 + KS * (1 - nx2)), rel=1e-12)
 
 
-@pytest.mark.parametrize("apical, lingual", [(7.3, 5.3), (6.0, 4.5), (9.0, 0.0)])
-def test_cr_recovered_from_matrix_about_bracket(apical, lingual):
-    r_cr = np.array([0.0, -lingual, -apical])
-    k_cr = default_stiffness(  # model_copy: lingual 0 lies outside the API's range
-        Molar().model_copy(update={"cr_apical_mm": apical, "cr_lingual_mm": lingual})
+OTHER_ROOT = {
+    "mesiodistal_width_mm": 10.0,
+    "buccolingual_width_mm": 9.5,
+    "trunk_length_mm": 4.0,
+    "root_length_mm": 14.0,
+    "root_separation_mm": 5.5,
+}
+
+
+def _placed_root_stiffness_about_bracket(molar: Molar) -> np.ndarray:
+    """The molar's root quadrature translated so that its CR (found here from the root-local
+    assembly) lies on ``r_CR``, assembled directly about the bracket (origin): no
+    ``stiffness_about``, no cached stiffness."""
+    kn, ks = film_stiffness_N_per_mm3(
+        molar.pdl.youngs_modulus_MPa, molar.pdl.poisson_ratio, molar.pdl.thickness_mm
     )
-    k_bracket = stiffness_about(k_cr, r_cr, np.zeros(3))
-    np.testing.assert_allclose(centre_of_resistance(k_bracket, np.zeros(3)), r_cr, atol=0.1)
+    quad = root_quadrature(RootGeometry.from_model(molar.root))
+    local_cr = centre_of_resistance(surface_stiffness(quad, kn, ks), np.zeros(3))
+    r_cr = np.array([0.0, -molar.cr_lingual_mm, -molar.cr_apical_mm])
+    placed = SurfaceQuadrature(quad.points_mm + (r_cr - local_cr), quad.normals, quad.weights_mm2)
+    return surface_stiffness(placed, kn, ks, np.zeros(3))
+
+
+@pytest.mark.parametrize(
+    "apical, lingual, overrides",
+    [
+        (7.3, 5.3, {}),
+        (6.0, 4.5, {"root": OTHER_ROOT}),
+        (9.0, 0.0, {"pdl": {"youngs_modulus_MPa": 0.5, "poisson_ratio": 0.3}}),
+    ],
+)
+def test_cr_recovered_from_matrix_about_bracket(apical, lingual, overrides):
+    """Root geometry and film vary (what the stiffness depends on) as well as the CR offsets
+    (where it applies): the default stiffness moved to the bracket equals the placed root
+    assembled about the bracket directly, and its CR is ``r_CR``."""
+    molar = Molar.model_validate(overrides).model_copy(  # lingual 0 lies outside the API's range
+        update={"cr_apical_mm": apical, "cr_lingual_mm": lingual}
+    )
+    r_cr = np.array([0.0, -lingual, -apical])
+    k_bracket = stiffness_about(default_stiffness(molar), r_cr, np.zeros(3))
+    direct = _placed_root_stiffness_about_bracket(molar)
+    np.testing.assert_allclose(k_bracket, direct, rtol=1e-9, atol=1e-9 * np.abs(direct).max())
+    np.testing.assert_allclose(centre_of_resistance(direct, np.zeros(3)), r_cr, atol=1e-9)
     np.testing.assert_allclose(centre_of_resistance(k_bracket, np.zeros(3)), r_cr, atol=1e-9)
 
 
@@ -236,27 +271,27 @@ def test_softer_pdl_scales_stiffness_linearly():
 
 
 def test_other_root_geometry_still_places_cr():
-    root = {
-        "mesiodistal_width_mm": 10.0,
-        "buccolingual_width_mm": 9.5,
-        "trunk_length_mm": 4.0,
-        "root_length_mm": 14.0,
-        "root_separation_mm": 5.5,
-    }
-    r_cr = np.array([0.0, -4.5, -6.0])
-    k = default_stiffness(
-        Molar.model_validate(
-            {
-                "pdl": {"youngs_modulus_MPa": 0.13, "poisson_ratio": 0.45, "thickness_mm": 0.2},
-                "cr_apical_mm": 6.0,
-                "cr_lingual_mm": 4.5,
-                "root": root,
-            }
-        )
+    """Another root: its stiffness about the CR equals the root assembled directly about its
+    own CR (found by the definition: a mesial force through it does not tip or rotate), and
+    that CR sits elsewhere on the root than the default root's."""
+    pdl_props = {"youngs_modulus_MPa": 0.13, "poisson_ratio": 0.45, "thickness_mm": 0.2}
+    molar = Molar.model_validate(
+        {"pdl": pdl_props, "cr_apical_mm": 6.0, "cr_lingual_mm": 4.5, "root": OTHER_ROOT}
     )
-    np.testing.assert_allclose(
-        centre_of_resistance(stiffness_about(k, r_cr, np.zeros(3)), np.zeros(3)), r_cr, atol=1e-9
-    )
+    k = default_stiffness(molar)
+    quad = root_quadrature(RootGeometry.from_model(molar.root))
+    local = np.linalg.inv(surface_stiffness(quad, KN, KS))
+    # Mesial force through the root-local point (0, dy, dz): load (1, 0, 0, 0, dz, -dy);
+    # zero rotation about y and z, solved here without centre_of_resistance.
+    a = np.array([[local[4, 4], -local[4, 5]], [local[5, 4], -local[5, 5]]])
+    dz, dy = np.linalg.solve(a, -local[[4, 5], 0])
+    own_cr = np.array([0.0, dy, dz])
+    direct = surface_stiffness(quad, KN, KS, own_cr)
+    np.testing.assert_allclose(k, direct, rtol=1e-9, atol=1e-9 * np.abs(direct).max())
+    c = np.linalg.inv(k)
+    assert abs(c[4, 0]) <= 1e-9 * abs(c[0, 0]) and abs(c[5, 0]) <= 1e-9 * abs(c[0, 0])
+    default_depth = default_root_summary().cr_depth_below_cervical_line_mm
+    assert abs(-dz - default_depth) > 0.1  # the root matters: its CR is at another depth
     assert k[0, 0] > default_stiffness()[0, 0]  # bigger root, stiffer
 
 

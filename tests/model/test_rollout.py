@@ -9,8 +9,9 @@ from solver.engine import jit
 from solver.forward import rollout as ro
 from solver.model import parameters as prm
 from solver.model.case import Case
-from solver.model.pdl import default_stiffness, stiffness_about
+from solver.model.pdl import default_stiffness
 from solver.model.wire import flexibility_matrix
+from tests.model.transport import stiffness_at_bracket_by_hand
 
 N_SHORT = 300
 
@@ -32,15 +33,25 @@ def test_parameter_layout_is_complete_and_named():
 
 
 def test_user_substructure_about_the_bracket_is_moved_to_the_cr():
-    # The default PDL stiffness expressed about the bracket (origin), handed in by a caller,
-    # must give back the same inverse stiffness about the CR.
+    # The default PDL stiffness carried to the bracket by a hand-written G^T K G (not by
+    # the code's stiffness_about), handed in by a caller, must give back the same inverse
+    # stiffness about the CR.
     r_cr = np.array(Case().cr_position_mm())
-    k_bracket = stiffness_about(default_stiffness(), r_cr, np.zeros(3))
+    assert r_cr == pytest.approx([0.0, -5.3, -7.3])
+    k_bracket = stiffness_at_bracket_by_hand(default_stiffness(), r_cr)
     k_bracket = 0.5 * (k_bracket + k_bracket.T)
     user = Case.model_validate({"molar": {"substructure_stiffness": k_bracket.tolist()}})
     p_user, p_default = prm.parameter_vector(user), prm.parameter_vector(Case())
     kinv = prm.PARAMS["kinv"]
     assert p_user[kinv] == pytest.approx(p_default[kinv], rel=1e-8, abs=1e-12)
+    # One point load checks the hand-written transport itself: a mesial 1 N at the bracket
+    # is 1 N plus the moment (0 - r_cr) x F at the CR; the bracket then moves by
+    # u_cr + w x (0 - r_cr) either way.
+    load = np.array([1.0, 0.0, 0.0])
+    q_cr = np.linalg.solve(default_stiffness(), np.concatenate([load, np.cross(-r_cr, load)]))
+    at_bracket = np.concatenate([q_cr[:3] + np.cross(q_cr[3:], -r_cr), q_cr[3:]])
+    q_b = np.linalg.solve(k_bracket, np.concatenate([load, np.zeros(3)]))
+    assert q_b == pytest.approx(at_bracket, rel=1e-9, abs=1e-12)
 
 
 def test_compliance_cubics_reproduce_the_closed_form():
@@ -145,7 +156,7 @@ def test_jit_switch_and_private_build_directory(monkeypatch, tmp_path):
     assert not jit.jit_available()
     assert not jit.is_compiled(ro.rollout_function(N_SHORT))
     if not (jit.shutil.which("gcc") or jit.shutil.which("cc")):
-        return
+        pytest.skip("no C compiler: the private build directory is not exercised")
     # Compiled code goes to a private temporary directory, never to the working directory.
     monkeypatch.delenv(jit.JIT_ENV)
     monkeypatch.chdir(tmp_path)

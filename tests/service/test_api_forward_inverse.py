@@ -124,14 +124,13 @@ def test_own_stiffness_must_be_symmetric_positive_definite(client, label, matrix
 
 def test_own_stiffness_is_used_as_given(client):
     """A stiffer tooth (the default film law times 4) moves a quarter as far per step."""
-    from solver.model.case import Case
-    from solver.model.parameters import stiffness_about_cr
-    from solver.model.pdl import stiffness_about
+    from solver.model.pdl import default_stiffness
+    from tests.model.transport import stiffness_at_bracket_by_hand
 
-    case = Case()
-    k_bracket = stiffness_about(
-        stiffness_about_cr(case), np.array(case.cr_position_mm()), np.zeros(3)
-    )
+    # The default film stiffness about the CR (0, -5.3, -7.3), carried to the bracket by a
+    # hand-written G^T K G: a flipped shift in the service's own transport fails here.
+    k_bracket = stiffness_at_bracket_by_hand(default_stiffness(), np.array([0.0, -5.3, -7.3]))
+    k_bracket = 0.5 * (k_bracket + k_bracket.T)
     own = {
         "case": {"steps": 1, "molar": {"substructure_stiffness": (4 * k_bracket).tolist()}},
         "history_every": 1,
