@@ -189,17 +189,21 @@ def _apply(dest: Path, edits: tuple[Edit, ...]) -> None:
         path.write_text(text.replace(edit.old, edit.new))
 
 
-def _run_tests(dest: Path, tests: tuple[str, ...], private_cache: bool) -> tuple[int, list[str]]:
-    """(pytest exit code, failed test ids) of ``tests`` run in the copy ``dest``."""
+def _run_tests(
+    dest: Path, tests: tuple[str, ...], private_cache: bool
+) -> tuple[int, list[str], list[str]]:
+    """(pytest exit code, failed test ids, errored test ids) of ``tests`` run in the copy
+    ``dest``. An error (a fixture that broke) is not a catch: it is reported apart."""
     env = {**os.environ, "PYTHONPATH": str(dest)}
     if private_cache:
         env["LOOPBEND_BUILD_CACHE"] = str(dest / ".build-cache")
-    cmd = [str(PYTHON), "-m", "pytest", "-q", "-rf", "-p", "no:cacheprovider", *tests]
+    cmd = [str(PYTHON), "-m", "pytest", "-q", "-rfE", "-p", "no:cacheprovider", *tests]
     proc = subprocess.run(cmd, cwd=dest, env=env, capture_output=True, text=True)
     failed = re.findall(r"^FAILED (\S+)", proc.stdout, flags=re.MULTILINE)
-    if proc.returncode not in (0, 1):
+    errored = re.findall(r"^ERROR (\S+)", proc.stdout, flags=re.MULTILINE)
+    if errored or proc.returncode not in (0, 1):
         sys.stdout.write(proc.stdout[-3000:] + proc.stderr[-3000:])
-    return proc.returncode, failed
+    return proc.returncode, failed, errored
 
 
 def main() -> None:
@@ -215,28 +219,30 @@ def main() -> None:
         with tempfile.TemporaryDirectory(prefix="loopbend-baseline-") as tmp:
             _copy(Path(tmp))
             started = time.monotonic()
-            code, failed = _run_tests(Path(tmp), tests, private_cache=False)
-            rows.append(("(none: baseline)", code, failed, time.monotonic() - started))
-            print(f"baseline: exit {code}, failed {failed or 'none'}", flush=True)
+            code, failed, errored = _run_tests(Path(tmp), tests, private_cache=False)
+            rows.append(("(none: baseline)", code, failed, errored, time.monotonic() - started))
+            print(f"baseline: exit {code}, failed {failed or 'none'}, errors {errored or 'none'}")
     for mutation in chosen:
         tmp = tempfile.mkdtemp(prefix=f"loopbend-{mutation.name}-")
         try:
             _copy(Path(tmp))
             _apply(Path(tmp), mutation.edits)
             started = time.monotonic()
-            code, failed = _run_tests(Path(tmp), mutation.tests, private_cache=True)
-            rows.append((mutation.name, code, failed, time.monotonic() - started))
-            print(f"{mutation.name}: exit {code}, failed {failed or 'NONE'}", flush=True)
+            code, failed, errored = _run_tests(Path(tmp), mutation.tests, private_cache=True)
+            rows.append((mutation.name, code, failed, errored, time.monotonic() - started))
+            print(f"{mutation.name}: exit {code}, failed {failed or 'NONE'}, errors {errored}")
         finally:
             if not args.keep:
                 shutil.rmtree(tmp, ignore_errors=True)
-    print("\n| mutation | caught | failing tests | s |\n|---|---|---|---|")
-    for name, code, failed, seconds in rows:
-        caught = (
-            "baseline passes" if name.startswith("(") and code == 0 else ("yes" if failed else "NO")
-        )
+    print("\n| mutation | caught | failing tests | errors | s |\n|---|---|---|---|---|")
+    for name, code, failed, errored, seconds in rows:
+        if name.startswith("("):
+            caught = "passes" if code == 0 else "FAILS"
+        else:
+            caught = "yes" if failed else "NO"
         names = ", ".join(f.removeprefix("tests/") for f in failed) or "-"
-        print(f"| {name} | {caught} | {names} | {seconds:.0f} |")
+        errors = ", ".join(f.removeprefix("tests/") for f in errored) or "-"
+        print(f"| {name} | {caught} | {names} | {errors} | {seconds:.0f} |", flush=True)
 
 
 if __name__ == "__main__":

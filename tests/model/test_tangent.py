@@ -19,7 +19,35 @@ from solver.model.case import Case
 N = 300
 
 
-@pytest.mark.parametrize("compiled", [False])
+COMPILE_WAIT_S = 1200.0
+"""How long the compiled test waits for the background build (a loaded 2-core machine)."""
+
+
+def _tangent_functions(nd: int, compiled: bool):
+    """(outputs, final) tangent functions: the virtual machine's, or the compiled libraries
+    the service uses for hot step counts (built in the background into the shared build
+    cache, so a second run loads them), waited for and checked to be the compiled ones."""
+    if not compiled:
+        return tangent.outputs_function(N, nd, False), tangent.final_function(N, nd, False)
+    builds = [tangent._background(kind, N, nd) for kind in ("outputs", "final")]
+    deadline = time.monotonic() + COMPILE_WAIT_S
+    while not all(build.ready for build in builds):
+        assert time.monotonic() < deadline, "the compiled tangent was never built"
+        time.sleep(0.5)
+    for build in builds:  # ready also means "none is coming": require the library
+        assert build.path and os.path.exists(build.path), "compiling the tangent failed"
+    return tuple(build.get() for build in builds)
+
+
+@pytest.mark.parametrize(
+    "compiled",
+    [
+        False,
+        pytest.param(
+            True, marks=pytest.mark.skipif(not jit.jit_available(), reason="no C compiler")
+        ),
+    ],
+)
 def test_directional_derivatives_match_central_differences(compiled):
     p = prm.parameter_vector(Case())
     b = np.radians([10.0, 5.0])
@@ -35,9 +63,10 @@ def test_directional_derivatives_match_central_differences(compiled):
     steps = [1, 57, N]
     for col, s in enumerate(steps):
         select[s - 1, col] = 1.0
-    values, derivs = tangent.outputs_function(N, nd, compiled)(p, b, dp, db, select)
+    outputs_function, final_function = _tangent_functions(nd, compiled)
+    values, derivs = outputs_function(p, b, dp, db, select)
     values, derivs = values.full(), derivs.full()
-    _, d_final = tangent.final_function(N, nd, compiled)(p, b, dp, db)
+    _, d_final = final_function(p, b, dp, db)
     rows = [ro.OUTPUTS[q] for q in tangent.QUANTITIES]
     final0, out0 = ro.run(p, b, N)
     assert values[:, : len(steps)] == pytest.approx(out0[np.array(steps) - 1][:, rows].T, rel=1e-12)

@@ -46,21 +46,27 @@ def test_readyz_reports_the_pool(ready_client):
 
 
 def test_metrics_count_requests_per_route_and_status(ready_client):
+    """Each request adds exactly one to its (route, status) counters: compared before and
+    after, since earlier tests of the session may have filled them."""
+    counted = {
+        ("loopbend_http_requests_total", "/v1/beam", "200"): 1,
+        ("loopbend_http_requests_total", "/v1/beam", "422"): 1,
+        ("loopbend_http_requests_total", "<unmatched>", "404"): 1,
+        ("loopbend_http_request_duration_seconds_count", "/v1/beam", "200"): 1,
+    }
+
+    def samples(text: str) -> dict:
+        return {key: _sample(text, key[0], route=key[1], status=key[2]) or 0.0 for key in counted}
+
+    before = samples(ready_client.get("/metrics").text)
     ready_client.post("/v1/beam", json={})
     ready_client.post("/v1/beam", json={"case": {"wire": {"height_in": 1}}})
     ready_client.get("/v1/does-not-exist")
     r = ready_client.get("/metrics")
     assert r.status_code == 200 and r.headers["content-type"].startswith("text/plain")
     text = r.text
-    assert _sample(text, "loopbend_http_requests_total", route="/v1/beam", status="200") >= 1
-    assert _sample(text, "loopbend_http_requests_total", route="/v1/beam", status="422") >= 1
-    assert _sample(text, "loopbend_http_requests_total", route="<unmatched>", status="404") >= 1
-    assert (
-        _sample(
-            text, "loopbend_http_request_duration_seconds_count", route="/v1/beam", status="200"
-        )
-        >= 1
-    )
+    after = samples(text)
+    assert {k: after[k] - before[k] for k in counted} == counted
     assert _sample(text, "loopbend_pool_ready") == 1.0
     assert _sample(text, "loopbend_pool_workers", state="idle") is not None
     assert _sample(text, "process_resident_memory_bytes") > 0
