@@ -60,15 +60,11 @@ MUTATIONS = (
         "friction-feedback-removed",
         "the friction's axial load on the loop dropped, in the rollout and its NumPy reference",
         (
+            Edit("solver/forward/rollout.py", "c.play_tip_rad, f_prev,", "c.play_tip_rad, 0.0,"),
             Edit(
                 "solver/forward/rollout.py",
-                "plane_loads(d_z, psi_y, play_y, f_prev,",
-                "plane_loads(d_z, psi_y, play_y, 0.0,",
-            ),
-            Edit(
-                "solver/forward/rollout.py",
-                "plane_loads(d_y, psi_z, play_z, f_prev,",
-                "plane_loads(d_y, psi_z, play_z, 0.0,",
+                "c.play_rotation_rad, f_prev,",
+                "c.play_rotation_rad, 0.0,",
             ),
             Edit("solver/forward/reference.py", "play_y, f_prev)", "play_y, 0.0)"),
             Edit("solver/forward/reference.py", "play_z, f_prev)", "play_z, 0.0)"),

@@ -15,7 +15,8 @@ import pytest
 
 from solver.model import parameters as prm
 from solver.model.case import Case
-from solver.model.root import RootGeometry, root_quadrature
+from solver.model.inputs import root_geometry
+from solver.model.root import root_quadrature
 
 MM_PER_IN = 25.4
 CASE_FIELDS = {
@@ -37,7 +38,7 @@ def _pdl_inverse_stiffness_by_hand() -> np.ndarray:
     e, nu, t = 0.2, 0.4, 0.25
     kn = e * (1 - nu) / ((1 + nu) * (1 - 2 * nu) * t)
     ks = e / (2 * (1 + nu) * t)
-    quad = root_quadrature(RootGeometry.from_model())
+    quad = root_quadrature(root_geometry())
 
     def assemble(c: np.ndarray) -> np.ndarray:
         d = quad.points_mm - c

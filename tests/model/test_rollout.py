@@ -9,7 +9,7 @@ from solver.engine import jit
 from solver.forward import rollout as ro
 from solver.model import parameters as prm
 from solver.model.case import Case
-from solver.model.pdl import default_stiffness
+from solver.model.inputs import default_stiffness
 from solver.model.wire import flexibility_matrix
 from tests.model.transport import stiffness_at_bracket_by_hand
 

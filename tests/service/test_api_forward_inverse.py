@@ -124,7 +124,7 @@ def test_own_stiffness_must_be_symmetric_positive_definite(client, label, matrix
 
 def test_own_stiffness_is_used_as_given(client):
     """A stiffer tooth (the default film law times 4) moves a quarter as far per step."""
-    from solver.model.pdl import default_stiffness
+    from solver.model.inputs import default_stiffness
     from tests.model.transport import stiffness_at_bracket_by_hand
 
     # The default film stiffness about the CR (0, -5.3, -7.3), carried to the bracket by a
