@@ -6,9 +6,11 @@ For each mutation below: copy the tracked files (and uncommitted edits) of this 
 a temporary directory, apply the one textual change (every ``old`` must occur exactly as
 often as stated), run the named tests there with this checkout's virtual environment
 (``PYTHONPATH`` set to the copy, so the copy's ``solver`` and ``app`` are the ones
-imported; a private compiled-library cache, so the shared cache never holds mutated
-code), and print the tests that failed. A mutation that no named test catches is a gap.
-A baseline run of all named tests on an unmutated copy comes first: they must pass.
+imported; a private compiled-library cache for the mutations of compiled code, so the
+shared cache never holds mutated code), and print the tests that failed (a test that
+errors, e.g. a fixture whose workers did not start, is listed apart: not a catch). A
+mutation that no named test catches is a gap. A baseline run of all named tests on an
+unmutated copy comes first: they must pass.
 
 Not collected by pytest (it lives in ``benchmarks/``) and not run in CI: the compiled-
 tangent mutation compiles two functions (minutes on a small machine).
@@ -49,6 +51,11 @@ class Mutation:
     what: str
     edits: tuple[Edit, ...]
     tests: tuple[str, ...]
+    private_cache: bool = False
+    """True when the edit changes code that is compiled into the shared build cache (the
+    rollout step, the tangent): its libraries then go to a cache of the copy's own. The
+    others use the shared cache (their compiled code is unchanged), without which the
+    service's workers compile at start-up and, on a loaded machine, time out."""
 
 
 SIMULATE_BEAM = (
@@ -70,6 +77,7 @@ MUTATIONS = (
             Edit("solver/forward/reference.py", "play_z, f_prev)", "play_z, 0.0)"),
         ),
         (SIMULATE_BEAM,),
+        private_cache=True,
     ),
     Mutation(
         "plays-swapped",
@@ -153,6 +161,7 @@ MUTATIONS = (
             "tests/model/test_tangent.py::"
             "test_directional_derivatives_match_central_differences[True]",
         ),
+        private_cache=True,
     ),
 )
 
@@ -224,7 +233,7 @@ def main() -> None:
             _copy(Path(tmp))
             _apply(Path(tmp), mutation.edits)
             started = time.monotonic()
-            code, failed, errored = _run_tests(Path(tmp), mutation.tests, private_cache=True)
+            code, failed, errored = _run_tests(Path(tmp), mutation.tests, mutation.private_cache)
             rows.append((mutation.name, code, failed, errored, time.monotonic() - started))
             print(f"{mutation.name}: exit {code}, failed {failed or 'NONE'}, errors {errored}")
         finally:
