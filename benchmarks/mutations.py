@@ -101,11 +101,7 @@ MUTATIONS = (
                 "solver/solves/inverse.py",
                 "ca.vertcat(sw[0] * tip, sw[1] * rot)",
                 "ca.vertcat(sw[1] * tip, sw[0] * rot)",
-            ),
-            Edit(
-                "solver/solves/inverse.py",
-                "ca.vertcat(sw[0] * angles[0, :].T, sw[1] * angles[1, :].T)",
-                "ca.vertcat(sw[1] * angles[0, :].T, sw[0] * angles[1, :].T)",
+                count=2,
             ),
             Edit(
                 "solver/solves/inverse.py",

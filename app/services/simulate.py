@@ -2,17 +2,17 @@
 
 from __future__ import annotations
 
-from app.schemas import BendMoments, SimulateRequest, SimulateResponse, bends_note
+from app.schemas.bends import BendMoments, bends_note
+from app.schemas.simulate import SimulateRequest, SimulateResponse
 from app.services.provenance import Stamped, stamp
 
 
 def simulate_job(payload: dict) -> dict:
     """Worker job: a SimulateRequest as JSON in, the SimulateResponse as JSON out."""
-    from solver.forward import rollout
-    from solver.forward.simulate import simulate
+    from solver.api import note_request, simulate
 
     req = SimulateRequest.model_validate(payload)
-    rollout.note_request(req.case.steps)
+    note_request(req.case.steps)
     if isinstance(req.bends, BendMoments):
         run = simulate(
             req.case,
