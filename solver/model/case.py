@@ -255,6 +255,46 @@ class BendBounds(_Strict):
         return self
 
 
+ANATOMY_ID_PATTERN = r"^an_[0-9a-f]{24}$"
+
+
+class MolarAnatomy(_Strict):
+    """A patient's own root (POST /v1/anatomy's ``case_anatomy``): the film law's geometry
+    integrated over the root's triangles, in the tooth frame (x mesial, y buccal, z occlusal)
+    about the point where the long axis meets the cervical plane. The case's ``molar.pdl``
+    film multiplies it, ``K = kn * normal_matrix + ks * shear_matrix``, and the root is placed
+    (as the default one) with its centre of resistance on the case's ``r_CR``."""
+
+    mesh_sha256: str = Field(
+        pattern=r"^[0-9a-f]{64}$",
+        description="SHA-256 of the tooth's geometry (POST /v1/anatomy's mesh_sha256).",
+    )
+    normal_matrix: list[list[float]] = Field(
+        description="Kn = integral G^T n n^T G dA over the root, 6x6 (mm^2, mm^3, mm^4)."
+    )
+    shear_matrix: list[list[float]] = Field(
+        description="Ks = integral G^T (I - n n^T) G dA over the root, 6x6 (mm^2, mm^3, mm^4)."
+    )
+
+    @model_validator(mode="after")
+    def _geometry(self) -> MolarAnatomy:
+        for name in ("normal_matrix", "shear_matrix"):
+            rows = getattr(self, name)
+            if len(rows) != 6 or any(len(r) != 6 for r in rows):
+                raise PydanticCustomError("six_by_six", f"molar.anatomy.{name} must be 6x6")
+        total = [
+            [a + b for a, b in zip(ra, rb, strict=True)]
+            for ra, rb in zip(self.normal_matrix, self.shear_matrix, strict=True)
+        ]
+        try:
+            check_user_stiffness(total)
+        except ValueError as exc:
+            raise PydanticCustomError(
+                "symmetric_positive_definite_6x6", f"molar.anatomy (normal + shear): {exc}"
+            ) from None
+        return self
+
+
 class Molar(_Strict):
     """The molar: centre of resistance, PDL and (optionally) a caller's own stiffness."""
 
@@ -281,6 +321,20 @@ class Molar(_Strict):
         "N mm/mm and N mm/rad; symmetric positive definite. Replaces the PDL film model.",
         examples=[None],
     )
+    anatomy_id: str | None = Field(
+        None,
+        pattern=ANATOMY_ID_PATTERN,
+        description="A stored anatomy (POST /v1/anatomy) of this client: the patient's own "
+        "root replaces molar.root. The service fills molar.anatomy from it (and records its "
+        "mesh_sha256 with a plan).",
+        examples=[None],
+    )
+    anatomy: MolarAnatomy | None = Field(
+        None,
+        description="The patient's own root inline (an anatomy record's case_anatomy), for "
+        "one-off calls; replaces molar.root. Filled in by the service from molar.anatomy_id.",
+        examples=[None],
+    )
     pdl_turns_with_tooth: bool = Field(
         False,
         description="Turn the tooth's 6x6 PDL stiffness with its accumulated rotation at every "
@@ -298,6 +352,18 @@ class Molar(_Strict):
         except ValueError as exc:
             raise PydanticCustomError("symmetric_positive_definite_6x6", str(exc)) from None
         return value
+
+    @model_validator(mode="after")
+    def _one_tooth_model(self) -> Molar:
+        if self.substructure_stiffness is not None and (
+            self.anatomy is not None or self.anatomy_id is not None
+        ):
+            raise PydanticCustomError(
+                "one_tooth_model",
+                "molar.substructure_stiffness and molar.anatomy / molar.anatomy_id exclude "
+                "each other: give the tooth's stiffness or its root, not both",
+            )
+        return self
 
 
 class AnchorageTooth(_Strict):
@@ -476,6 +542,7 @@ __all__ = [
     "Loop",
     "Mechanics",
     "Molar",
+    "MolarAnatomy",
     "Pdl",
     "Root",
     "Wire",

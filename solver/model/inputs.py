@@ -18,6 +18,7 @@ from solver.model.pdl import (
     stiffness_about_own_cr,
 )
 from solver.model.root import RootGeometry
+from solver.model.tooth_mesh import film_stiffness_and_cr
 
 
 def root_geometry(root: Root | None = None) -> RootGeometry:
@@ -53,3 +54,34 @@ def default_root_summary(molar: Molar | None = None) -> PdlSummary:
     kn, ks = film_constants(molar.pdl)
     r_cr = cr_position_mm(molar.cr_apical_mm, molar.cr_lingual_mm)
     return root_summary(root_geometry(molar.root), kn, ks, r_cr)
+
+
+def anatomy_stiffness_and_cr(molar: Molar) -> tuple[np.ndarray, np.ndarray]:
+    """``(K about the CR, CR)`` of ``molar.anatomy`` (the patient's own root) with
+    ``molar.pdl``: the 6x6 (N/mm, N, N mm/rad) about its centre of resistance and that CR
+    (mm) in the tooth frame relative to where the long axis meets the cervical plane.
+
+    Placed as the default root: a pure translation puts this CR on the case's ``r_CR``, so
+    the matrix is also the stiffness about ``r_CR``. ValueError for a case that names an
+    ``anatomy_id`` the service has not resolved into ``molar.anatomy``.
+    """
+    if molar.anatomy is None:
+        raise ValueError(
+            "molar.anatomy_id is resolved into molar.anatomy by the service; "
+            "a case run directly must carry molar.anatomy inline"
+        )
+    kn, ks = film_constants(molar.pdl)
+    return film_stiffness_and_cr(molar.anatomy.normal_matrix, molar.anatomy.shear_matrix, kn, ks)
+
+
+def uses_anatomy(molar: Molar) -> bool:
+    """True when the patient's own root replaces the idealised one."""
+    return molar.anatomy is not None or molar.anatomy_id is not None
+
+
+def molar_stiffness(molar: Molar) -> np.ndarray:
+    """6x6 PDL stiffness about ``r_CR``: the patient's own root if the molar has one,
+    otherwise the idealised ``molar.root`` (``default_stiffness``)."""
+    if uses_anatomy(molar):
+        return anatomy_stiffness_and_cr(molar)[0]
+    return default_stiffness(molar)

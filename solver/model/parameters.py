@@ -15,7 +15,7 @@ import numpy as np
 
 from solver.model import anchorage
 from solver.model.case import Case
-from solver.model.inputs import default_stiffness
+from solver.model.inputs import molar_stiffness
 from solver.model.layout import Entry, Layout
 from solver.model.pdl import stiffness_about
 from solver.model.stiffness_check import check_user_stiffness
@@ -95,13 +95,14 @@ def stiffness_about_cr(case: Case) -> np.ndarray:
     """6x6 tooth stiffness about the CR ``case.cr_position_mm()`` (N/mm, N, N mm/rad).
 
     The caller's ``molar.substructure_stiffness`` (given about the bracket slot centre,
-    the origin) is moved to the CR; otherwise the default root with the case's PDL.
+    the origin) is moved to the CR; otherwise the patient's own root (``molar.anatomy``) or
+    the default root, with the case's PDL.
     """
     r_cr = np.array(case.cr_position_mm(), dtype=float)
     user = case.molar.substructure_stiffness
     if user is not None:
         return stiffness_about(check_user_stiffness(user), np.zeros(3), r_cr)
-    return default_stiffness(case.molar)
+    return molar_stiffness(case.molar)
 
 
 MAX_CONDITION = 1e12
