@@ -61,14 +61,27 @@ def limited_body(model: type[BaseModel], examples: dict[str, Any], kind: str) ->
     request of ``kind`` holds to (``app.limits.check_body``: 422 naming the field and the
     rule otherwise)."""
 
-    def within_limits(
+    async def within_limits(
         body: Annotated[model, Body(openapi_examples=examples)],  # type: ignore[valid-type]
         settings: SettingsDep,
+        request: Request,
     ) -> BaseModel:
+        body = await resolve_anatomies(request, body)
         limits.check_body(kind, body, settings)
         return body
 
     return Annotated[model, Depends(within_limits)]
+
+
+async def resolve_anatomies(request: Request, body: BaseModel) -> BaseModel:
+    """``body`` with its cases' ``molar.anatomy_id`` resolved for the calling client
+    (``app.services.anatomy.resolve``); untouched when the body names no anatomy."""
+    if b"anatomy_id" not in await request.body():
+        return body
+    from app.services import anatomy
+
+    storage = getattr(request.app.state, "storage", None)
+    return await anatomy.resolve(body, storage, get_client(request))
 
 
 SimulateBody = limited_body(SimulateRequest, SIMULATE_EXAMPLES, "simulate")

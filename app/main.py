@@ -106,7 +106,11 @@ def create_app(
     # add_middleware puts each new layer outside the previous ones: the request context
     # (id, log line, metrics, last-resort 500) is outermost, then CORS, then the API key,
     # then the body limit.
-    app.add_middleware(BodyLimitMiddleware, max_bytes=settings.max_body_bytes)
+    app.add_middleware(
+        BodyLimitMiddleware,
+        max_bytes=settings.max_body_bytes,
+        by_path={"/v1/anatomy": (settings.max_mesh_bytes, "max_mesh_bytes")},
+    )
     security.install(app, settings)
     app.add_middleware(RequestContextMiddleware)
     _document_common_errors(app)

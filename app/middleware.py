@@ -157,13 +157,18 @@ class BodyTooLarge(HTTPException):
 class BodyLimitMiddleware:
     """413 for bodies over ``max_bytes``, by Content-Length or by counting chunks."""
 
-    def __init__(self, app: ASGIApp, max_bytes: int) -> None:
+    def __init__(
+        self, app: ASGIApp, max_bytes: int, by_path: dict[str, tuple[int, str]] | None = None
+    ) -> None:
         self.app = app
         self.max_bytes = max_bytes
+        self.by_path = by_path or {}
+        """Routes with their own limit: path -> (bytes, rule named in the 413)."""
 
-    def _too_large(self) -> Any:
-        message = f"request body is larger than the limit of {self.max_bytes} bytes"
-        detail = {"field": "body", "rule": "max_body_bytes", "message": message}
+    def _too_large(self, limit: int | None = None, rule: str = "max_body_bytes") -> Any:
+        limit = self.max_bytes if limit is None else limit
+        message = f"request body is larger than the limit of {limit} bytes"
+        detail = {"field": "body", "rule": rule, "message": message}
         return error_json(
             413, "payload_too_large", message, [detail], headers={"Connection": "close"}
         )
@@ -172,9 +177,10 @@ class BodyLimitMiddleware:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
+        limit, rule = self.by_path.get(scope.get("path", ""), (self.max_bytes, "max_body_bytes"))
         length = _header(scope, b"content-length")
-        if length is not None and length.strip().isdigit() and int(length) > self.max_bytes:
-            await self._too_large()(scope, receive, send)
+        if length is not None and length.strip().isdigit() and int(length) > limit:
+            await self._too_large(limit, rule)(scope, receive, send)
             return
         received = 0
         response_started = False
@@ -184,8 +190,8 @@ class BodyLimitMiddleware:
             message = await receive()
             if message["type"] == "http.request":
                 received += len(message.get("body", b""))
-                if received > self.max_bytes:
-                    raise BodyTooLarge(self.max_bytes)
+                if received > limit:
+                    raise BodyTooLarge(limit)
             return message
 
         async def watching_send(message: Message) -> None:
@@ -199,4 +205,4 @@ class BodyLimitMiddleware:
         except BodyTooLarge:
             if response_started:
                 raise
-            await self._too_large()(scope, receive, send)
+            await self._too_large(limit, rule)(scope, receive, send)

@@ -39,6 +39,12 @@ class Settings(BaseSettings):
     )
     max_history_rows: int = Field(10_000, ge=2, description="Most history rows in one response.")
     max_body_bytes: int = Field(65_536, ge=1024, description="Largest accepted request body.")
+    max_mesh_bytes: int = Field(
+        6_000_000, ge=1024, description="Largest body of POST /v1/anatomy (a tooth mesh)."
+    )
+    max_mesh_faces: int = Field(
+        100_000, ge=4, description="Most triangles of a tooth mesh (POST /v1/anatomy)."
+    )
     max_scenarios: int = Field(20, ge=1, description="Most robust scenarios in one optimise.")
     max_sweep_rows: int = Field(2_000, ge=1, description="Most rows in one /v1/sweep request.")
     max_map_points: int = Field(2_601, ge=1, description="Most grid points in one bend map.")

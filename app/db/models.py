@@ -129,3 +129,21 @@ class ApiKey(Base):
     client: Mapped[str] = mapped_column(String(CLIENT_LENGTH), primary_key=True)
     key_sha256: Mapped[str] = mapped_column(String(64), unique=True)
     created_at: Mapped[datetime] = mapped_column(UTCDateTime)
+
+
+class Anatomy(Base):
+    """A patient's tooth as the film law sees it (POST /v1/anatomy): the record, not the mesh.
+
+    ``record_json`` is the answer (canonical JSON); ``mesh_sha256`` names the geometry.
+    """
+
+    __tablename__ = "anatomies"
+
+    id: Mapped[str] = mapped_column(String(ID_LENGTH), primary_key=True)
+    client: Mapped[str] = mapped_column(String(CLIENT_LENGTH))
+    tooth_fdi: Mapped[int] = mapped_column(Integer)
+    mesh_sha256: Mapped[str] = mapped_column(String(64))
+    record_json: Mapped[str] = mapped_column(Text)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime)
+
+    __table_args__ = (Index("ix_anatomies_client_created", "client", "created_at", "id"),)

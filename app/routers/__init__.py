@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from app.routers import (
+    anatomy,
     beam,
     bendmap,
     calibrate,
@@ -32,4 +33,5 @@ ALL_ROUTERS = [
     page.router,  # GET /, the planning page
     plans.router,  # /v1/plans: stored, immutable records
     jobs.router,  # /v1/jobs: background work
+    anatomy.router,  # /v1/anatomy: a patient's own molar from its mesh
 ]

@@ -48,7 +48,7 @@ def check_faces(corners: np.ndarray) -> float:
     if not lo <= float(span.max()) <= hi:
         raise tm.MeshError(
             "plausible_size",
-            f"the tooth is {float(span.max()):.4g} mm long: a tooth is {lo:g} to {hi:g} mm "
+            f"the tooth is {float(span.max()):.1f} mm long: a tooth is {lo:g} to {hi:g} mm "
             "(crown and roots); are the units right?",
         )
     area = np.linalg.norm(tm.area_vectors(corners), axis=1)
