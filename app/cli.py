@@ -723,6 +723,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_storage_commands(sub)
     add_sweep_command(sub)
+    from app.cli_anatomy import add_anatomy_command
+
+    add_anatomy_command(sub)
     return parser
 
 

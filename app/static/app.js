@@ -201,6 +201,8 @@
     put(c, "wire.height_in", h);
     put(c, "wire.width_in", w);
     if (!ok) throw new FormError("Please correct the highlighted fields.");
+    const tooth = window.loopbendAnatomy;
+    if (tooth && $("anatomy-use").checked) put(c, "molar.anatomy_id", tooth.id);
     return c;
   }
 
@@ -472,5 +474,80 @@
       input.addEventListener("input", () => clearField(box));
     }
     document.body.dataset.state = "ready";
+  });
+})();
+
+// ---------- the patient's molar: upload a mesh, draw root, cervical line and CR ----------
+(() => {
+  "use strict";
+  const $ = (id) => document.getElementById(id);
+  const NS = "http://www.w3.org/2000/svg";
+  const VIEWS = [[0, 2, "mesial \u2192"], [1, 2, "buccal \u2192"], [0, 1, "occlusal view"]];
+
+  function el(name, attrs, text) {
+    const node = document.createElementNS(NS, name);
+    for (const [k, v] of Object.entries(attrs)) node.setAttribute(k, v);
+    if (text) node.textContent = text;
+    return node;
+  }
+
+  function draw(record) {
+    const svg = $("anatomy-svg");
+    svg.replaceChildren();
+    const pts = record.preview_tooth_mm;
+    const cr = record.centre_of_resistance_tooth_mm;
+    const span = Math.max(...pts.flat().map(Math.abs), 1);
+    const s = 50 / span;
+    VIEWS.forEach(([i, j, label], k) => {
+      const cx = 55 + k * 110, cy = 60;
+      const g = el("g", {});
+      for (const p of pts) {
+        g.appendChild(el("circle", { cx: cx + s * p[i], cy: cy - s * p[j], r: 0.9,
+          fill: p[2] < 0 ? "#b5651d" : "#9aa5b1" }));
+      }
+      if (j === 2) {
+        g.appendChild(el("line", { x1: cx - 52, x2: cx + 52, y1: cy, y2: cy, stroke: "#1f6feb",
+          "stroke-dasharray": "3 2" }));
+      }
+      g.appendChild(el("circle", { cx: cx + s * cr[i], cy: cy - s * cr[j], r: 2.5, fill: "#d62728" }));
+      g.appendChild(el("text", { x: cx - 50, y: 126, "font-size": 8 }, label));
+      svg.appendChild(g);
+    });
+    const incl = record.crown_inclination_deg;
+    $("anatomy-caption").textContent =
+      `Root (brown) ${record.root_surface_area_mm2.toFixed(0)} mm\u00b2, ` +
+      `${record.root_length_mm.toFixed(1)} mm long; cervical line (blue); CR (red) ` +
+      `${record.cr_depth_below_cervical_line_mm.toFixed(1)} mm below it` +
+      (incl === null ? "." : `; crown inclination ${incl.toFixed(1)}\u00b0.`) +
+      (record.caveats.length ? ` Note: ${record.caveats.join(" ")}` : "");
+    $("anatomy-figure").hidden = false;
+  }
+
+  async function load() {
+    const file = $("anatomy-file").files[0];
+    if (!file) { $("anatomy-status").textContent = "Choose a mesh file first."; return; }
+    const form = new FormData();
+    form.append("file", file, file.name);
+    form.append("options", JSON.stringify({ tooth: Number($("anatomy-tooth").value) }));
+    const h = {};
+    const key = $("api-key").value.trim();
+    if (key) h.authorization = `Bearer ${key}`;
+    $("anatomy-status").textContent = "Reading the tooth\u2026";
+    const res = await fetch("/v1/anatomy", { method: "POST", headers: h, body: form });
+    const body = await res.json().catch(() => null);
+    if (!res.ok) {
+      window.loopbendAnatomy = null;
+      $("anatomy-status").textContent = (body && body.message) || `HTTP ${res.status}`;
+      return;
+    }
+    window.loopbendAnatomy = body;
+    $("anatomy-status").textContent = `Tooth ${body.tooth.fdi} loaded (${body.id}).`;
+    draw(body);
+  }
+
+  document.addEventListener("DOMContentLoaded", () => {
+    $("btn-anatomy").addEventListener("click", () => load().catch((e) => {
+      $("anatomy-status").textContent = `Could not reach the service: ${e.message}`;
+    }));
   });
 })();
