@@ -12,7 +12,7 @@ from app.errors import ServiceError
 
 def cmd_anatomy(args: argparse.Namespace) -> int:
     from app.anatomy_schemas import AnatomyOptions
-    from app.services import anatomy
+    from app.services import anatomy_mesh as anatomy
     from app.settings import get_settings
 
     options: dict = {"tooth": args.tooth, "numbering": args.numbering, "units": args.units}
@@ -29,7 +29,11 @@ def cmd_anatomy(args: argparse.Namespace) -> int:
     fmt = anatomy.sniff_format(path.name, data)
     vertices, faces = anatomy.load_mesh(data, fmt)
     record = anatomy.make_record(
-        vertices, faces, AnatomyOptions.model_validate(options), get_settings(), "file"
+        vertices,
+        faces,
+        AnatomyOptions.model_validate(options),
+        get_settings().max_mesh_faces,
+        "file",
     )
     record = {**record, "units": args.units, "source_format": fmt}
     if args.json:

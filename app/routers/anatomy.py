@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import base64
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Query, Request
@@ -10,9 +11,9 @@ from pydantic import ValidationError
 
 from app import errors
 from app.anatomy_schemas import ANATOMY_EXAMPLES, AnatomyOptions, AnatomyRecord, AnatomyRequest
-from app.deps import ClientDep, SettingsDep
-from app.errors import ErrorResponse, ServiceError
-from app.services import anatomy
+from app.deps import ClientDep, PoolDep, SettingsDep
+from app.errors import SOLVER_RESPONSES, ErrorResponse, ServiceError
+from app.services import anatomy, anatomy_mesh
 from app.services.records import json_response
 
 router = APIRouter(prefix="/v1", tags=["anatomy"])
@@ -46,6 +47,7 @@ REQUEST_BODY = {
     },
 }
 RESPONSES: dict[int | str, dict[str, Any]] = {
+    **SOLVER_RESPONSES,
     413: {"model": ErrorResponse, "description": "Body over LOOPBEND_MAX_MESH_BYTES."},
     422: {
         "model": ErrorResponse,
@@ -89,6 +91,7 @@ async def _json_body(request: Request) -> AnatomyRequest:
 )
 async def post_anatomy(
     request: Request,
+    pool: PoolDep,
     settings: SettingsDep,
     client: ClientDep,
     store: Annotated[bool, Query(description="Keep the record (false: answer only).")] = True,
@@ -102,13 +105,13 @@ async def post_anatomy(
         data = await upload.read()
         options_text = form.get("options")
         options = anatomy.options_from_form(options_text if isinstance(options_text, str) else None)
-        fmt = anatomy.sniff_format(upload.filename, data)
-        vertices, faces = anatomy.load_mesh(data, fmt)
+        fmt = anatomy_mesh.sniff_format(upload.filename, data)
+        mesh = {"data_b64": base64.b64encode(data).decode("ascii"), "format": fmt}
         field = "file"
     elif content_type.startswith("application/json"):
         body = await _json_body(request)
         options = AnatomyOptions.model_validate(body.model_dump(exclude={"mesh"}))
-        vertices, faces = anatomy.as_arrays(body.mesh)
+        mesh = {"vertices": body.mesh.vertices, "faces": body.mesh.faces}
         fmt, field = "json", "mesh"
     else:
         raise ServiceError(
@@ -120,10 +123,10 @@ async def post_anatomy(
     storage = getattr(request.app.state, "storage", None) if store else None
     text = await anatomy.create(
         storage,
+        pool,
         settings,
         client,
-        vertices=vertices,
-        faces=faces,
+        mesh=mesh,
         options=options,
         source_format=fmt,
         field=field,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from app.services.anatomy_mesh import anatomy_job
 from app.services.beam import beam_job
 from app.services.bendmap import map_job, map_plot_job
 from app.services.calibrate import calibrate_job
@@ -24,6 +25,7 @@ JOBS: dict[str, Callable[[dict], dict]] = {
     "map_plot": map_plot_job,
     "sweep": sweep_job,
     "calibrate": calibrate_job,
+    "anatomy": anatomy_job,
 }
 
 

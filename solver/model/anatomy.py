@@ -156,9 +156,10 @@ def build_record(
     if n_occ is not None:
         inclination = tm.crown_inclination_deg(frame, n_occ)
     preview = _preview(corners, frame, root.origin_mm)
+    sha = tm.geometry_sha256(corners)
     return {
         "tooth": {"fdi": int(tooth_fdi), "universal": universal},
-        "mesh_sha256": tm.geometry_sha256(corners),
+        "mesh_sha256": sha,
         "faces": int(len(corners)),
         "longest_extent_mm": longest,
         "volume_mm3": tm.signed_volume_mm3(corners),
@@ -190,7 +191,7 @@ def build_record(
         "occlusal_normal": None if n_occ is None else _vec(n_occ / np.linalg.norm(n_occ)),
         "occlusal_normal_source": normal_source,
         "case_anatomy": {
-            "mesh_sha256": tm.geometry_sha256(corners),
+            "mesh_sha256": sha,
             "normal_matrix": _matrix(root.normal_matrix),
             "shear_matrix": _matrix(root.shear_matrix),
         },

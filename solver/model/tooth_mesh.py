@@ -105,20 +105,20 @@ def signed_volume_mm3(corners: np.ndarray) -> float:
 def canonical_order(vertices_mm: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """The faces' corners (F, 3, 3) in an order that depends on the geometry only: each face
     turned (cyclically, keeping its winding) to start at its lowest corner, faces sorted."""
-    corners = triangle_corners(vertices_mm, faces)
-    q = np.round(corners / SHA_QUANTUM_MM).astype(np.int64)
-    flat = q.reshape(-1, 3)
-    order = np.lexsort((flat[:, 2], flat[:, 1], flat[:, 0]))
-    step = np.any(np.diff(flat[order], axis=0) != 0, axis=1)
-    rank = np.empty(len(flat), dtype=np.int64)
-    rank[order] = np.concatenate([[0], np.cumsum(step)])
-    rank = rank.reshape(-1, 3)
+    vertices = np.asarray(vertices_mm, dtype=float)
+    faces = np.asarray(faces, dtype=np.int64)
+    q = np.round(vertices / SHA_QUANTUM_MM).astype(np.int64)
+    order = np.lexsort((q[:, 2], q[:, 1], q[:, 0]))
+    step = np.any(np.diff(q[order], axis=0) != 0, axis=1)
+    rank_v = np.empty(len(q), dtype=np.int64)
+    rank_v[order] = np.concatenate([[0], np.cumsum(step)])
+    rank = rank_v[faces]
     start = np.argmin(rank, axis=1)
     roll = (start[:, None] + np.arange(3)[None, :]) % 3
     rows = np.arange(len(rank))[:, None]
-    rank, corners = rank[rows, roll], corners[rows, roll]
-    order = np.lexsort((rank[:, 2], rank[:, 1], rank[:, 0]))
-    return corners[order]
+    rank, faces = rank[rows, roll], faces[rows, roll]
+    sort = np.lexsort((rank[:, 2], rank[:, 1], rank[:, 0]))
+    return vertices[faces[sort]]
 
 
 def geometry_sha256(corners: np.ndarray) -> str:
@@ -294,7 +294,7 @@ def root_of_mesh(
         depth = DEFAULT_CROWN_HEIGHT_MM if cervical_depth_mm is None else float(cervical_depth_mm)
         n = z
         p0 = frame.centre_mm + (top - depth - float(frame.centre_mm @ z)) * z
-    heights = (corners - p0) @ n
+    heights = (flat @ n - float(p0 @ n)).reshape(-1, 3)
     root = clip_below(corners, heights)
     quad_mesh = triangle_quadrature(root)
     if quad_mesh.weights_mm2.size == 0:
@@ -319,7 +319,7 @@ def root_of_mesh(
         root_surface_area_mm2=quad.area_mm2,
         root_length_mm=plane_z - bottom,
         crown_height_mm=top - plane_z,
-        root_faces=int(np.count_nonzero(area_vectors(root).any(axis=1))),
+        root_faces=quad_mesh.weights_mm2.size // 3,
         cervical_point_mm=p0,
         cervical_normal=n,
     )
