@@ -205,3 +205,29 @@ def test_io_roundtrip_helper_is_exact():
         data = data.encode() if isinstance(data, str) else data
         back = trimesh.load(io.BytesIO(data), file_type=kind.split("_")[0], force="mesh")
         assert np.array_equal(np.unique(back.vertices, axis=0), np.unique(mesh.vertices, axis=0))
+
+
+def test_map_and_sweep_use_the_anatomy(api, stored):
+    """The same answer by id and inline, and not the idealised root's answer."""
+    grid = {
+        "tip_back_deg": {"start": 0, "stop": 20, "step": 10},
+        "toe_in_deg": {"start": 0, "stop": 10, "step": 10},
+    }
+    sweep = {"vary": {"bends.tip_back_deg": [0.0, 12.0]}, "bends": {"toe_in_deg": 5.0}}
+    for path, body, key in (("/v1/map", {"grid": grid}, "tip_deg"), ("/v1/sweep", sweep, None)):
+        answers = []
+        for case in (
+            {"molar": {"anatomy_id": stored["id"]}},
+            {"molar": {"anatomy": stored["case_anatomy"]}},
+            {},
+        ):
+            r = api.post(path, {**body, "case": case})
+            assert r.status_code == 200, (path, r.text)
+            answers.append(r.text if key is None else r.json()[key])
+        if key is None:  # sweep rows: compare the numbers, not the stamps
+            answers = [
+                [[v for v in row if isinstance(v, float)] for row in json.loads(a)["rows"]]
+                for a in answers
+            ]
+        assert answers[0] == answers[1], path
+        assert answers[0] != answers[2], path
