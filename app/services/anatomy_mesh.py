@@ -113,6 +113,8 @@ def make_record(
         fdi = options.tooth if options.numbering == "fdi" else universal_to_fdi(options.tooth)
         scale = UNITS_MM[options.units]
         vertices_mm = vertices * scale
+        if not np.all(np.isfinite(vertices_mm)):
+            raise _mesh_error(field, "finite_coordinates", "the mesh has non-finite coordinates")
         check_closed(vertices_mm, faces, field)
         kn, ks = film_constants(options.pdl)
         cervical = options.cervical
@@ -131,10 +133,17 @@ def make_record(
             }
         axes_file = None
         if options.axes_file is not None:
-            axes_file = {
-                k: {p: mm(v[p]) if isinstance(v, dict) and p in v else None for p in "cxyz"}
-                for k, v in options.axes_file.items()
-            }
+            try:
+                axes_file = {
+                    k: {p: mm(v[p]) if isinstance(v, dict) and p in v else None for p in "cxyz"}
+                    for k, v in options.axes_file.items()
+                }
+            except (TypeError, ValueError, OverflowError):
+                raise _mesh_error(
+                    "axes_file",
+                    "axes_file_shape",
+                    "each entry needs c, x, y and z: three numbers each (mm)",
+                ) from None
         return anatomy.build_record(
             vertices_mm,
             faces,
@@ -157,7 +166,7 @@ def as_arrays(vertices: Any, faces: Any) -> tuple[np.ndarray, np.ndarray]:
     try:
         vertices = np.asarray(vertices, dtype=float)
         faces = np.asarray(faces, dtype=np.int64)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise _mesh_error(
             "mesh", "three_numbers", "every vertex and face must have three entries"
         ) from None
