@@ -34,6 +34,9 @@ FE_OPTIMUM_NMM                          the paper's optimal moment pairs m1, m2 
 holdout, holdout_table                  fit on two FE cases, predict the third; its table
 coupling_holdout, COUPLING_FIT          the same with the loop inclination fitted too
 load_fitted_case                        the case fitted on all three FE cases (provenance)
+MolarAnatomy, Pdl, film_constants       a patient's tooth in a case; the PDL film's constants
+build_anatomy_record, MeshError         a tooth mesh to its anatomy record (6x6, CR, axes)
+universal_to_fdi                        tooth numbers
 PLOT_CONTENT_TYPES, case_title          image format -> content type; a case's title
 render_simulation_plot                  tip, rotation and movement against step
 Marker, paper_markers, render_map_plot  the bend map figure and its markers
@@ -92,6 +95,13 @@ _NAMES: dict[str, tuple[str, str]] = {
     "warm_up_bend_map": ("solver.studies.bendmap", "warm_up"),
     "run_sweep": ("solver.studies.sweep", "run"),
     "run_sweep_on_dask": ("solver.studies.sweep_dask", "run"),
+    # the patient's own tooth (a segmented mesh)
+    "MolarAnatomy": ("solver.model.case", "MolarAnatomy"),
+    "Pdl": ("solver.model.case", "Pdl"),
+    "film_constants": ("solver.model.inputs", "film_constants"),
+    "build_anatomy_record": ("solver.model.anatomy", "build_record"),
+    "MeshError": ("solver.model.tooth_mesh", "MeshError"),
+    "universal_to_fdi": ("solver.model.tooth_axes", "universal_to_fdi"),
     # validation against the paper
     "validate_against_paper": ("solver.validation.paper", "validate_against_paper"),
     "moment_driven_table": ("solver.validation.paper", "moment_driven_table"),
@@ -114,6 +124,12 @@ _NAMES: dict[str, tuple[str, str]] = {
 """Public name -> (module, attribute): what ``__getattr__`` imports on first use."""
 
 __all__ = [
+    "build_anatomy_record",
+    "film_constants",
+    "MeshError",
+    "MolarAnatomy",
+    "Pdl",
+    "universal_to_fdi",
     "apply_override",
     "axis_count",
     "beam_estimate",
@@ -199,11 +215,15 @@ if TYPE_CHECKING:  # what type checkers and editors see; never run
     from solver.forward.simulate import loop_force_system, simulate
     from solver.forward.simulate import warm_up as warm_up_simulate
     from solver.forward.tangent import warm_up as warm_up_tangent
+    from solver.model.anatomy import build_record as build_anatomy_record
     from solver.model.beam import estimate as beam_estimate
     from solver.model.bends import moments_from_angles
-    from solver.model.case import DEFAULT_CASE, BendBounds, Case
+    from solver.model.case import DEFAULT_CASE, BendBounds, Case, MolarAnatomy, Pdl
+    from solver.model.inputs import film_constants
     from solver.model.overrides import CaseOverride
     from solver.model.overrides import apply as apply_override
+    from solver.model.tooth_axes import universal_to_fdi
+    from solver.model.tooth_mesh import MeshError
     from solver.solves.bend_sensitivity import MAX_CORNER_PARAMETERS
     from solver.solves.bend_sensitivity import derivatives as bend_derivatives
     from solver.solves.bend_sensitivity import uncertainty as bend_uncertainty

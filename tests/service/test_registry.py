@@ -47,7 +47,7 @@ def test_names_are_unique_and_the_tables_read_the_registry():
     assert JOBS == {k.name: k.job_function() for k in REGISTRY}
     assert PLAN_KINDS == get_args(PlanKind) == kinds.KINDS == registry.PLAN_KINDS
     assert kinds.KINDS == ("optimise", "simulate", "calibrate", "map", "sweep")
-    assert set(JOBS) == {*kinds.KINDS, "beam", "loop", "plot", "map_plot"}
+    assert set(JOBS) == {*kinds.KINDS, "beam", "loop", "plot", "map_plot", "anatomy"}
 
 
 def test_a_kinds_own_limit_comes_from_its_entry():
