@@ -273,10 +273,15 @@ def _paper_table(rows: list[dict]) -> str:
 def cmd_serve(args: argparse.Namespace) -> int:
     import uvicorn
 
+    from app.db import admin
     from app.settings import get_settings
 
     settings = get_settings()
-    _storage().close()  # migrate once here, before several HTTP workers would race to
+    try:  # migrate and check once here, before several HTTP workers would race to
+        admin.open_for_service(settings).close()
+    except admin.StartRefused as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
     uvicorn.run(
         "app.main:app",
         host=args.host or settings.host,
@@ -366,6 +371,10 @@ def cmd_db(args: argparse.Namespace) -> int:
     from app.settings import get_settings
     from app.storage import Storage
 
+    if args.action in ("check", "backup"):
+        from app.db import admin
+
+        return admin.command(args.action, args.path, get_settings())
     storage = Storage.from_settings(get_settings())
     if args.action == "upgrade":
         revision = storage.upgrade()
@@ -431,12 +440,15 @@ def cmd_keys(args: argparse.Namespace) -> int:
 
 
 def add_storage_commands(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("db", help="database migrations (run at start too)")
+    p = sub.add_parser("db", help="database migrations (run at start too), check, backup")
     p.add_argument(
         "action",
-        choices=["upgrade", "current"],
-        help="upgrade: migrate to the newest revision; current: show the revision",
+        choices=["upgrade", "current", "check", "backup"],
+        help="upgrade: migrate to the newest revision; current: show the revision; check: "
+        "revision, integrity and a write (of PATH, an SQLite file, if given); backup PATH: "
+        "SQLite online backup to a new file",
     )
+    p.add_argument("path", nargs="?", help="check: an SQLite file; backup: the new file")
     p.set_defaults(func=cmd_db)
 
     p = sub.add_parser("keys", help="per-client API keys stored as SHA-256 in the database")

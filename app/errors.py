@@ -10,8 +10,11 @@ from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from pydantic import BaseModel, Field
+from sqlalchemy import exc as sa_exc
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.routing import Match
+
+from app.db import faults
 
 log = logging.getLogger("loopbend")
 EMPTY_BODY_MESSAGE = "the body is empty (or null): send {} for the paper's case"
@@ -185,6 +188,34 @@ async def _on_service(_: Request, exc: ServiceError) -> JSONResponse:
     return error_json(exc.status, exc.code, exc.message, exc.details, exc.headers)
 
 
+def storage_error(exc: faults.StorageUnavailable, retry_after_s: int) -> JSONResponse:
+    """503 ``storage_unavailable``: the cause class as the detail's rule, what to do as
+    its message, ``Retry-After``. The database's own words stay in the log."""
+    message = f"storage unavailable: {faults.WORDS[exc.cause]}; retry later"
+    detail = {"field": "storage", "rule": exc.cause, "message": faults.ADVICE[exc.cause]}
+    headers = {"Retry-After": str(retry_after_s)}
+    return error_json(503, "storage_unavailable", message, [detail], headers)
+
+
+def _retry_after_s(request: Request) -> int:
+    settings = getattr(request.app.state, "settings", None)
+    return int(getattr(settings, "retry_after_s", 1))
+
+
+async def _on_storage(request: Request, exc: faults.StorageUnavailable) -> JSONResponse:
+    return storage_error(exc, _retry_after_s(request))
+
+
+async def _on_database(request: Request, exc: Exception) -> JSONResponse:
+    """A database error that did not come through ``app.storage``: 503 if it is a
+    storage failure, else a bug (500)."""
+    cause = faults.classify(exc)
+    if cause is None:
+        return await _on_unexpected(request, exc)
+    log.error("database unavailable (%s) on %s: %s", cause, request.url.path, exc)
+    return storage_error(faults.StorageUnavailable(cause, str(exc)), _retry_after_s(request))
+
+
 async def _on_unexpected(request: Request, exc: Exception) -> JSONResponse:
     log.exception("unhandled error on %s", request.url.path)
     return error_json(500, "internal_error", "internal error; the request was logged")
@@ -195,6 +226,8 @@ def install(app: FastAPI) -> None:
     app.add_exception_handler(RequestValidationError, _on_validation)
     app.add_exception_handler(StarletteHTTPException, _on_http)
     app.add_exception_handler(ServiceError, _on_service)
+    app.add_exception_handler(faults.StorageUnavailable, _on_storage)
+    app.add_exception_handler(sa_exc.DBAPIError, _on_database)
     app.add_exception_handler(Exception, _on_unexpected)
 
 

@@ -58,6 +58,8 @@ def page(
 
 def cancel(session: Session, client: str, job_id: str) -> Job | None:
     """Mark the client's job cancelled unless it has finished; return it (None: no such)."""
+    if "\x00" in job_id:  # no job has one; PostgreSQL text refuses it
+        return None
     now = utcnow()
     with session.begin():
         session.execute(

@@ -24,7 +24,10 @@ def insert(session: Session, row: Any, idempotency: IdempotencyKey | None) -> No
 
 
 def get(session: Session, model: type[T], client: str, row_id: str) -> T | None:
-    """The client's row ``row_id`` of ``model``; None for another client's or no row."""
+    """The client's row ``row_id`` of ``model``; None for another client's or no row (and
+    for an id no row can have: one with a NUL byte, which PostgreSQL text refuses)."""
+    if "\x00" in row_id:
+        return None
     row = session.get(model, row_id)
     return row if row is not None and row.client == client else None
 

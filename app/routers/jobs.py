@@ -99,7 +99,12 @@ async def list_jobs(
     status: Annotated[JobStatus | None, Query(description="Only jobs in this state.")] = None,
     kind: Annotated[
         str | None,
-        Query(min_length=1, max_length=32, description="Only jobs of this kind."),
+        Query(
+            min_length=1,
+            max_length=32,
+            pattern=r"^[\x21-\x7e]+$",
+            description="Only jobs of this kind (printable ASCII).",
+        ),
     ] = None,
     limit: Annotated[int, Query(ge=1, le=100, description="Jobs per page.")] = 20,
     cursor: Annotated[

@@ -105,7 +105,12 @@ async def list_plans(
     client: ClientDep,
     reference: Annotated[
         str | None,
-        Query(min_length=1, max_length=128, description="Only plans with this reference."),
+        Query(
+            min_length=1,
+            max_length=128,
+            pattern=r"^[\x21-\x7e]+$",
+            description="Only plans with this reference (printable ASCII, as stored).",
+        ),
     ] = None,
     limit: Annotated[int, Query(ge=1, le=100, description="Plans per page.")] = 20,
     cursor: Annotated[

@@ -1,8 +1,9 @@
 """What the service opens at start beside the solver pool, and closes at the end.
 
-The database (migrated to the newest revision), the job runner (which first queues again
-the jobs a crashed process left running), and the API keys stored in the database
-(re-read every ``KEY_REFRESH_S`` seconds, so ``loopbend keys add`` needs no restart).
+The database (migrated to the newest revision and checked: ``app.db.admin``), the job
+runner (which first queues again the jobs a crashed process left running), and the API
+keys stored in the database (re-read every ``KEY_REFRESH_S`` seconds, so ``loopbend keys
+add`` needs no restart).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from typing import Any
 
 import anyio
 
+from app.db import admin
 from app.db import keys as db_keys
 from app.services.runner import JobRunner
 from app.settings import Settings
@@ -28,8 +30,7 @@ KEY_REFRESH_S = 5.0
 @asynccontextmanager
 async def storage_lifespan(app: Any, settings: Settings, pool: Any) -> AsyncIterator[None]:
     """Open the database, start the job runner and the key refresh; undo them at the end."""
-    storage = Storage.from_settings(settings)
-    await anyio.to_thread.run_sync(storage.upgrade)
+    storage = await anyio.to_thread.run_sync(admin.open_for_service, settings)
     keyring = getattr(app.state, "keyring", None)
     if keyring is not None:
         keyring.set_stored(await storage.call(db_keys.all_hashes))
