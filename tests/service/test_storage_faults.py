@@ -258,4 +258,3 @@ def test_a_replaced_database_file_is_a_503(tmp_path):
         os.replace(tmp_path / "other.sqlite3", tmp_path / DB)
         assert_storage_503(client.post("/v1/jobs", json=JOB), "file_replaced")
         assert_storage_503(client.get("/v1/jobs"), "file_replaced")
-
