@@ -43,6 +43,13 @@ def _owner(path: Path) -> str:
     return f"owner uid {st.st_uid}, mode {st.st_mode & 0o777:o}"
 
 
+def _read_only_filesystem(directory: Path) -> bool:
+    try:
+        return bool(os.statvfs(directory).f_flag & os.ST_RDONLY)
+    except OSError:
+        return False
+
+
 def _what_to_do(storage: Storage, cause: str) -> str:
     path = storage.sqlite_path
     if path is None:
@@ -51,11 +58,15 @@ def _what_to_do(storage: Storage, cause: str) -> str:
         return faults.ADVICE[cause]
     directory = path.parent
     if cause == faults.READ_ONLY:
+        if _read_only_filesystem(directory):
+            return (
+                f"the filesystem of {directory} is mounted read-only: mount it read-write "
+                "(in the container image: the data volume must not be mounted read-only)"
+            )
         return (
             f"make {directory} ({_owner(directory)}) and the files in it writable by uid "
-            f"{os.getuid()}, e.g. chown -R {os.getuid()}:{os.getgid()} {directory}; in the "
-            f"container image the data volume must be owned by uid {os.getuid()}, or on a "
-            "read-only filesystem mount it writable"
+            f"{os.getuid()}, e.g. chown -R {os.getuid()}:{os.getgid()} {directory} (in the "
+            f"container image: the data volume must be owned by uid {os.getuid()})"
         )
     if cause == faults.DISK_FULL:
         return f"free space on the filesystem of {directory}"
@@ -146,6 +157,9 @@ def check_file(path: Path) -> list[tuple[str, bool, str]]:
 def check(storage: Storage) -> list[tuple[str, bool, str]]:
     """(check, passed, what was found) for the service's database: reachable, revision,
     integrity (SQLite, full ``integrity_check``), a write read back."""
+    path = storage.sqlite_path
+    if path is not None and not path.is_file():
+        return [("file", False, f"{path} does not exist (the service creates it at start)")]
     results: list[tuple[str, bool, str]] = []
     try:
         revision = migrate.current_revision(storage.engine)
