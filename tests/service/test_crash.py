@@ -71,7 +71,10 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def start_server(data_dir: Path, port: int, log: Path) -> subprocess.Popen:
+def start_server(
+    data_dir: Path, port: int, log: Path, extra_env: dict[str, str] | None = None
+) -> subprocess.Popen:
+    """``loopbend serve`` on ``port`` with ``data_dir`` (and ``extra_env``), output to ``log``."""
     env = {
         k: v for k, v in os.environ.items() if not k.startswith("LOOPBEND_") or k == "LOOPBEND_JIT"
     }
@@ -82,6 +85,7 @@ def start_server(data_dir: Path, port: int, log: Path) -> subprocess.Popen:
         LOOPBEND_JOB_CONCURRENCY="2",
         LOOPBEND_LOG_LEVEL="warning",
     )
+    env.update(extra_env or {})
     return subprocess.Popen(
         [sys.executable, "-m", "app.cli", "serve", "--host", "127.0.0.1", "--port", str(port)],
         cwd=ROOT,
