@@ -180,9 +180,7 @@ def main(argv: list[str] | None = None) -> int:
             row = [tally.counts[(replica, kind, o)] for o in ("2xx", "503", "refused", "cut")]
             other = tally.counts[(replica, kind, "other")]
             print(f"| {replica} | {kind} | {' | '.join(map(str, row))} | {other} |")
-    print(
-        f"acknowledged plans: {len(tally.acknowledged)}, missing after the run: {len(missing)}"
-    )
+    print(f"acknowledged plans: {len(tally.acknowledged)}, missing after the run: {len(missing)}")
     for line in tally.others:
         print(f"other: {line}")
     others = sum(v for (_, _, o), v in tally.counts.items() if o == "other")
