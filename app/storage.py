@@ -79,6 +79,8 @@ class Storage:
         self._probe_lock = threading.Lock()
         self._probe: tuple[float, ProbeResult] | None = None
         self._probing = False
+        self.failing: str | None = None
+        """The cause of the last failure while it lasts (logged once, not per call)."""
 
     @classmethod
     def from_settings(cls, settings: Settings) -> Storage:
@@ -119,11 +121,18 @@ class Storage:
                 return
             what = "was replaced by another file"
         self.engine.dispose()
-        raise StorageUnavailable(
+        failure = StorageUnavailable(
             faults.FILE_REPLACED,
             f"the database file {self.sqlite_path} {what} while the service ran "
             f"(opened as device {self.identity[0]}, inode {self.identity[1]})",
         )
+        self._failed(failure)
+        raise failure
+
+    def _failed(self, failure: StorageUnavailable) -> None:
+        if self.failing != failure.cause:
+            log.error("database %s unavailable: %s", self.description, failure.message)
+        self.failing = failure.cause
 
     def unavailable(self, exc: BaseException) -> StorageUnavailable | None:
         """``exc`` as a StorageUnavailable (connections disposed), or None if it is not a
@@ -134,8 +143,9 @@ class Storage:
         self.engine.dispose()  # the next call opens new connections
         original = getattr(exc, "orig", None) or exc
         reason = str(original).strip().splitlines()[0] if str(original).strip() else cause
-        log.error("database %s unavailable (%s): %s", self.description, cause, reason)
-        return StorageUnavailable(cause, f"the database is unavailable ({cause}): {reason}")
+        failure = StorageUnavailable(cause, f"({cause}) {reason}")
+        self._failed(failure)
+        return failure
 
     def run(self, fn: Callable[..., T], *args: Any) -> T:
         """``fn(session, *args)`` with a fresh session, here and now; StorageUnavailable
@@ -152,6 +162,9 @@ class Storage:
                 raise
             raise failure from exc
         self.check_identity()
+        if self.failing is not None:
+            log.warning("database %s available again", self.description)
+            self.failing = None
         return result
 
     async def call(self, fn: Callable[..., T], *args: Any) -> T:

@@ -19,6 +19,7 @@ from typing import Any
 
 from app import __version__
 from app.db import jobs as db_jobs
+from app.db.faults import StorageUnavailable
 from app.db.models import Job
 from app.errors import ServiceError
 from app.services import kinds, provenance
@@ -103,6 +104,8 @@ class JobRunner:
             if free > 0 and self.pool.ready:
                 try:
                     taken = await self.storage.call(db_jobs.claim, self.name, self.lease_s, free)
+                except StorageUnavailable:  # logged by the storage; try again later
+                    taken = []
                 except Exception:  # noqa: BLE001 - keep taking jobs after a database hiccup
                     log.exception("could not take queued jobs")
                     taken = []
@@ -120,6 +123,8 @@ class JobRunner:
             await asyncio.sleep(every)
             try:
                 await self._heartbeat()
+            except StorageUnavailable:  # logged by the storage; renewed at the next turn
+                pass
             except Exception:  # noqa: BLE001
                 log.exception("job lease renewal failed")
 

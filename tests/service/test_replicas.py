@@ -23,6 +23,8 @@ from tests.service.test_crash import IPOPT_WALL_S, answer, free_port, start_serv
 pytestmark = pytest.mark.slow
 JOB_COUNT = 6
 FINISHED = ("succeeded", "failed", "cancelled")
+START_S = 900.0
+"""How long a server may take to warm up (two at once on a loaded machine)."""
 
 
 def robust_requests() -> list[dict]:
@@ -44,7 +46,11 @@ def running_on(engine, pid: int) -> list[str]:
 def test_two_replicas_one_killed_mid_job_every_job_succeeds_once(tmp_path):
     with fresh_database("postgresql", tmp_path) as db:
         url = db["database_url"]
-        env = {"LOOPBEND_DATABASE_URL": url, "LOOPBEND_JOB_CONCURRENCY": "1"}
+        env = {
+            "LOOPBEND_DATABASE_URL": url,
+            "LOOPBEND_SOLVER_PROCESSES": "1",
+            "LOOPBEND_JOB_CONCURRENCY": "1",
+        }
         engine = create_engine(url)
         ports = [free_port(), free_port()]
         logs = [tmp_path / "a.log", tmp_path / "b.log"]
@@ -52,7 +58,7 @@ def test_two_replicas_one_killed_mid_job_every_job_succeeds_once(tmp_path):
         clients = [httpx.Client(base_url=f"http://127.0.0.1:{p}", timeout=60) for p in ports]
         try:
             for client, server in zip(clients, servers, strict=True):
-                wait_ready(client, server)
+                wait_ready(client, server, timeout_s=START_S)
             a, b = clients
             requests = robust_requests()
             jobs = []
