@@ -105,6 +105,8 @@ def open_for_service(settings: Settings) -> Storage:
     """The database migrated, checked and known writable; StartRefused otherwise."""
     try:
         storage = Storage.from_settings(settings)
+    except ValueError as exc:  # not a database URL this service can use
+        raise StartRefused(f"{exc}. What to do: correct LOOPBEND_DATABASE_URL") from None
     except OSError as exc:  # the SQLite directory cannot be made
         directory = Path(settings.data_dir).resolve()
         cause = faults.classify(exc) or faults.UNREACHABLE

@@ -43,13 +43,14 @@ def stored_clients(settings: Settings) -> list[str]:
         storage.close()
 
 
-def serve(data_dir) -> subprocess.CompletedProcess[str]:
+def serve(data_dir, **extra: str) -> subprocess.CompletedProcess[str]:
     """``loopbend serve`` on ``data_dir`` (a free port, one solver worker); 60 s at most
     (a start that goes on to serve fails the test by its timeout)."""
     env = {
         "PATH": "/usr/bin:/bin",
         "LOOPBEND_DATA_DIR": str(data_dir),
         "LOOPBEND_SOLVER_PROCESSES": "1",
+        **extra,
     }
     command = [sys.executable, "-m", "app.cli", "serve", "--port", str(free_port())]
     return subprocess.run(command, env=env, capture_output=True, text=True, timeout=60)
@@ -69,6 +70,13 @@ def test_a_damaged_database_ends_the_start_with_one_line(tmp_path):
     corrupt(tmp_path / DB)
     done = serve(tmp_path)
     assert_one_line_refusal(done, str(tmp_path / DB), "corrupt", "backup")
+
+
+def test_an_unreachable_postgresql_ends_the_start_with_one_line(tmp_path):
+    url = f"postgresql+psycopg://loopbend:hunter22@127.0.0.1:{free_port()}/loopbend"
+    done = serve(tmp_path, LOOPBEND_DATABASE_URL=url)
+    assert_one_line_refusal(done, "unreachable", "LOOPBEND_DATABASE_URL", "127.0.0.1")
+    assert "hunter22" not in done.stderr
 
 
 @pytest.mark.skipif(MOUNT_SKIP is not None, reason=str(MOUNT_SKIP))
