@@ -55,7 +55,7 @@ def start(url: str, port: int, log: Path) -> subprocess.Popen:
     )
 
 
-def wait_ready(base: str, process: subprocess.Popen, timeout_s: float = 300.0) -> float:
+def wait_ready(base: str, process: subprocess.Popen, timeout_s: float = 900.0) -> float:
     started = time.monotonic()
     while time.monotonic() - started < timeout_s:
         if process.poll() is not None:
