@@ -48,6 +48,7 @@ def start(url: str, port: int, log: Path) -> subprocess.Popen:
         LOOPBEND_SOLVER_PROCESSES="1",
         LOOPBEND_LOG_LEVEL="warning",
         LOOPBEND_MAX_INFLIGHT="64",
+        LOOPBEND_WORKER_STARTUP_TIMEOUT_S="900",  # a loaded machine warms up slowly
     )
     command = [sys.executable, "-m", "app.cli", "serve", "--host", "127.0.0.1", "--port", str(port)]
     return subprocess.Popen(
