@@ -6,16 +6,19 @@ import argparse
 import json
 import sys
 
-from app.cli.storage import open_storage
-
 
 def cmd_serve(args: argparse.Namespace) -> int:
     import uvicorn
 
+    from app.db import admin
     from app.settings import get_settings
 
     settings = get_settings()
-    open_storage().close()  # migrate once here, before several HTTP workers would race to
+    try:  # migrate and check once here, before several HTTP workers would race to
+        admin.open_for_service(settings).close()
+    except admin.StartRefused as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
     uvicorn.run(
         "app.main:app",
         host=args.host or settings.host,
