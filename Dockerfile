@@ -1,24 +1,42 @@
 # loopbend service image. Stage 1 installs the package (by name, with pip, as ./dev does)
 # into a virtualenv; stage 2 copies that virtualenv into a slim runtime that runs as an
-# unprivileged user. Size it with the LOOPBEND_* variables (README: Configuration), e.g.
+# unprivileged user and carries the solver's compiled libraries, built here once. Size it
+# with the LOOPBEND_* variables (README: Configuration), e.g.
 #   docker build -t loopbend . && docker run -p 8000:8000 -e LOOPBEND_SOLVER_PROCESSES=4 loopbend
-FROM python:3.11-slim AS build
+# Without an image registry or a package index (docs/OPERATIONS.md, "Building the image
+# offline"; .ci/image does it):
+#   docker build --build-arg BASE=local-bookworm-python --build-arg WHEELHOUSE=build/wheels .
+# BASE: any Debian-like image with python3 (3.11+) and its venv module at /usr/bin or
+# /usr/local/bin. WHEELHOUSE: a directory inside the build context holding the loopbend
+# wheel and every dependency's (pip wheel --wheel-dir DIR .); empty: install from the index.
+ARG BASE=python:3.11-slim
+
+FROM ${BASE} AS build
+ARG WHEELHOUSE=""
 ENV PIP_NO_CACHE_DIR=1 PIP_DISABLE_PIP_VERSION_CHECK=1
 WORKDIR /src
 COPY pyproject.toml README.md ./
 COPY app ./app
 COPY solver ./solver
-RUN python -m venv /opt/venv \
- && /opt/venv/bin/python -m pip install --upgrade pip \
- && /opt/venv/bin/python -m pip install .
+# The wheelhouse's contents land in /wheels (without one, a harmless copy of pyproject.toml).
+COPY ${WHEELHOUSE:-pyproject.toml} /wheels/
+RUN python3 -m venv /opt/venv \
+ && if [ -n "$WHEELHOUSE" ]; then \
+      /opt/venv/bin/python -m pip install --no-index --find-links /wheels loopbend; \
+    else \
+      /opt/venv/bin/python -m pip install --upgrade pip \
+      && /opt/venv/bin/python -m pip install .; \
+    fi
 
-FROM python:3.11-slim AS runtime
-# A C compiler lets the solver compile its CasADi rollout at worker start (optimisation is
-# several times faster); without one it uses CasADi's virtual machine (LOOPBEND_JIT=0 forces
-# that and drops the need for gcc).
-RUN apt-get update \
- && apt-get install -y --no-install-recommends gcc libc6-dev \
- && rm -rf /var/lib/apt/lists/* \
+FROM ${BASE} AS runtime
+# A C compiler lets the solver run compiled code (optimisation is several times faster);
+# without one it uses CasADi's virtual machine (LOOPBEND_JIT=0 forces that and drops the
+# need for gcc). A base that has gcc already (the offline one) needs no package index here.
+RUN if ! command -v gcc >/dev/null 2>&1; then \
+      apt-get update \
+      && apt-get install -y --no-install-recommends gcc libc6-dev \
+      && rm -rf /var/lib/apt/lists/*; \
+    fi \
  && useradd --create-home --uid 10001 --shell /usr/sbin/nologin loopbend
 COPY --from=build /opt/venv /opt/venv
 USER loopbend
@@ -30,7 +48,12 @@ ENV PATH=/opt/venv/bin:$PATH \
     LOOPBEND_PORT=8000 \
     LOOPBEND_WORKERS=1 \
     LOOPBEND_SOLVER_PROCESSES=2 \
-    LOOPBEND_DATA_DIR=/home/loopbend/data
+    LOOPBEND_DATA_DIR=/home/loopbend/data \
+    LOOPBEND_BUILD_CACHE=/home/loopbend/build-cache
+# The compiled solver libraries (solver.engine.build_cache), built now by one warm-up so
+# that a container starts on them instead of running the compiler (minutes on 2 cores).
+# They belong to uid 10001: run as another uid and they are compiled again at start.
+RUN python -m app.prebuild
 # Plans, jobs and API-key hashes (SQLite); mount a volume here, or set LOOPBEND_DATABASE_URL.
 RUN mkdir -p /home/loopbend/data
 VOLUME ["/home/loopbend/data"]
