@@ -13,31 +13,31 @@ ARG BASE=python:3.11-slim
 
 FROM ${BASE} AS build
 ARG WHEELHOUSE=""
-ENV PIP_NO_CACHE_DIR=1 PIP_DISABLE_PIP_VERSION_CHECK=1
-WORKDIR /src
-COPY pyproject.toml README.md ./
-COPY app ./app
-COPY solver ./solver
-# The wheelhouse's contents land in /wheels (without one, a harmless copy of pyproject.toml).
-COPY ${WHEELHOUSE:-pyproject.toml} /wheels/
-RUN python3 -m venv /opt/venv \
+# One COPY and one RUN per stage where possible: each instruction is a full copy of the
+# image's files with the vfs storage driver (.ci/image).
+COPY . /src
+RUN export PIP_NO_CACHE_DIR=1 PIP_DISABLE_PIP_VERSION_CHECK=1 \
+ && python3 -m venv /opt/venv \
  && if [ -n "$WHEELHOUSE" ]; then \
-      /opt/venv/bin/python -m pip install --no-index --find-links /wheels loopbend; \
+      /opt/venv/bin/python -m pip install --no-index --find-links "/src/$WHEELHOUSE" loopbend; \
     else \
       /opt/venv/bin/python -m pip install --upgrade pip \
-      && /opt/venv/bin/python -m pip install .; \
+      && /opt/venv/bin/python -m pip install /src; \
     fi
 
 FROM ${BASE} AS runtime
 # A C compiler lets the solver run compiled code (optimisation is several times faster);
 # without one it uses CasADi's virtual machine (LOOPBEND_JIT=0 forces that and drops the
 # need for gcc). A base that has gcc already (the offline one) needs no package index here.
+# Plans, jobs and API-key hashes (SQLite) go to /home/loopbend/data: mount a volume there
+# (owned by uid 10001), or set LOOPBEND_DATABASE_URL.
 RUN if ! command -v gcc >/dev/null 2>&1; then \
       apt-get update \
       && apt-get install -y --no-install-recommends gcc libc6-dev \
       && rm -rf /var/lib/apt/lists/*; \
     fi \
- && useradd --create-home --uid 10001 --shell /usr/sbin/nologin loopbend
+ && useradd --create-home --uid 10001 --shell /usr/sbin/nologin loopbend \
+ && install -d -o loopbend -g loopbend /home/loopbend/data
 COPY --from=build /opt/venv /opt/venv
 USER loopbend
 WORKDIR /home/loopbend
@@ -54,8 +54,6 @@ ENV PATH=/opt/venv/bin:$PATH \
 # that a container starts on them instead of running the compiler (minutes on 2 cores).
 # They belong to uid 10001: run as another uid and they are compiled again at start.
 RUN python -m app.prebuild
-# Plans, jobs and API-key hashes (SQLite); mount a volume here, or set LOOPBEND_DATABASE_URL.
-RUN mkdir -p /home/loopbend/data
 VOLUME ["/home/loopbend/data"]
 EXPOSE 8000
 # Liveness only; route traffic on GET /readyz (solver workers built and accepting).

@@ -1,0 +1,30 @@
+"""``python -m app.prebuild`` (the image's build step): what it waits for, when it refuses."""
+
+from __future__ import annotations
+
+import pytest
+
+from app import prebuild
+from solver.engine import jit
+
+
+def test_pending_and_built_libraries_are_told_apart(tmp_path):
+    for name in ("a-1.so", "b-2.so", "b-2.so.lock", "c-3.so.part-99", "notes.txt"):
+        (tmp_path / name).write_text("")
+    assert prebuild.libraries(str(tmp_path)) == ["a-1.so", "b-2.so"]
+    assert [p.rsplit("/", 1)[1] for p in prebuild.pending(str(tmp_path))] == ["b-2.so.lock"]
+
+
+def test_without_a_compiler_it_fails_before_any_warm_up(monkeypatch, capsys):
+    monkeypatch.setenv("LOOPBEND_JIT", "0")
+    assert prebuild.main([]) == 1
+    assert "no C compiler" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(not jit.jit_available(), reason="no C compiler: the first check answers")
+def test_without_a_writable_cache_it_fails(monkeypatch, tmp_path, capsys):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    monkeypatch.setenv("LOOPBEND_BUILD_CACHE", str(blocker / "cache"))  # under a file
+    assert prebuild.main([]) == 1
+    assert "not writable" in capsys.readouterr().err
