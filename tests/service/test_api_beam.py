@@ -6,8 +6,8 @@ import pytest
 
 
 def test_paper_curl_example(client):
-    """README's curl example; the digits are regression pins of the model's output as README
-    prints them (the paper's own values: tests/model/test_paper_validation.py)."""
+    """docs/API.md's curl example; the digits are regression pins of the model's output as
+    the docs print them (the paper's own values: tests/model/test_paper_validation.py)."""
     r = client.post("/v1/beam", json={"case": {"brackets": {"interbracket_distance_mm": 11.5}}})
     assert r.status_code == 200
     body = r.json()

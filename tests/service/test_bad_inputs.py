@@ -1,4 +1,4 @@
-"""Nonsense in, the documented status and a message naming the problem out (README: Errors).
+"""Nonsense in, the documented status and a message naming the problem out (docs/API.md: Errors).
 
 The app runs with an API key; every row sends it except the rows about the key. Every
 bad request is refused before any solver work, so no worker pool is needed here.

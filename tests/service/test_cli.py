@@ -1,5 +1,5 @@
 """The loopbend command line. The digits below are regression pins of the model's output as
-README prints it, not validation (that is tests/model/test_paper_validation.py)."""
+docs/VALIDATION.md prints it, not validation (that is tests/model/test_paper_validation.py)."""
 
 from __future__ import annotations
 

@@ -1,12 +1,13 @@
-"""Regression pins: README's headline numbers, the model's own output, to the digits printed.
+"""Regression pins: the headline numbers (docs/VALIDATION.md's "Today's tables"), the model's
+own output, to the digits printed.
 
-These are NOT validation. README's numbers were printed by ``loopbend validate`` from this
+These are NOT validation. The tables' numbers were printed by ``loopbend validate`` from this
 very model, so the values below are the model's output from an earlier run, held fixed: a
-change of the model that moves any printed digit fails here, and README (and
-docs/VALIDATION.md) must then be updated with it. What these numbers are compared against
+change of the model that moves any printed digit fails here, and the tables must then be
+updated with it. What these numbers are compared against
 (the paper's printed values, with the known gaps bounded) is
 tests/model/test_paper_validation.py. Each pin is computed through the service layer, the
-code the routes and the command line call; the last test checks that README still prints
+code the routes and the command line call; the last test checks that the tables still print
 these digits. The IPOPT iteration count is not pinned (it is no physical property and moves
 with IPOPT's version): convergence and a sane upper bound are.
 """
@@ -21,7 +22,8 @@ from app.services.beam import beam_job
 from app.services.optimise import optimise_job
 from app.services.simulate import simulate_job
 
-README = Path(__file__).resolve().parents[2] / "README.md"
+TABLES = Path(__file__).resolve().parents[2] / "docs" / "VALIDATION.md"
+"""Where the headline tables are printed (its "Today's tables")."""
 
 
 def _case(**sections: dict) -> dict:
@@ -31,7 +33,7 @@ def _case(**sections: dict) -> dict:
     return case
 
 
-# Regression pins of README "Beam theory: the moment arms": (case, net force, F/P, tip,
+# Regression pins of VALIDATION.md "Beam theory: the moment arms": (case, net force, F/P, tip,
 # rotation) as the model printed them; None = blank
 BEAM_TABLE = [
     ("base", _case(), None, 0.514, 8.90, 3.50),
@@ -62,7 +64,7 @@ def test_pinned_beam_slot_play():
     assert (round(out["play_tip_deg"], 2), round(out["play_rotation_deg"], 2)) == (1.46, 1.09)
 
 
-# Regression pins of README "The model beside the paper's FE results": bends -> the model's
+# Regression pins of VALIDATION.md "The model beside the paper's FE results": bends -> the model's
 # tip, rotation, mesial (mm) as printed
 FE_CASES = [
     ((0.0, 0.0), 10.38, 4.52, 4.17),
@@ -106,8 +108,8 @@ def test_pinned_optimal_bends_trajectory():
     assert (round(final["tip_deg"], 2), round(final["rotation_deg"], 2)) == (-0.72, -0.32)
 
 
-def test_readme_prints_the_pinned_digits():
-    text = README.read_text()
+def test_the_validation_tables_print_the_pinned_digits():
+    text = TABLES.read_text()
     for row in (
         "| 0.514 (paper 0.515) | 8.90 (8.9) | 3.50 (3.5) |",
         "| 0.613 (0.61) | 10.62 (10.6) |",

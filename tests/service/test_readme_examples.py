@@ -1,5 +1,5 @@
-"""The README and the operations guide say what a first user needs: which case `{}` is
-beside the beam table's, and an API-key example that works when pasted."""
+"""The docs say what a first user needs: which case `{}` is beside the beam table's (API.md,
+VALIDATION.md), and an API-key example that works when pasted (OPERATIONS.md)."""
 
 from __future__ import annotations
 
@@ -13,15 +13,19 @@ def _text(name: str) -> str:
     return " ".join((ROOT / name).read_text().split())
 
 
-def test_readme_says_which_interbracket_distance_is_which(client):
-    readme = _text("README.md")
+def test_the_docs_say_which_interbracket_distance_is_which(client):
+    """The API guide says which case `{}` is; the validation tables print the beam row."""
+    readme = _text("docs/API.md")
     assert (
         "Every body accepts `{}` as the paper's case, the FE model's start: C = 16.1 mm" in readme
     )
-    assert "| paper's base values (C = 11.5 mm, end of closure) |" in readme
-    # the figures the README prints for {} are what the service answers for {}
-    said = re.search(r"`POST /v1/beam \{\}` gives tip ([\d.]+), rotation ([\d.]+) deg", readme)
-    assert said, "the README does not say what {} gives"
+    assert "| paper's base values (C = 11.5 mm, end of closure) |" in _text("docs/VALIDATION.md")
+    # the figures the docs print for {} are what the service answers for {}
+    said = re.search(
+        r"`POST /v1/beam \{\}` gives tip ([\d.]+), rotation ([\d.]+) deg",
+        _text("docs/VALIDATION.md"),
+    )
+    assert said, "the validation tables do not say what {} gives"
     beam = client.post("/v1/beam", json={}).json()
     assert f"{beam['tip_deg']:.2f}" == said.group(1)
     assert f"{beam['rotation_deg']:.2f}" == said.group(2)

@@ -83,5 +83,5 @@ def test_the_loop_position_is_said_to_be_centre_to_centre_everywhere(client):
     assert "centre to centre" in " ".join(label.split()), label
     spec = client.app.openapi()["components"]["schemas"]["Loop"]["properties"]
     assert "centre to centre" in spec["distance_from_molar_bracket_mm"]["description"]
-    readme = " ".join((ROOT / "README.md").read_text().split())
-    assert "`loop.distance_from_molar_bracket_mm` (a) is centre to centre" in readme
+    guide = " ".join((ROOT / "docs" / "API.md").read_text().split())
+    assert "`loop.distance_from_molar_bracket_mm` (a) is centre to centre" in guide
