@@ -1,7 +1,7 @@
 """`loopbend simulate`, `optimise` and `validate`: flags, output and exit codes.
 
-Numbers are checked against docs/VALIDATION.md's printed digits (the paper's FE cases and the optimal
-bends): regression pins of the model's own output, not validation (that is
+Numbers are checked against docs/VALIDATION.md's printed digits (the paper's FE cases and the
+optimal bends): regression pins of the model's own output, not validation (that is
 tests/model/test_paper_validation.py), or against another path through the model (angles
 against moment pairs).
 """
