@@ -100,25 +100,21 @@ def test_rerun_on_the_same_model_finds_no_difference(api):
         assert report["stored"]["response"] == plan["response"]
 
 
-def test_rerun_shows_what_changed_against_an_older_answer(api):
-    """A plan stored by 'another model' (its answer edited before storing): the rerun
-    names the changed field and the fingerprint change."""
+def _insert_older_plan(api, plan, older, *, kind, version, model_version, fingerprint, case_sha256):
+    """Store ``older`` as the answer of a copy of ``plan`` made by another model version."""
     from app.db.ids import new_id, utcnow
 
-    plan = api.post("/v1/plans", {"kind": "optimise", "request": {}}).json()
-    older = json.loads(stored_row(api, plan["id"]).response_json)
-    older["bends"]["tip_back_deg"] += 0.5
     row = Plan(
         id=new_id("pl"),
         client=plan["client"],
-        kind="optimise",
+        kind=kind,
         reference=None,
         request_json=canonical(plan["request"]).decode(),
         response_json=canonical(older).decode(),
-        package_version="0.0.1",
-        model_version="0.0.1+000000000000",
-        model_fingerprint="0" * 64,
-        case_sha256=plan["case_sha256"],
+        package_version=version,
+        model_version=model_version,
+        model_fingerprint=fingerprint,
+        case_sha256=case_sha256,
         requested_at=utcnow(),
         created_at=utcnow(),
     )
@@ -128,6 +124,26 @@ def test_rerun_shows_what_changed_against_an_older_answer(api):
             session.add(row)
 
     api.storage.run(insert)
+    return row
+
+
+def test_rerun_shows_what_changed_against_an_older_answer(api):
+    """A plan stored by 'another model' (its answer edited before storing): the rerun
+    names the changed field and the fingerprint change."""
+
+    plan = api.post("/v1/plans", {"kind": "optimise", "request": {}}).json()
+    older = json.loads(stored_row(api, plan["id"]).response_json)
+    older["bends"]["tip_back_deg"] += 0.5
+    row = _insert_older_plan(
+        api,
+        plan,
+        older,
+        kind="optimise",
+        version="0.0.1",
+        model_version="0.0.1+000000000000",
+        fingerprint="0" * 64,
+        case_sha256=plan["case_sha256"],
+    )
     report = api.post(f"/v1/plans/{row.id}/rerun", {}).json()
     assert report["same_model"] is False and report["identical"] is False
     paths = [d["path"] for d in report["differences"]]
@@ -139,33 +155,22 @@ def test_a_plan_from_before_a_file_move_still_reruns_identical(api):
     """A model whose files moved (another fingerprint in the stored answer's stamps) and whose
     answer gained fields since: the numbers are the same, so the rerun says identical, names
     the added fields and that the model changed."""
-    from app.db.ids import new_id, utcnow
 
     plan = api.post("/v1/plans", {"kind": "simulate", "request": {}}).json()
     older = json.loads(stored_row(api, plan["id"]).response_json)
     older["model_version"] = "0.1.0+1b177b8ed669"
     older["case_sha256"] = "f" * 64
     del older["final"]["tip_tooth_deg"]
-    row = Plan(
-        id=new_id("pl"),
-        client=plan["client"],
+    row = _insert_older_plan(
+        api,
+        plan,
+        older,
         kind="simulate",
-        reference=None,
-        request_json=canonical(plan["request"]).decode(),
-        response_json=canonical(older).decode(),
-        package_version="0.1.0",
+        version="0.1.0",
         model_version="0.1.0+1b177b8ed669",
-        model_fingerprint="1" * 64,
+        fingerprint="1" * 64,
         case_sha256="f" * 64,
-        requested_at=utcnow(),
-        created_at=utcnow(),
     )
-
-    def insert(session):
-        with session.begin():
-            session.add(row)
-
-    api.storage.run(insert)
     report = api.post(f"/v1/plans/{row.id}/rerun", {}).json()
     assert report["same_model"] is False and report["identical"] is True, report
     assert [d["path"] for d in report["differences"]] == ["final.tip_tooth_deg"]
