@@ -25,6 +25,7 @@ ROOT_DIR = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT_DIR))
 
 from solver.model.case import Molar  # noqa: E402
+from solver.model.inputs import root_geometry  # noqa: E402
 from solver.model.pdl import (  # noqa: E402
     centre_of_resistance,
     film_stiffness_N_per_mm3,
@@ -32,7 +33,7 @@ from solver.model.pdl import (  # noqa: E402
     stiffness_about,
     surface_stiffness,
 )
-from solver.model.root import RootGeometry, SurfaceQuadrature  # noqa: E402
+from solver.model.root import SurfaceQuadrature  # noqa: E402
 from tests.model import solid_pdl  # noqa: E402
 
 NAMES = ("Kxx", "Kyy", "Kzz", "Krx", "Kry", "Krz")
@@ -62,7 +63,7 @@ def main() -> None:
     molar = Molar()
     pdl = molar.pdl
     e, nu, t = pdl.youngs_modulus_MPa, pdl.poisson_ratio, pdl.thickness_mm
-    root = RootGeometry.from_model(molar.root)
+    root = root_geometry(molar.root)
     kn, ks = film_stiffness_N_per_mm3(e, nu, t)
     k_film_local = root_stiffness(root, kn, ks)
     cr_film = centre_of_resistance(k_film_local, np.zeros(3))

@@ -14,14 +14,15 @@ from scipy.spatial.transform import Rotation
 from skfem import Basis, ElementTetP2, ElementVector, MeshTet, asm
 from skfem.models.elasticity import lame_parameters, linear_elasticity
 
+from solver.model.inputs import root_geometry
 from solver.model.pdl import (
     centre_of_resistance,
-    check_user_stiffness,
     film_stiffness_N_per_mm3,
     root_stiffness,
     stiffness_about,
 )
-from solver.model.root import RootGeometry, root_surface_area_mm2
+from solver.model.root import root_surface_area_mm2
+from solver.model.stiffness_check import check_user_stiffness
 from tests.model import solid_pdl
 
 E_MPA, NU, T_MM = 0.13, 0.45, 0.2
@@ -81,7 +82,7 @@ def test_free_slab_edge_loss_scales_with_perimeter_over_area() -> None:
 
 
 def test_default_root_solid_fe_against_the_film_law() -> None:
-    root = RootGeometry.from_model()
+    root = root_geometry()
     surface = solid_pdl.root_surface(root, 1.0, T_MM)
     assert surface.area_mm2 == pytest.approx(root_surface_area_mm2(root), rel=0.01)
     result = solid_pdl.rigid_layer_stiffness(solid_pdl.extrude(surface, 1), E_MPA, NU)
