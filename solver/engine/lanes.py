@@ -15,6 +15,16 @@ is also built for AVX2 (``target_clones``), chosen at run time by the processor.
 
 A function of two inputs and one output, dense, without calls to other functions. Anything
 else in the body raises ``Unsupported``: the caller then keeps the scalar code.
+
+``shared=(n0, n1)``: the first ``n0`` entries of ``in0`` and ``n1`` of ``in1`` are the same in
+every lane (the caller's promise; read from lane 0). Every statement that depends on shared
+entries alone then runs once, as scalar code, and its value serves every lane; the others
+run on GCC vectors of the lanes (``+ - * /`` as whole-vector operations, anything else
+lane by lane). Every local is assigned once (the generated code reuses its locals), and
+the scalar statements come first, in their order, then the lanes' statements in theirs:
+the same operations on the same operands, so the same numbers. For a tangent-linear step
+whose lanes are directions (``solver.engine.tangents``) the value, with its ``libm`` calls,
+runs once per call and only the directions' arithmetic in lanes.
 """
 
 from __future__ import annotations
@@ -72,8 +82,13 @@ def _body(source: str, name: str) -> list[str]:
     return head.group(2).splitlines()
 
 
-def lane_function(source: str, name: str, lanes: int, c_name: str) -> str:
-    """C code of ``c_name``: ``name``'s body over ``lanes`` interleaved points (see above)."""
+def lane_function(
+    source: str, name: str, lanes: int, c_name: str, shared: tuple[int, int] = (0, 0)
+) -> str:
+    """C code of ``c_name``: ``name``'s body over ``lanes`` interleaved points, the first
+    ``shared`` entries of the two inputs the same in every lane (see above)."""
+    if any(shared):
+        return _shared_lane_function(source, name, lanes, c_name, shared)
     out = [_CLONES, f"static LOOPBEND_LANE_TARGETS void {c_name}(const casadi_real* restrict in0,"]
     out.append("    const casadi_real* restrict in1, casadi_real* restrict out0) {")
     out.append("  int l;")
@@ -103,5 +118,97 @@ def lane_function(source: str, name: str, lanes: int, c_name: str) -> str:
             raise Unsupported(s)
         expression = _LOCAL.sub(r"\1[l]", expression)
         out.append(f"  for (l=0; l<{lanes}; ++l) {target}[l]={expression};")
+    out.append("}")
+    return "\n".join(out) + "\n"
+
+
+_LANE_INPUT = re.compile(r"in([01])\[(\d+)\*(\d+)\+l\]")
+_OPERAND = re.compile(
+    r"\ba\d+\b|in[01]\[\d+\*\d+(?:\+l)?\]|(?<![\w.])\d+\.?\d*(?:[eE][+-]?\d+)?(?![\w.])"
+)
+_ARITHMETIC = re.compile(r"[\s()+\-*/]*")
+_VECTORS = """typedef casadi_real loopbend_lanes_t __attribute__((vector_size(LB_VECTOR_BYTES)));
+#define LOOPBEND_LOAD(p) ({ loopbend_lanes_t v_; __builtin_memcpy(&v_, (p), sizeof v_); v_; })
+"""
+"""The lanes' vector type (``shared`` lane functions) and a load of one entry's lanes."""
+
+
+def _shared_lane_function(
+    source: str, name: str, lanes: int, c_name: str, shared: tuple[int, int]
+) -> str:
+    """``lane_function`` where the first ``shared`` entries of the inputs are the same in
+    every lane (see the module docstring)."""
+    current: dict[str, str] = {}  # generated local -> its C name now (scalar "_s", lanes "_v")
+    versions: dict[str, int] = {}
+    scalar_code: list[str] = []
+    lane_code: list[str] = []
+    outputs: list[str] = []
+
+    def read(m: re.Match) -> str:
+        k, i = int(m.group(1)), int(m.group(2))
+        return f"in{k}[{i}*{lanes}]" if i < shared[k] else f"in{k}[{i}*{lanes}+l]"
+
+    def fresh(target: str, kind: str) -> str:
+        versions[target] = versions.get(target, -1) + 1
+        current[target] = f"{target}_{kind}{versions[target]}"
+        return current[target]
+
+    for line in _body(source, name):
+        s = line.strip()
+        if s.startswith("casadi_real ") and s.endswith(";"):
+            if not all(re.fullmatch(r"a\d+", n.strip()) for n in s[12:-1].split(",")):
+                raise Unsupported(s)
+            continue
+        if s == "return 0;":
+            continue
+        match = _OUTPUT.fullmatch(s)
+        if match:
+            row, local = match.groups()
+            if local not in current:
+                raise Unsupported(s)
+            value = current[local]
+            if "_s" in value:
+                outputs.append(f"  for (l=0; l<{lanes}; ++l) out0[{row}*{lanes}+l]={value};")
+            else:
+                outputs.append(f"  __builtin_memcpy(out0+{row}*{lanes}, &{value}, sizeof {value});")
+            continue
+        match = _ASSIGN.fullmatch(s)
+        if match is None:
+            raise Unsupported(s)
+        target, expression = match.groups()
+        inputs = [(int(m.group(1)), int(m.group(2))) for m in _INPUT.finditer(expression)]
+        expression = _INPUT.sub(read, expression)
+        if "arg" in expression or "res" in expression or "iw" in expression:
+            raise Unsupported(s)
+        if re.search(r"\bw\b", expression) or not _ALLOWED.fullmatch(expression):
+            raise Unsupported(s)
+        locals_ = _LOCAL.findall(expression)
+        if any(n not in current for n in locals_):
+            raise Unsupported(s)
+        once = all("_s" in current[n] for n in locals_) and all(i < shared[k] for k, i in inputs)
+        if once:  # the same in every lane: computed once
+            value = _LOCAL.sub(lambda m: current[m.group(1)], expression)
+            scalar_code.append(f"  casadi_real {fresh(target, 's')}={value};")
+            continue
+        if _ARITHMETIC.fullmatch(_OPERAND.sub("", expression)):
+            # + - * / of lanes and shared scalars: the same IEEE operation in every lane
+            value = _LANE_INPUT.sub(r"LOOPBEND_LOAD(in\1+\2*\3)", expression)
+            value = _LOCAL.sub(lambda m: current[m.group(1)], value)
+            lane_code.append(f"  loopbend_lanes_t {fresh(target, 'v')}={value};")
+            continue
+
+        def lane_local(m: re.Match) -> str:
+            c = current[m.group(1)]
+            return c if "_s" in c else f"{c}[l]"
+
+        value = _LOCAL.sub(lane_local, expression)
+        new = fresh(target, "v")
+        lane_code.append(f"  loopbend_lanes_t {new};")
+        lane_code.append(f"  for (l=0; l<{lanes}; ++l) {new}[l]={value};")
+    out = [_CLONES, _VECTORS.replace("LB_VECTOR_BYTES", str(8 * lanes))]
+    out.append(f"static LOOPBEND_LANE_TARGETS void {c_name}(const casadi_real* restrict in0,")
+    out.append("    const casadi_real* restrict in1, casadi_real* restrict out0) {")
+    out.append("  int l;")
+    out += scalar_code + lane_code + outputs
     out.append("}")
     return "\n".join(out) + "\n"

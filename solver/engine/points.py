@@ -18,8 +18,8 @@ batch's record step, 10 s for the sensitivity step, at the lowest priority; ``wa
 for it); without a C compiler or after a failed build callers use CasADi's own functions.
 
 Users: ``solver.forward.batch`` (the bend map, sweeps, robust verification runs) and
-``solver.forward.sensitivity.final_terms`` (the nominal and robust solves' final angles and their
-Jacobian).
+``solver.engine.tangents`` (a step's tangent directions as lanes, whose lane groups share
+the value part: ``shared``), which the solves' sensitivities run through.
 """
 
 from __future__ import annotations
@@ -40,9 +40,18 @@ from solver.engine.jit import jit_available
 
 _LOG = logging.getLogger(__name__)
 
-FLAGS = ["-O3", "-ffp-contract=off", "-fno-math-errno", "-shared", "-fPIC"]
+FLAGS = [
+    "-O3",
+    "-ffp-contract=off",
+    "-fno-math-errno",
+    "-fno-semantic-interposition",
+    "-shared",
+    "-fPIC",
+]
 """Compiler flags of a steps library: no fused multiply-adds, so the lane copy and the
-scalar step give the same bits (and those of CasADi's own compiled or virtual machine)."""
+scalar step give the same bits (and those of CasADi's own compiled or virtual machine);
+CasADi's small helpers (``casadi_sq``, ``casadi_fmax``, ...) inlined, not called through
+the library's symbol table."""
 
 _DRIVER_FILE = Path(__file__).with_name("steps_driver.c")
 _DRIVER = "\n" + _DRIVER_FILE.read_text().split("*/\n", 1)[1]
@@ -69,11 +78,20 @@ class Steps:
     """``step`` and ``final`` compiled with the steps driver; ``run`` once ``ready``."""
 
     def __init__(
-        self, step: ca.Function, final: ca.Function, extra_flags: tuple[str, ...] = ()
+        self,
+        step: ca.Function,
+        final: ca.Function,
+        extra_flags: tuple[str, ...] = (),
+        shared: tuple[int, int] = (0, 0),
     ) -> None:
+        """``shared=(n_carry, n_in)``: the first entries of the carry and of the constants that
+        the caller keeps the same in every point of a lane group (``solver.engine.lanes``);
+        the lane copy computes what depends on them alone once per group."""
         _check(step, final)
         self.n_carry, self.n_in, self.n_out = step.size1_in(0), step.size1_in(1), final.size1_out(0)
-        self.step, self.final = step, final
+        if not (0 <= shared[0] <= self.n_carry and 0 <= shared[1] <= self.n_in):
+            raise ValueError(f"shared entries {shared} outside the carry and the constants")
+        self.step, self.final, self.shared = step, final, (int(shared[0]), int(shared[1]))
         self.lanes = 0  # the driver's lane count once loaded (1: no lane copy was made)
         self._flags = [*FLAGS, *extra_flags]
         self._with_lanes = step.is_a("SXFunction")
@@ -94,7 +112,7 @@ class Steps:
         if self._with_lanes:
             try:
                 code = lane_code.lane_function(
-                    generated, self.step.name(), lane_code.LANES, "loopbend_lane_step"
+                    generated, self.step.name(), lane_code.LANES, "loopbend_lane_step", self.shared
                 )
                 lanes = lane_code.LANES
             except lane_code.Unsupported as exc:

@@ -8,6 +8,10 @@ the bends through the bent rest shape). One compiled N-step pass then
 gives the residuals and their exact Jacobian, which is what the inverse solve needs at
 every IPOPT iteration (CasADi's generic forward mode through ``mapaccum`` costs several
 times more).
+
+Once compiled (``final_library``, in the background), :func:`final_terms` runs the plain
+step's tangent-linear map instead, the bend directions as lanes that share the value
+(``solver.engine.tangents``): one run's value and both directions in one lane group.
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from solver.engine import points, steps
+from solver.engine import steps, tangents
 from solver.engine.jit import build_function, is_compiled, mark_compiled
 from solver.forward import rollout as ro
 from solver.model import parameters as prm
@@ -147,21 +151,30 @@ def final_core(n_steps: int, compiled: bool) -> ca.Function:
 
 
 @lru_cache(maxsize=1)
+def _value_functions() -> tuple[ca.Function, ca.Function]:
+    """(the rollout's step on its state alone, the read of the final angles (deg)), SX: the
+    value pair whose tangent directions run as lanes (``solver.engine.tangents``)."""
+    step = ro.step_function()
+    z = ca.SX.sym("state", ro.STATE.size)
+    q = ca.SX.sym("constants", step.size1_in(1))
+    theta = ro.STATE["theta_rad"]
+    carry = ca.Function("rollout_state_step", [z, q], [step(z, q)[0]])
+    angles = ca.vertcat(_DEG * z[theta.start + 1], -_DEG * z[theta.start + 2])
+    return carry, ca.Function("rollout_final_angles", [z, q], [angles])
+
+
 def _library_functions() -> tuple[ca.Function, ca.Function]:
-    """(the augmented step on its carry alone, the read of angles and jacobian), SX: the
-    functions of the compiled steps library (``solver.engine.points``)."""
-    aug, _ = _augmented_step()
-    z = ca.SX.sym("carry", aug.size1_in(0))
-    q = ca.SX.sym("constants", aug.size1_in(1))
-    step = ca.Function("sensitivity_carry_step", [z, q], [aug(z, q)[0]])
-    final = ca.Function("sensitivity_final_read", [z, q], [ca.vertcat(*_final_read(z))])
-    return step, final
+    """The tangent-linear step and final read that the compiled library runs
+    (``solver.engine.tangents.tangent_functions`` of :func:`_value_functions`)."""
+    lib = final_library()
+    return (lib.step, lib.final) if lib else tangents.tangent_functions(*_value_functions())
 
 
-def final_library() -> points.Steps | None:
-    """The compiled steps library of :func:`final_core`'s steps (built in the background at
-    first use); None without a C compiler."""
-    return points.library(*_library_functions())
+def final_library() -> tangents.Tangents | None:
+    """The compiled library of the final angles with their bend directions as lanes
+    (``solver.engine.tangents``; built in the background at first use); None without a C
+    compiler."""
+    return tangents.library(*_value_functions())
 
 
 def final_library_ready(compiled: bool) -> bool:
@@ -169,6 +182,28 @@ def final_library_ready(compiled: bool) -> bool:
     :func:`final_terms` runs through it."""
     lib = final_library() if compiled else None
     return lib is not None and lib.ready
+
+
+@lru_cache(maxsize=1)
+def _bend_pattern() -> tuple[np.ndarray, np.ndarray]:
+    """(row, bend) of each non-zero of d constants / d bends, in the order of the augmented
+    constants (``augmented_constants_function``)."""
+    p = ca.SX.sym("params", prm.PARAMS.size)
+    bends = ca.SX.sym("bends_rad", prm.BENDS.size)
+    rows, cols = ca.jacobian(ro.derived_function()(p, bends), bends).sparsity().get_triplet()
+    return np.asarray(rows, dtype=int), np.asarray(cols, dtype=int)
+
+
+def bend_seeds(constants: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(constants (n_q, n), their bend directions (2, n_q, n)) of augmented constants
+    ``constants`` (n_aug, n): the rollout's constants and, dense, their derivatives with
+    respect to the tip-back and the toe-in bends (rad)."""
+    q = np.asarray(constants, dtype=float)
+    rows, cols = _bend_pattern()
+    n_q = q.shape[0] - rows.size
+    seeds = np.zeros((prm.BENDS.size, n_q, q.shape[1]))
+    seeds[cols, rows] = q[n_q:]
+    return q[:n_q], seeds
 
 
 @lru_cache(maxsize=32)
@@ -181,11 +216,13 @@ def final_terms(
     constants: np.ndarray, n_steps: int, compiled: bool, threads: int = 2
 ) -> tuple[np.ndarray, np.ndarray]:
     """(angles (2, n), jacobian (4, n)) of :func:`final_core` for the augmented constants
-    ``constants`` (n_aug, n): through the compiled steps library once it is built (same
-    numbers, bit for bit, tested), else ``final_core`` mapped on ``threads`` threads."""
+    ``constants`` (n_aug, n): through the compiled library of :func:`final_library` once it
+    is built (each run's value once and its two bend directions as lanes; the same numbers,
+    bit for bit, tested), else ``final_core`` mapped on ``threads`` threads."""
     q = np.asarray(constants, dtype=float)
     if final_library_ready(compiled):
-        out = final_library().run(q, n_steps, threads)
+        angles, jac = final_library().run(*bend_seeds(q), n_steps, threads)
+        return angles, jac.reshape(2 * prm.BENDS.size, -1)
     else:
         angles, jac = _mapped_core(n_steps, compiled, q.shape[1], threads)(q)
         out = np.vstack([angles.full(), jac.full()])
