@@ -1,0 +1,177 @@
+"""Tangent directions as lanes (``solver.engine.tangents``): value and derivatives against
+CasADi's own forward mode (``Function.forward``) on the virtual machine, bit for bit, on a
+probe step and on the rollout with every mechanism on; and the same numbers without the
+lane copy."""
+
+from __future__ import annotations
+
+import time
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from solver.engine import jit, lanes, points, steps, tangents
+from solver.forward import rollout as ro
+from solver.forward import sensitivity
+from solver.model import parameters as prm
+from solver.model.case import Case
+from tests.model.cases import random_case_fields
+
+pytestmark = pytest.mark.skipif(not jit.jit_available(), reason="no C compiler")
+
+EVERYTHING = {
+    "anchorage": {"mode": "reciprocal"},
+    "loop": {"helix_offset_mm": 0.635},
+    "mechanics": {"bent_rest_shape": True},
+    "molar": {"pdl_turns_with_tooth": True},
+}
+
+
+def _ready(lib: tangents.Tangents, timeout_s: float = 300.0) -> tangents.Tangents:
+    deadline = time.monotonic() + timeout_s
+    while not lib.ready:
+        assert time.monotonic() < deadline, "the tangent library was never built"
+        time.sleep(0.05)
+    return lib
+
+
+def _probe(name: str) -> tuple[ca.Function, ca.Function]:
+    """A small nonlinear step (smooth and non-smooth operations, libm calls) and a final."""
+    z, q = ca.SX.sym("z", 3), ca.SX.sym("q", 2)
+    soft = ca.log1p(ca.exp(q[0] * z[0] - 1.0))
+    contact = ca.if_else(z[1] > 0.2, ca.sqrt(ca.fabs(z[1]) + q[1]), 0.0)
+    z_next = ca.vertcat(
+        0.9 * z[0] + 0.05 * soft + q[0],
+        ca.fmax(z[1], 0.1 * z[0]) - 0.01 * contact + 0.02 * ca.sin(z[2]),
+        z[2] / (1.0 + z[0] ** 2) + q[1] * ca.atan2(z[1], 1.0 + q[0]),
+    )
+    step = ca.Function(f"{name}_step", [z, q], [z_next])
+    final = ca.Function(f"{name}_final", [z, q], [ca.vertcat(z[0] * q[1], z[2] - z[1])])
+    return step, final
+
+
+def _forward(step: ca.Function, final: ca.Function, n_steps: int) -> tuple[ca.Function, ...]:
+    """``q -> final(n_steps steps from zero)`` as CasADi builds it (``steps.roll``, MX, the
+    virtual machine) and its forward mode along one direction of ``q``."""
+    q = ca.MX.sym("q", step.size1_in(1))
+    z0 = ca.MX(ca.DM.zeros(step.size1_in(0)))
+    z = steps.roll(step, z0, q, n_steps)[0] if n_steps else z0
+    f = ca.Function("runs", [q], [final(z, q)])
+    return f, f.forward(1)
+
+
+def _reference(step, final, q: np.ndarray, seeds: np.ndarray, n_steps: int):
+    """(values (n_out, n), derivatives (nd, n_out, n)) from CasADi's ``forward``."""
+    f, fwd = _forward(step, final, n_steps)
+    values = np.column_stack([f(q[:, j]).full().ravel() for j in range(q.shape[1])])
+    derivs = np.stack(
+        [
+            np.column_stack(
+                [
+                    fwd(q[:, j], values[:, j], seeds[d, :, j]).full().ravel()
+                    for j in range(q.shape[1])
+                ]
+            )
+            for d in range(seeds.shape[0])
+        ]
+    )
+    return values, derivs
+
+
+def test_the_probe_steps_directions_equal_casadis_forward_mode(tmp_path, monkeypatch):
+    monkeypatch.setenv("LOOPBEND_BUILD_CACHE", str(tmp_path))
+    step, final = _probe("tangent_probe")
+    lib = _ready(tangents.Tangents(step, final))
+    assert lib.lanes == lanes.LANES
+    rng = np.random.default_rng(7)
+    q = rng.uniform(0.05, 0.4, size=(2, 3))
+    for nd in (1, 2, 4, 6):  # one lane group per run, two with six directions
+        seeds = rng.standard_normal((nd, 2, 3))
+        for n_steps in (0, 1, 23):
+            expected = _reference(step, final, q, seeds, n_steps)
+            for threads in (1, 2, 5):
+                got = lib.run(q, seeds, n_steps, threads)
+                for a, b in zip(got, expected, strict=True):
+                    assert np.array_equal(a, b), (nd, n_steps, threads)
+    with pytest.raises(ValueError, match="seeds must be"):
+        lib.run(q, np.zeros((2, 3, 3)), 5)
+
+
+def test_without_the_lane_copy_every_direction_runs_alone_with_the_same_numbers(
+    tmp_path, monkeypatch
+):
+    monkeypatch.setenv("LOOPBEND_BUILD_CACHE", str(tmp_path))
+
+    def unsupported(*args):
+        raise lanes.Unsupported("not this code")
+
+    monkeypatch.setattr(lanes, "lane_function", unsupported)
+    step, final = _probe("tangent_probe_alone")
+    lib = _ready(tangents.Tangents(step, final))
+    assert lib.lanes == 1
+    rng = np.random.default_rng(8)
+    q = rng.uniform(0.05, 0.4, size=(2, 2))
+    seeds = rng.standard_normal((3, 2, 2))
+    expected = _reference(step, final, q, seeds, 17)
+    for a, b in zip(lib.run(q, seeds, 17, 2), expected, strict=True):
+        assert np.array_equal(a, b)
+
+
+def test_the_shared_lane_rewrite_runs_the_value_once_and_refuses_unknown_code():
+    step, final = _probe("tangent_probe_code")
+    t_step, _ = tangents.tangent_functions(step, final)
+    generator = ca.CodeGenerator("tangent_probe_code.c", {"with_header": False})
+    generator.add(t_step)
+    source = generator.dump()
+    code = lanes.lane_function(source, t_step.name(), 4, "probe", shared=(3, 2))
+    assert "log1p(" in code and "loopbend_lanes_t" in code
+    # every libm call is on the value alone: scalar code, once per call
+    assert all("_s" in line.split("=")[0] for line in code.splitlines() if "log1p(" in line)
+    broken = source.replace("if (res[0]!=0) res[0][0]=", "res[0][0]=", 1)
+    with pytest.raises(lanes.Unsupported):
+        lanes.lane_function(broken, t_step.name(), 4, "probe", shared=(3, 2))
+    with pytest.raises(ValueError, match="shared entries"):
+        points.Steps(t_step, t_step, shared=(7, 0))
+    mx = ca.Function("mx_step", [ca.MX.sym("z", 3), ca.MX.sym("q", 2)], [ca.MX.zeros(3)])
+    with pytest.raises(ValueError, match="SX function"):
+        tangents.Tangents(mx, mx)
+
+
+def _every_mechanism_case(rng: np.random.Generator, n_steps: int) -> Case:
+    fields = random_case_fields(rng)
+    for key, value in EVERYTHING.items():
+        fields.setdefault(key, {}).update(value)
+    fields["steps"] = n_steps
+    return Case.model_validate(fields)
+
+
+def test_the_rollouts_final_angles_and_bend_jacobian_equal_casadis_forward_mode():
+    """Random cases with every mechanism on: the final angles and their bend Jacobian of
+    ``sensitivity.final_terms`` (the nominal and robust solves' terms, through the library)
+    against ``forward`` of the rollout built from CasADi's pieces, the constants' bend
+    directions included, on the virtual machine: bit for bit."""
+    n_steps = 120
+    lib = sensitivity.final_library()
+    assert lib.wait(300), "the tangent library was never built"
+    rng = np.random.default_rng(23)
+    p = ca.MX.sym("params", prm.PARAMS.size)
+    b = ca.MX.sym("bends_rad", prm.BENDS.size)
+    step, read = sensitivity._value_functions()
+    z = steps.roll(step, ca.MX(ca.DM.zeros(ro.STATE.size)), ro.derived_function()(p, b), n_steps)
+    whole = ca.Function("whole", [p, b], [read(z[0], ro.derived_function()(p, b))])
+    fwd = whole.forward(1)
+    f = sensitivity.augmented_constants_function()
+    for _ in range(4):
+        params = prm.parameter_vector(_every_mechanism_case(rng, n_steps))
+        assert not ro.bends_enter_as_entries(params)
+        columns = [np.radians(rng.uniform(0.0, 25.0, 2)) for _ in range(3)]
+        q = np.column_stack([f(params, bends).full().ravel() for bends in columns])
+        angles, jac = sensitivity.final_terms(q, n_steps, True, threads=2)
+        for j, bends in enumerate(columns):
+            value = whole(params, bends).full().ravel()
+            assert np.array_equal(angles[:, j], value)
+            for d in range(2):
+                seed = np.eye(2)[d]
+                dref = fwd(params, bends, value, np.zeros(prm.PARAMS.size), seed).full().ravel()
+                assert np.array_equal(jac[2 * d : 2 * d + 2, j], dref), (j, d)
