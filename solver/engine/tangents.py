@@ -46,8 +46,8 @@ def tangent_functions(step: ca.Function, final: ca.Function) -> tuple[ca.Functio
     for f, suffix in ((step, "tangent_step"), (final, "tangent_final")):
         value = f(z, q)
         pair.append(
-            ca.Function(
-                f"{f.name()}_{suffix}",
+            ca.Function(  # named after both: the library's files are named after its step
+                f"{step.name()}_{final.name()}_{suffix}",
                 [ca.vertcat(z, dz), ca.vertcat(q, dq)],
                 [ca.vertcat(value, ca.jtimes(value, args, seeds))],
                 ["carry", "constants"],

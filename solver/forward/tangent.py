@@ -23,6 +23,11 @@ library comes from the machine's shared build cache (``solver.engine.build_cache
 process compiles it with the system C compiler in the background; until it is there,
 calls run on CasADi's virtual machine (the same numbers, about 5 times slower), afterwards
 on the compiled library. ``compiled=True`` compiles in the foreground (benchmarks, tests).
+
+Faster, for any step count: :func:`quantities_library` and :func:`final_state_library`, the
+step's tangent-linear map with the directions as lanes (``solver.engine.tangents``; one
+lane group per run computes the value once and four directions), which the calibration
+and :func:`final_directions` (the answer's sensitivity) use once built.
 """
 
 from __future__ import annotations
@@ -31,8 +36,9 @@ import logging
 from functools import lru_cache
 
 import casadi as ca
+import numpy as np
 
-from solver.engine import jit, steps
+from solver.engine import jit, steps, tangents
 from solver.engine.background_build import Background
 from solver.engine.jit import build_function, jit_available
 from solver.forward import rollout as ro
@@ -68,6 +74,11 @@ def warm_up(n_steps: int = 1500, build: bool = False) -> None:
     compiled = True if build else None
     outputs_function(n_steps, 3, compiled)
     final_function(n_steps, 7, compiled)
+    quantities_library(), final_state_library()  # one each for every step count
+    if build:
+        for lib in (quantities_library(), final_state_library()):
+            if lib is not None:
+                lib.wait(600.0)
 
 
 def direction_buckets(n_directions: int) -> int:
@@ -177,3 +188,85 @@ def _final(n_steps: int, nd: int, compiled: bool) -> ca.Function:
         (["params", "bends_rad", "dparams", "dbends"], ["state", "derivatives"]),
         compiled,
     )
+
+
+@lru_cache(maxsize=1)
+def _value_functions() -> tuple[ca.Function, ca.Function, ca.Function]:
+    """(the step on its state alone, the quantities ``QUANTITIES`` of a step from the state
+    before it, the state itself), SX: the value functions whose tangent directions run as
+    lanes (``solver.engine.tangents``)."""
+    step = ro.step_function()
+    z = ca.SX.sym("state", ro.STATE.size)
+    q = ca.SX.sym("constants", step.size1_in(1))
+    z_next, y = step(z, q)
+    quantities = ca.vertcat(*[y[ro.OUTPUTS[name]] for name in QUANTITIES])
+    return (
+        ca.Function("rollout_state_step", [z, q], [z_next]),
+        ca.Function("rollout_step_quantities", [z, q], [quantities]),
+        ca.Function("rollout_final_state", [z, q], [z]),
+    )
+
+
+def quantities_library() -> tangents.Tangents | None:
+    """Compiled library of ``QUANTITIES`` after a step with their directions as lanes (run
+    ``k - 1`` steps for the values after step ``k``); None without a C compiler. One library
+    for every step count, built in the background at first use."""
+    state_step, quantities, _ = _value_functions()
+    return tangents.library(state_step, quantities)
+
+
+def final_state_library() -> tangents.Tangents | None:
+    """Compiled library of the final state with its directions as lanes (see
+    :func:`quantities_library`)."""
+    state_step, _, state = _value_functions()
+    return tangents.library(state_step, state)
+
+
+@lru_cache(maxsize=8)
+def constant_directions(nd: int) -> ca.Function:
+    """``(params, bends_rad, dparams (P x nd), dbends (2 x nd)) -> (constants, their
+    directions (n_q x nd))``: the rollout's constants and their forward-mode derivatives,
+    the inputs of the lane libraries (virtual machine)."""
+    p = ca.MX.sym("params", prm.PARAMS.size)
+    b = ca.MX.sym("bends_rad", prm.BENDS.size)
+    dp = ca.MX.sym("dparams", prm.PARAMS.size, nd)
+    db = ca.MX.sym("dbends", prm.BENDS.size, nd)
+    q = ro.derived_function()(p, b)
+    dq = ca.jtimes(q, ca.vertcat(p, b), ca.vertcat(dp, db))
+    return ca.Function(
+        f"constant_directions_{nd}",
+        [p, b, dp, db],
+        [q, dq],
+        ["params", "bends_rad", "dparams", "dbends"],
+        ["constants", "directions"],
+    )
+
+
+def lane_inputs(
+    params: np.ndarray, bends_rad: np.ndarray, dparams: np.ndarray, dbends: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(constants (n_q,), directions (nd, n_q)) of :func:`constant_directions`, NumPy."""
+    nd = np.shape(dparams)[1]
+    q, dq = constant_directions(nd)(params, bends_rad, dparams, dbends)
+    return q.full().ravel(), dq.full().T
+
+
+def final_directions(
+    n_steps: int,
+    params: np.ndarray,
+    bends_rad: np.ndarray,
+    dparams: np.ndarray,
+    dbends: np.ndarray,
+    compiled: bool | None = None,
+) -> np.ndarray:
+    """d final state / d direction (STATE x nd) along the columns of ``dparams`` and
+    ``dbends``: through :func:`final_state_library` once it is built (unless ``compiled``
+    is False), else :func:`final_function` (``compiled`` as there)."""
+    lib = final_state_library() if compiled is not False else None
+    if lib is not None and lib.ready:
+        q, dq = lane_inputs(params, bends_rad, dparams, dbends)
+        _, derivatives = lib.run(q[:, None], dq[:, :, None], int(n_steps))
+        return derivatives[:, :, 0].T
+    nd = np.shape(dparams)[1]
+    _, d_state = final_function(n_steps, nd, compiled)(params, bends_rad, dparams, dbends)
+    return d_state.full()

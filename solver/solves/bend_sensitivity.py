@@ -6,9 +6,10 @@ rotation, deg) vanish, so by the implicit-function rule
     dm/dtheta = -(dr/dm)^-1 dr/dtheta
 
 exactly, with ``dr/dm`` and ``dr/dtheta`` from one tangent-linear rollout along seven
-directions (friction, PDL modulus, CR offsets, force in the parameters; the two bends),
-mapped through ``solver.solves.catalogue``. Bends as moments ``m = beta E I / h``: the element
-lengths enter only through ``beta``, so ``d beta/d h = 0`` and ``dm/dh = -m/h`` (the angle a
+directions (friction, PDL modulus, CR offsets, force in the parameters; the two bends;
+``solver.forward.tangent.final_directions``, two lane groups once compiled), mapped through
+``solver.solves.catalogue``. Bends as moments ``m = beta E I / h``: the element lengths
+enter only through ``beta``, so ``d beta/d h = 0`` and ``dm/dh = -m/h`` (the angle a
 clinician bends does not depend on how the moment pair is converted).
 
 ``uncertainty`` turns the derivatives into the linearised range of the recommended bends
@@ -72,8 +73,7 @@ def derivatives(
     seeds_b[0, 5] = seeds_b[1, 6] = 1.0
     from solver.forward import rollout as ro
 
-    _, dstate = tangent.final_function(case.steps, 7, compiled)(params, bends, seeds_p, seeds_b)
-    dstate = dstate.full()
+    dstate = tangent.final_directions(case.steps, params, bends, seeds_p, seeds_b, compiled)
     theta_rows = ro.STATE["theta_rad"]
     # final tip = theta_y, rotation = -theta_z, in degrees
     dr = np.degrees(np.vstack([dstate[theta_rows.start + 1], -dstate[theta_rows.start + 2]]))

@@ -2,9 +2,11 @@
 
 Weighted least squares ``min sum ((y(theta) - y_obs) / sigma)^2`` (plus Gaussian prior
 terms ``((theta - mean) / sd)^2``) with IPOPT, exact Jacobians from the tangent-linear
-rollout (``solver.forward.tangent``) through the exact map ``theta -> params`` of
-``solver.solves.catalogue``, the Gauss-Newton Hessian ``2 J^T J``, and every parameter on a log
-scale (all catalogue parameters are positive): the decision is ``z = log theta``.
+rollout (``solver.forward.tangent``; once compiled, its lane library: each observation's
+run one lane group, the fitted parameters' directions as lanes) through the exact map
+``theta -> params`` of ``solver.solves.catalogue``, the Gauss-Newton Hessian ``2 J^T J``,
+and every parameter on a log scale (all catalogue parameters are positive): the decision
+is ``z = log theta``.
 
 Uncertainty (Gauss-Newton): ``cov_z = s^2 (J_z^T J_z)^-1`` with ``s^2 = SSR / (n - p)`` when
 ``n > p`` (else, or with ``absolute_sigma``, ``s^2 = 1``: the sigmas are taken as given);
@@ -30,6 +32,7 @@ import casadi as ca
 import numpy as np
 from scipy.special import stdtrit  # t quantile (scipy.stats imports for seconds)
 
+from solver.engine import tangents
 from solver.forward import rollout as ro
 from solver.forward import tangent
 from solver.model.case import Case
@@ -216,6 +219,10 @@ class _Problem:
                 where = [(k, part.index(rows[k][2])) for k in mine if rows[k][2] in part]
                 groups.append((ca.DM(select), where))
             self.groups.append(groups)
+        self.compiled = compiled
+        self.by_step: dict[int, list[tuple[int, int, int]]] = {}  # step -> (row, obs., quantity)
+        for k, (i, quantity, step, _, _) in enumerate(rows):
+            self.by_step.setdefault(step, []).append((k, i, quantity))
         self._cache: OrderedDict[bytes, tuple] = OrderedDict()
         self.evaluations = 0
 
@@ -224,10 +231,44 @@ class _Problem:
         th[self.idx] = np.exp(z)
         return th
 
+    def _lanes(self) -> tangents.Tangents | None:
+        """The compiled library of the observed quantities, when it is to be used and built."""
+        lib = tangent.quantities_library() if self.compiled is not False else None
+        return lib if lib is not None and lib.ready else None
+
+    def _model_in_lanes(
+        self, lib: tangents.Tangents, th: np.ndarray, params: np.ndarray, dparams: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`model` through the lane library: every observation's run one lane group
+        (its value once, the fitted parameters' directions as lanes), one call per step
+        observed."""
+        scale = th[self.idx]  # d theta / d z
+        seeds_p = dparams[:, self.idx] * scale
+        constants, directions = [], []
+        for o in self.observations:
+            moments = None if o.moments_Nmm is None else np.asarray(o.moments_Nmm)
+            bends, dbends = self.map.bends(th, np.radians(o.angles_deg), moments)
+            q, dq = tangent.lane_inputs(params, bends, seeds_p, dbends[:, self.idx] * scale)
+            constants.append(q)
+            directions.append(dq)
+        q_all, dq_all = np.column_stack(constants), np.stack(directions, axis=-1)
+        y = np.zeros(len(self.rows))
+        jac = np.zeros((len(self.rows), len(self.idx)))
+        for step, rows in self.by_step.items():
+            runs = sorted({i for _, i, _ in rows})
+            values, derivs = lib.run(q_all[:, runs], dq_all[:, :, runs], step - 1)
+            for k, i, quantity in rows:
+                y[k] = values[quantity, runs.index(i)]
+                jac[k, :] = derivs[:, quantity, runs.index(i)]
+        return y, jac
+
     def model(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Model values at the rows and d values / d z."""
         th = self.theta(z)
         params, dparams = self.map.params(th)
+        lib = self._lanes()
+        if lib is not None:
+            return self._model_in_lanes(lib, th, params, dparams)
         nf, nd = len(self.idx), self.nd
         y = np.zeros(len(self.rows))
         jac = np.zeros((len(self.rows), nf))

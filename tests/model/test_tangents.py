@@ -175,3 +175,56 @@ def test_the_rollouts_final_angles_and_bend_jacobian_equal_casadis_forward_mode(
                 seed = np.eye(2)[d]
                 dref = fwd(params, bends, value, np.zeros(prm.PARAMS.size), seed).full().ravel()
                 assert np.array_equal(jac[2 * d : 2 * d + 2, j], dref), (j, d)
+
+
+def test_the_answers_sensitivity_directions_equal_the_tangent_rollouts():
+    """``tangent.final_directions`` through the final-state lane library (seven directions:
+    two lane groups) against ``tangent.final_function`` on the virtual machine."""
+    from solver.forward import tangent
+
+    lib = tangent.final_state_library()
+    assert lib.wait(300), "the tangent library was never built"
+    rng = np.random.default_rng(29)
+    n_steps = 90
+    for _ in range(2):
+        params = prm.parameter_vector(_every_mechanism_case(rng, n_steps))
+        bends = np.radians(rng.uniform(0.0, 25.0, 2))
+        dp = rng.standard_normal((prm.PARAMS.size, 7)) * (np.abs(params)[:, None] + 1e-3)
+        db = rng.standard_normal((2, 7))
+        got = tangent.final_directions(n_steps, params, bends, dp, db)
+        _, expected = tangent.final_function(n_steps, 7, False)(params, bends, dp, db)
+        assert np.array_equal(got, expected.full())
+
+
+def test_a_calibrations_values_and_jacobian_in_lanes_equal_the_virtual_machines():
+    """The fit's model values and d values / d log theta at observed steps 1, 40 and 90 of
+    three observations (one of them in moments), through the lane library and through
+    ``tangent.outputs_function`` on the virtual machine."""
+    from solver.forward import tangent
+    from solver.solves import calibrate as cal
+
+    assert tangent.quantities_library().wait(300), "the tangent library was never built"
+    case = _every_mechanism_case(np.random.default_rng(31), 90)
+    observations = [
+        cal.Observation(
+            (
+                cal.Measurement("tip_deg", 1.0, 0.1, 1),
+                cal.Measurement("rotation_deg", 1.0, 0.1, 40),
+                cal.Measurement("net_force_N", 1.0, 0.1),
+            ),
+            angles_deg=(12.0, 4.0),
+        ),
+        cal.Observation((cal.Measurement("mesial_mm", 0.1, 0.01, 40),), moments_Nmm=(90.0, 40.0)),
+        cal.Observation((cal.Measurement("tip_deg", 1.0, 0.1),), angles_deg=(3.0, 8.0), steps=60),
+    ]
+    fit = [
+        cal.FitParameter("friction_coefficient", 0.05, 0.5, 0.2),
+        cal.FitParameter("pdl_youngs_modulus_MPa", 0.05, 1.0, 0.3),
+        cal.FitParameter("cr_apical_mm", 4.0, 12.0, 8.0),
+    ]
+    lanes_problem = cal._Problem(case, observations, fit, {}, None)
+    vm_problem = cal._Problem(case, observations, fit, {}, False)
+    assert lanes_problem._lanes() is not None and vm_problem._lanes() is None
+    for z in (np.log([0.2, 0.3, 8.0]), np.log([0.12, 0.6, 6.5])):
+        for a, b in zip(lanes_problem.model(z), vm_problem.model(z), strict=True):
+            assert np.array_equal(a, b)
