@@ -220,8 +220,9 @@ def final_terms(
     is built (each run's value once and its two bend directions as lanes; the same numbers,
     bit for bit, tested), else ``final_core`` mapped on ``threads`` threads."""
     q = np.asarray(constants, dtype=float)
-    if final_library_ready(compiled):
-        angles, jac = final_library().run(*bend_seeds(q), n_steps, threads)
+    lib = final_library() if compiled else None
+    if lib is not None and lib.ready:
+        angles, jac = lib.run(*bend_seeds(q), n_steps, threads)
         return angles, jac.reshape(2 * prm.BENDS.size, -1)
     else:
         angles, jac = _mapped_core(n_steps, compiled, q.shape[1], threads)(q)

@@ -111,6 +111,35 @@ class Callback(ca.Callback):
         return self._fn(args)
 
 
+class BufferCallback(Callback):
+    """A :class:`Callback` on CasADi's raw buffers (``eval_buffer``): ``fn(arrays) ->
+    outputs`` gets each input's non-zeros (column-major) as a NumPy array of its own and
+    answers each output's non-zeros (anything ``numpy.ravel`` reads, column-major for a
+    matrix), which are written into CasADi's output buffers. The same numbers as through
+    ``DM``s, without making one per argument and result (tens of microseconds each)."""
+
+    def has_eval_buffer(self) -> bool:
+        return True
+
+    def eval_buffer(self, arg: tuple, res: tuple) -> int:
+        arrays = [  # a missing input is zero; a missing output is not wanted
+            np.zeros(self._ins[k][1].nnz())
+            if a is None or not len(a)
+            else np.frombuffer(a, dtype=np.float64).copy()
+            for k, a in enumerate(arg)
+        ]
+        for buffer, value in zip(res, self._fn(arrays), strict=True):
+            if buffer is not None and len(buffer):
+                np.frombuffer(buffer, dtype=np.float64)[:] = np.ravel(value, order="F")
+        return 0
+
+
+def nonzeros(matrix: np.ndarray, sparsity: ca.Sparsity) -> np.ndarray:
+    """The entries of ``matrix`` at the non-zeros of ``sparsity``, in CasADi's order."""
+    rows, cols = sparsity.get_triplet()
+    return np.asarray(matrix)[rows, cols]
+
+
 class LastPoint:
     """``fn``'s outputs (as NumPy arrays) at the last point it was called at: IPOPT asks
     for the objective or constraints, their derivatives and the Hessian at one iterate,

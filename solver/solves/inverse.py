@@ -32,7 +32,7 @@ from solver.model.bends import BendAngles, BendPair, angles_from_moments, moment
 from solver.model.case import BendBounds, Case
 from solver.model.layout import Entry, Layout
 from solver.solves import callbacks
-from solver.solves.callbacks import Callback, LastPoint, Outcome, Solver, dense
+from solver.solves.callbacks import BufferCallback, LastPoint, Outcome, Solver, dense, nonzeros
 
 if TYPE_CHECKING:
     from solver.forward.simulate import SimulationResult, StepRecord
@@ -198,10 +198,14 @@ class _FinalTerms:
         self._casadi = _gauss_newton_terms("final", n_steps, compiled)
         self._n_steps, self._compiled = n_steps, compiled
         self._held: tuple[bytes, np.ndarray] | None = None
+        self._fast = False
 
     def fast(self) -> bool:
-        """True when the terms come from the compiled steps library."""
-        return sensitivity.final_library_ready(self._compiled)
+        """True when the terms come from the compiled steps library (which, once loaded,
+        stays)."""
+        if not self._fast:
+            self._fast = sensitivity.final_library_ready(self._compiled)
+        return self._fast
 
     def _constants(self, params: np.ndarray, bends: np.ndarray) -> np.ndarray:
         augmented = sensitivity.augmented_constants_function()
@@ -245,17 +249,19 @@ def _solver(
     terms = _FinalTerms(n_steps, compiled) if objective == "final" else None
     shared = LastPoint(terms or _gauss_newton_terms(objective, n_steps, compiled))
     ins = [("x", dense(2)), ("p", dense(NLP_PARAMS.size))]
-    grad_f = Callback(
+    # NumPy on CasADi's buffers: a DM per argument and result cost more than IPOPT itself
+    grad_f = BufferCallback(
         "nlp_grad_f",
         ins,
         [("f", dense(1)), ("grad_f_x", dense(2))],
-        lambda args: [ca.DM(shared(args[0], args[1])[0]), ca.DM(shared(args[0], args[1])[1])],
+        lambda args: shared(args[0], args[1])[:2],
     )
-    hess = Callback(  # upper triangle of lam_f * 2 J^T J
+    upper = ca.Sparsity.upper(2)
+    hess = BufferCallback(  # upper triangle of lam_f * 2 J^T J
         "nlp_hess_l",
         [*ins, ("lam_f", dense(1)), ("lam_g", dense(0))],
-        [("triu_hess_gamma_x_x", ca.Sparsity.upper(2))],
-        lambda args: [ca.DM(ca.triu(ca.DM(float(args[2]) * shared(args[0], args[1])[2])))],
+        [("triu_hess_gamma_x_x", upper)],
+        lambda args: [nonzeros(float(args[2][0]) * shared(args[0], args[1])[2], upper)],
     )
     z, p_nlp, res = _residual_expression(objective, n_steps, compiled)
     plain_f = ca.Function("nlp_plain_f", [z, p_nlp], [ca.sumsqr(res)])
@@ -264,10 +270,10 @@ def _solver(
 
         def f_of(args: list) -> list:
             if terms.fast():
-                return [ca.DM(shared(args[0], args[1])[0])]
-            return [plain_f(args[0], args[1])]
+                return [shared(args[0], args[1])[0]]
+            return [float(plain_f(args[0], args[1]))]
 
-        f_cb = Callback("nlp_f", ins, [("f", dense(1))], f_of)
+        f_cb = BufferCallback("nlp_f", ins, [("f", dense(1))], f_of)
         extra = (f_cb,)
         nlp = {"x": z, "p": p_nlp, "f": f_cb(z, p_nlp)}
     else:
