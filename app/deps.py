@@ -39,15 +39,16 @@ from app.storage import Storage
 from app.sweep_schemas import SWEEP_EXAMPLES
 
 
-def get_app_settings(request: Request) -> Settings:
-    """The settings of the application serving this request."""
+async def get_app_settings(request: Request) -> Settings:
+    """The settings of the application serving this request (``async``: FastAPI would run a
+    plain function in its thread pool, a hop per dependency and request)."""
     return request.app.state.settings
 
 
 SettingsDep = Annotated[Settings, Depends(get_app_settings)]
 
 
-def get_pool(request: Request) -> SolverPool:
+async def get_pool(request: Request) -> SolverPool:
     """The app's solver pool (outside the lifespan one that is not started: its ``run``
     answers 503 ``unavailable``, after the body and the limits have been checked)."""
     return request.app.state.pool
@@ -61,7 +62,7 @@ def limited_body(model: type[BaseModel], examples: dict[str, Any], kind: str) ->
     request of ``kind`` holds to (``app.limits.check_body``: 422 naming the field and the
     rule otherwise)."""
 
-    def within_limits(
+    async def within_limits(  # async: checked on the event loop, no thread hop (cheap)
         body: Annotated[model, Body(openapi_examples=examples)],  # type: ignore[valid-type]
         settings: SettingsDep,
     ) -> BaseModel:
