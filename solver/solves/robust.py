@@ -39,7 +39,7 @@ from solver.model.case import BendBounds, Case
 from solver.model.layout import Entry, Layout
 from solver.model.overrides import apply
 from solver.solves import callbacks, inverse
-from solver.solves.callbacks import Callback, LastPoint, Outcome, Solver, dense
+from solver.solves.callbacks import BufferCallback, LastPoint, Outcome, Solver, dense, nonzeros
 
 if TYPE_CHECKING:
     from solver.forward.simulate import StepRecord
@@ -271,11 +271,14 @@ class _Terms:
         self._n_steps, self._n_scen = n_steps, n_scen
         self._compiled, self._shared = compiled, shared
         self._layout = nlp_parameters(n_scen)
+        self._fast = False
 
     def fast(self) -> bool:
-        """True when the terms come from the compiled steps library (about 2.4 ms for five
-        scenarios, against 6.6 ms for CasADi's threaded map of the compiled steps)."""
-        return self._shared and sensitivity.final_library_ready(self._compiled)
+        """True when the terms come from the compiled steps library (which, once loaded,
+        stays)."""
+        if not self._fast:
+            self._fast = self._shared and sensitivity.final_library_ready(self._compiled)
+        return self._fast
 
     def __call__(self, z: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if not self.fast():
@@ -339,18 +342,19 @@ def _solver(
         def g_of(args: list) -> list:
             r, _ = shared(args[0][:2], args[1])
             t = float(args[0][2])
-            return [ca.DM(np.concatenate([r - t, r + t]))]
+            return [np.concatenate([r - t, r + t])]
 
         def jac_of(args: list) -> list:
             r, j = shared(args[0][:2], args[1])
             t = float(args[0][2])
             ones = np.ones((m, 1))
             jac = np.vstack([np.hstack([j, -ones]), np.hstack([j, ones])])
-            return [ca.DM(np.concatenate([r - t, r + t])), ca.DM(jac)]
+            return [np.concatenate([r - t, r + t]), jac]
 
+        # NumPy on CasADi's buffers (no DM per argument and result)
         ins = [("x", dense(3)), ("p", dense(n_p))]
-        g_cb = Callback("robust_g", ins, [("g", dense(2 * m))], g_of)
-        jac_cb = Callback(
+        g_cb = BufferCallback("robust_g", ins, [("g", dense(2 * m))], g_of)
+        jac_cb = BufferCallback(
             "robust_jac_g", ins, [("g", dense(2 * m)), ("jac_g_x", dense(2 * m, 3))], jac_of
         )
         x = ca.MX.sym("x", 3)
@@ -370,26 +374,30 @@ def _solver(
         return Solver(solver, (g_cb, jac_cb))
     scale = 1.0 / n_scen
 
+    upper = ca.Sparsity.upper(2)
+
     def f_of(args: list) -> list:  # trial points: the plain rollout (line searches try many)
         r = shared.residuals(args[0], args[1])
-        return [ca.DM(scale * float(r @ r))]
+        return [scale * float(r @ r)]
 
     def grad_of(args: list) -> list:
         r, j = shared(args[0], args[1])
-        return [ca.DM(scale * float(r @ r)), ca.DM(2.0 * scale * (j.T @ r))]
+        return [scale * float(r @ r), 2.0 * scale * (j.T @ r)]
 
     def hess_of(args: list) -> list:
         _, j = shared(args[0], args[1])
-        lam_f = float(args[2])
-        return [ca.DM(ca.triu(ca.DM(lam_f * 2.0 * scale * (j.T @ j))))]
+        lam_f = float(args[2][0])
+        return [nonzeros(lam_f * 2.0 * scale * (j.T @ j), upper)]
 
     ins = [("x", dense(2)), ("p", dense(n_p))]
-    f_cb = Callback("robust_f", ins, [("f", dense(1))], f_of)
-    grad_cb = Callback("robust_grad_f", ins, [("f", dense(1)), ("grad_f_x", dense(2))], grad_of)
-    hess_cb = Callback(
+    f_cb = BufferCallback("robust_f", ins, [("f", dense(1))], f_of)
+    grad_cb = BufferCallback(
+        "robust_grad_f", ins, [("f", dense(1)), ("grad_f_x", dense(2))], grad_of
+    )
+    hess_cb = BufferCallback(
         "robust_hess_lag",
         [*ins, ("lam_f", dense(1)), ("lam_g", dense(0))],
-        [("triu_hess_gamma_x_x", ca.Sparsity.upper(2))],
+        [("triu_hess_gamma_x_x", upper)],
         hess_of,
     )
     z = ca.MX.sym("z", 2)
