@@ -5,13 +5,17 @@ NumPy reference model, in the same run, to the same residual tolerance.
 
 Prints the median IPOPT solve (in-process, warm, verification included and excluded),
 the median Nelder-Mead time, and their ratio. Both stop once the final tip and
-rotation are within TOL_DEG of zero (IPOPT goes far below it).
+rotation are within TOL_DEG of zero (IPOPT goes far below it). In the same run, the
+compiled rollout (the solve's cost in rollouts) and the solve's terms (final angles and
+their bend Jacobian through the tangent lanes), in wall time and in the thread's CPU time
+(which a loaded machine inflates less), with the load average.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
 import platform
 import statistics
 import time
@@ -19,6 +23,8 @@ import time
 import numpy as np
 from scipy.optimize import minimize
 
+from solver.forward import rollout as ro
+from solver.forward import sensitivity
 from solver.forward.reference import simulate_reference
 from solver.model import parameters as prm
 from solver.model.case import Case
@@ -67,13 +73,28 @@ def main() -> None:
 
     case = Case()
     inverse.warm_up()
+    lib = sensitivity.final_library()
+    if lib is not None:
+        lib.wait(600.0)
     inverse.optimise(case)
-    totals, solver_ms = [], []
-    for _ in range(args.runs):
-        t = time.perf_counter()
+    params = prm.parameter_vector(case)
+    rollout = ro.rollout_function(case.steps, True)
+    q = sensitivity.augmented_constants_function()(params, np.radians([12.7, 5.05])).full()
+    totals, solver_ms, cpu, roll_wall, roll_cpu, terms_cpu = [], [], [], [], [], []
+    for _ in range(args.runs):  # interleaved, so that load changes hit all alike
+        t, c = time.perf_counter(), time.thread_time()
         r = inverse.optimise(case)
         totals.append(1e3 * (time.perf_counter() - t))
+        cpu.append(1e3 * (time.thread_time() - c))
         solver_ms.append(r.wall_ms)
+        for _ in range(3):
+            t, c = time.perf_counter(), time.thread_time()
+            rollout(params, np.radians([12.7, 5.05]))
+            roll_wall.append(1e3 * (time.perf_counter() - t))
+            roll_cpu.append(1e3 * (time.thread_time() - c))
+        c = time.thread_time()
+        sensitivity.final_terms(q, case.steps, True, threads=1)
+        terms_cpu.append(1e3 * (time.thread_time() - c))
     assert r.success and max(abs(r.verified_tip_deg), abs(r.verified_rotation_deg)) <= TOL_DEG
     start = np.array([r.beam_tip_back_deg, r.beam_toe_in_deg])
     nm_ms, nm_evals = [], 0
@@ -95,6 +116,16 @@ def main() -> None:
         f"({nm_evals} evaluations), bends {x[0]:.3f} / {x[1]:.3f} deg"
     )
     print(f"ratio Nelder-Mead / IPOPT: {nm / ipopt:.0f}x")
+    med = statistics.median
+    print(
+        f"compiled rollout, median of {len(roll_wall)}: {med(roll_wall):.3f} ms wall, "
+        f"{med(roll_cpu):.3f} ms CPU; the solve is {ipopt / med(roll_wall):.1f} rollouts (wall), "
+        f"{med(cpu) / med(roll_cpu):.1f} rollouts (CPU: solve {med(cpu):.2f} ms); the terms "
+        f"through the tangent lanes {med(terms_cpu):.3f} ms CPU "
+        f"({med(terms_cpu) / med(roll_cpu):.2f} rollouts; lanes "
+        f"{'ready' if sensitivity.final_library_ready(True) else 'not built'})"
+    )
+    print(f"load average {os.getloadavg()[0]:.2f}, {os.cpu_count()} cores")
 
 
 if __name__ == "__main__":

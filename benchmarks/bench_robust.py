@@ -17,6 +17,7 @@ import statistics
 import time
 
 from solver.forward import rollout as ro
+from solver.forward import sensitivity
 from solver.model.case import Case
 from solver.solves import inverse, robust
 
@@ -30,6 +31,9 @@ def main() -> None:
     ro.mark_hot(case.steps)
     inverse.warm_up(case.steps)
     robust.warm_up(case.steps)
+    lib = sensitivity.final_library()
+    if lib is not None:
+        lib.wait(600.0)  # the tangent lanes, as in a warmed-up worker
     scenarios = [robust.scenario_case(case, o) for o in robust.default_scenarios()]
     print(
         f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
