@@ -154,6 +154,7 @@ def test_the_rollouts_final_angles_and_bend_jacobian_equal_casadis_forward_mode(
     n_steps = 120
     lib = sensitivity.final_library()
     assert lib.wait(300), "the tangent library was never built"
+    assert lib.lanes == lanes.LANES  # the rollout's tangent step gets its shared lane copy
     rng = np.random.default_rng(23)
     p = ca.MX.sym("params", prm.PARAMS.size)
     b = ca.MX.sym("bends_rad", prm.BENDS.size)
@@ -184,6 +185,7 @@ def test_the_answers_sensitivity_directions_equal_the_tangent_rollouts():
 
     lib = tangent.final_state_library()
     assert lib.wait(300), "the tangent library was never built"
+    assert lib.lanes == lanes.LANES
     rng = np.random.default_rng(29)
     n_steps = 90
     for _ in range(2):
