@@ -1,4 +1,5 @@
-"""Calibration and answer-sensitivity benchmark (in-process, warm, compiled as the service).
+"""Calibration and answer-sensitivity benchmark (in-process, warm, compiled as the service:
+the fit and the sensitivity through the tangent lanes, ``solver.forward.tangent``).
 
     .venv/bin/python benchmarks/bench_calibrate.py [--runs 30]
 
@@ -112,7 +113,10 @@ def main() -> None:
     inverse.warm_up(case.steps)
     from solver.forward import tangent
 
-    tangent.warm_up(case.steps, build=True)  # compiled now, as a warmed-up worker
+    tangent.warm_up(case.steps)  # as a worker: the lane libraries (waited for), the rest later
+    for lib in (tangent.quantities_library(), tangent.final_state_library()):
+        if lib is not None:
+            lib.wait(600.0)
     truth = cat.with_values(case, TRUE)
     obs = []
     for tb, ti in BENDS:
