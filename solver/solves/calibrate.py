@@ -245,10 +245,21 @@ class _Problem:
         scale = th[self.idx]  # d theta / d z
         seeds_p = dparams[:, self.idx] * scale
         constants, directions = [], []
+        # bent rest shape off: the constants at zero bends with the bend rows set, once
+        once = ro.bends_enter_as_entries(params)
+        if once:
+            n_bends = len(ro.bend_rows())
+            zero = np.zeros((n_bends, len(self.idx)))
+            q0, dq0 = tangent.lane_inputs(params, np.zeros(n_bends), seeds_p, zero)
         for o in self.observations:
             moments = None if o.moments_Nmm is None else np.asarray(o.moments_Nmm)
             bends, dbends = self.map.bends(th, np.radians(o.angles_deg), moments)
-            q, dq = tangent.lane_inputs(params, bends, seeds_p, dbends[:, self.idx] * scale)
+            seeds_b = dbends[:, self.idx] * scale
+            if once:
+                q = ro.set_bend_rows(q0.copy(), bends)
+                dq = ro.set_bend_rows(dq0.copy().T, seeds_b).T
+            else:
+                q, dq = tangent.lane_inputs(params, bends, seeds_p, seeds_b)
             constants.append(q)
             directions.append(dq)
         q_all, dq_all = np.column_stack(constants), np.stack(directions, axis=-1)

@@ -198,15 +198,22 @@ def test_the_answers_sensitivity_directions_equal_the_tangent_rollouts():
         assert np.array_equal(got, expected.full())
 
 
-def test_a_calibrations_values_and_jacobian_in_lanes_equal_the_virtual_machines():
+@pytest.mark.parametrize("every_mechanism", [True, False])
+def test_a_calibrations_values_and_jacobian_in_lanes_equal_the_virtual_machines(every_mechanism):
     """The fit's model values and d values / d log theta at observed steps 1, 40 and 90 of
     three observations (one of them in moments), through the lane library and through
-    ``tangent.outputs_function`` on the virtual machine."""
+    ``tangent.outputs_function`` on the virtual machine (with the bent rest shape off, the
+    lanes take the constants at zero bends with the bend rows set)."""
     from solver.forward import tangent
     from solver.solves import calibrate as cal
 
     assert tangent.quantities_library().wait(300), "the tangent library was never built"
-    case = _every_mechanism_case(np.random.default_rng(31), 90)
+    rng = np.random.default_rng(31)
+    case = (
+        _every_mechanism_case(rng, 90)
+        if every_mechanism
+        else Case.model_validate({**random_case_fields(rng), "steps": 90})
+    )
     observations = [
         cal.Observation(
             (
