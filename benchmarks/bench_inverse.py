@@ -98,24 +98,25 @@ def main() -> None:
     assert r.success and max(abs(r.verified_tip_deg), abs(r.verified_rotation_deg)) <= TOL_DEG
     start = np.array([r.beam_tip_back_deg, r.beam_toe_in_deg])
     nm_ms, nm_evals = [], 0
-    for _ in range(args.nm_runs):
+    for _ in range(args.nm_runs):  # --nm-runs 0: the IPOPT side alone
         t = time.perf_counter()
         x, nm_evals = nelder_mead_reference(case, start)
         nm_ms.append(1e3 * (time.perf_counter() - t))
 
     ipopt = statistics.median(totals)
-    nm = statistics.median(nm_ms)
+    nm = statistics.median(nm_ms) if nm_ms else math.nan
     print(f"machine: {platform.processor() or platform.machine()}, {platform.python_version()}")
     print(
         f"IPOPT solve, default case, median of {args.runs}: {ipopt:.1f} ms total "
         f"(IPOPT alone {statistics.median(solver_ms):.1f} ms, {r.iterations} iterations), "
         f"bends {r.tip_back_deg:.3f} / {r.toe_in_deg:.3f} deg"
     )
-    print(
-        f"Nelder-Mead on the NumPy reference, median of {args.nm_runs}: {nm:.0f} ms "
-        f"({nm_evals} evaluations), bends {x[0]:.3f} / {x[1]:.3f} deg"
-    )
-    print(f"ratio Nelder-Mead / IPOPT: {nm / ipopt:.0f}x")
+    if nm_ms:
+        print(
+            f"Nelder-Mead on the NumPy reference, median of {args.nm_runs}: {nm:.0f} ms "
+            f"({nm_evals} evaluations), bends {x[0]:.3f} / {x[1]:.3f} deg"
+        )
+        print(f"ratio Nelder-Mead / IPOPT: {nm / ipopt:.0f}x")
     med = statistics.median
     print(
         f"compiled rollout, median of {len(roll_wall)}: {med(roll_wall):.3f} ms wall, "
