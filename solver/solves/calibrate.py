@@ -38,7 +38,7 @@ from solver.forward import tangent
 from solver.model.case import Case
 from solver.solves import callbacks
 from solver.solves import catalogue as cat
-from solver.solves.callbacks import Callback, Outcome, dense
+from solver.solves.callbacks import BufferCallback, Outcome, dense, nonzeros
 
 MAX_OBSERVATIONS = 50
 """Most observations in one fit (the HTTP layer answers 422 above)."""
@@ -359,6 +359,15 @@ class _Objective(ca.Callback):
         r, _, _ = self._p.residuals(np.asarray(args[0]))
         return [ca.DM(float(r @ r))]
 
+    def has_eval_buffer(self) -> bool:  # NumPy on CasADi's buffers, no DM per call
+        return True
+
+    def eval_buffer(self, arg: tuple, res: tuple) -> int:
+        r, _, _ = self._p.residuals(np.frombuffer(arg[0], dtype=np.float64).copy())
+        if res[0] is not None:
+            np.frombuffer(res[0], dtype=np.float64)[:] = float(r @ r)
+        return 0
+
     def has_jacobian(self) -> bool:
         return True
 
@@ -389,18 +398,29 @@ class _Gradient(ca.Callback):
         r, jr, _ = self._p.residuals(np.asarray(args[0]))
         return [ca.DM(2.0 * jr.T @ r).T]
 
+    def has_eval_buffer(self) -> bool:
+        return True
 
-def _hessian(problem: _Problem, n: int) -> Callback:
+    def eval_buffer(self, arg: tuple, res: tuple) -> int:
+        r, jr, _ = self._p.residuals(np.frombuffer(arg[0], dtype=np.float64).copy())
+        if res[0] is not None:
+            np.frombuffer(res[0], dtype=np.float64)[:] = 2.0 * jr.T @ r
+        return 0
+
+
+def _hessian(problem: _Problem, n: int) -> BufferCallback:
     """hess_lag: upper triangle of lam_f * 2 J^T J (Gauss-Newton)."""
 
-    def upper(args: list) -> list:
-        _, jr, _ = problem.residuals(np.asarray(args[0]))
-        return [ca.DM(ca.triu(ca.DM(float(args[2]) * 2.0 * jr.T @ jr)))]
+    sparsity = ca.Sparsity.upper(n)
 
-    return Callback(
+    def upper(args: list) -> list:
+        _, jr, _ = problem.residuals(args[0])
+        return [nonzeros(float(args[2][0]) * 2.0 * jr.T @ jr, sparsity)]
+
+    return BufferCallback(  # NumPy on CasADi's buffers
         "calibration_hessian",
         [("x", dense(n)), ("p", dense(0)), ("lam_f", dense(1)), ("lam_g", dense(0))],
-        [("triu_hess_gamma_x_x", ca.Sparsity.upper(n))],
+        [("triu_hess_gamma_x_x", sparsity)],
         upper,
     )
 
