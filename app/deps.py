@@ -24,15 +24,16 @@ from app.settings import Settings
 from app.storage import Storage
 
 
-def get_app_settings(request: Request) -> Settings:
-    """The settings of the application serving this request."""
+async def get_app_settings(request: Request) -> Settings:
+    """The settings of the application serving this request (``async``: FastAPI would run a
+    plain function in its thread pool, a hop per dependency and request)."""
     return request.app.state.settings
 
 
 SettingsDep = Annotated[Settings, Depends(get_app_settings)]
 
 
-def get_pool(request: Request) -> SolverPool:
+async def get_pool(request: Request) -> SolverPool:
     """The app's solver pool (outside the lifespan one that is not started: its ``run``
     answers 503 ``unavailable``, after the body and the limits have been checked)."""
     return request.app.state.pool
@@ -48,7 +49,7 @@ def limited_body(kind: str) -> Any:
     entry = registry.BY_NAME[kind]
     model, examples = entry.request_model(), entry.openapi_examples()
 
-    async def within_limits(
+    async def within_limits(  # async: checked on the event loop, no thread hop (cheap)
         body: Annotated[model, Body(openapi_examples=examples)],  # type: ignore[valid-type]
         settings: SettingsDep,
         request: Request,

@@ -6,9 +6,10 @@ rotation, deg) vanish, so by the implicit-function rule
     dm/dtheta = -(dr/dm)^-1 dr/dtheta
 
 exactly, with ``dr/dm`` and ``dr/dtheta`` from one tangent-linear rollout along seven
-directions (friction, PDL modulus, CR offsets, force in the parameters; the two bends),
-mapped through ``solver.solves.catalogue``. Bends as moments ``m = beta E I / h``: the element
-lengths enter only through ``beta``, so ``d beta/d h = 0`` and ``dm/dh = -m/h`` (the angle a
+directions (friction, PDL modulus, CR offsets, force in the parameters; the two bends;
+``solver.forward.tangent.final_directions``, two lane groups once compiled), mapped through
+``solver.solves.catalogue``. Bends as moments ``m = beta E I / h``: the element lengths
+enter only through ``beta``, so ``d beta/d h = 0`` and ``dm/dh = -m/h`` (the angle a
 clinician bends does not depend on how the moment pair is converted).
 
 ``uncertainty`` turns the derivatives into the linearised range of the recommended bends
@@ -68,7 +69,6 @@ def derivatives(
     seeds_b[0, n_p] = seeds_b[1, n_p + 1] = 1.0
     from solver.forward import rollout as ro
 
-    final = tangent.final_function(case.steps, _ND, compiled)
     theta_rows = ro.STATE["theta_rad"]
     chunks = []
     for start in range(0, n_p + 2, _ND):  # directions in groups of _ND, the last padded
@@ -76,7 +76,8 @@ def derivatives(
         sp, sb = np.zeros((params.size, _ND)), np.zeros((2, _ND))
         width = cols.stop - cols.start
         sp[:, :width], sb[:, :width] = seeds_p[:, cols], seeds_b[:, cols]
-        dstate = final(params, bends, sp, sb)[1].full()[:, :width]
+        dstate = tangent.final_directions(case.steps, params, bends, sp, sb, compiled)
+        dstate = dstate[:, :width]
         # final tip = theta_y, rotation = -theta_z, in degrees
         chunks.append(
             np.degrees(np.vstack([dstate[theta_rows.start + 1], -dstate[theta_rows.start + 2]]))

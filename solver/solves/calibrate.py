@@ -2,11 +2,13 @@
 
 Weighted least squares ``min sum ((y(theta) - y_obs) / sigma)^2`` (plus Gaussian prior
 terms ``((theta - mean) / sd)^2``) with IPOPT, exact Jacobians from the tangent-linear
-rollout (``solver.forward.tangent``) through the exact map ``theta -> params`` of
-``solver.solves.catalogue``, the Gauss-Newton Hessian ``2 J^T J``, and every parameter on a log
-scale: the decision is ``z = log(theta - origin)`` with the catalogue's ``origin`` (0 for the
-positive parameters, below the schema's limit for the signed angles, e.g. -90 deg for the
-loop's inclination); "relative" standard errors are relative to ``theta - origin``.
+rollout (``solver.forward.tangent``; once compiled, its lane library: each observation's
+run one lane group, the fitted parameters' directions as lanes) through the exact map
+``theta -> params`` of ``solver.solves.catalogue``, the Gauss-Newton Hessian ``2 J^T J``,
+and every parameter on a log scale: the decision is ``z = log(theta - origin)`` with the
+catalogue's ``origin`` (0 for the positive parameters, below the schema's limit for the
+signed angles, e.g. -90 deg for the loop's inclination); "relative" standard errors are
+relative to ``theta - origin``.
 
 Uncertainty (Gauss-Newton): ``cov_z = s^2 (J_z^T J_z)^-1`` with ``s^2 = SSR / (n - p)`` when
 ``n > p`` (else, or with ``absolute_sigma``, ``s^2 = 1``: the sigmas are taken as given);
@@ -32,13 +34,14 @@ import casadi as ca
 import numpy as np
 from scipy.special import stdtrit  # t quantile (scipy.stats imports for seconds)
 
+from solver.engine import tangents
 from solver.forward import rollout as ro
 from solver.forward import tangent
 from solver.model import parameters as prm
 from solver.model.case import Case
 from solver.solves import callbacks
 from solver.solves import catalogue as cat
-from solver.solves.callbacks import Callback, Outcome, dense
+from solver.solves.callbacks import BufferCallback, Outcome, dense, nonzeros
 
 MAX_OBSERVATIONS = 50
 """Most observations in one fit (the HTTP layer answers 422 above)."""
@@ -227,6 +230,10 @@ class _Problem:
                 where = [(k, part.index(rows[k][2])) for k in mine if rows[k][2] in part]
                 groups.append((ca.DM(select), where))
             self.groups.append(groups)
+        self.compiled = compiled
+        self.by_step: dict[int, list[tuple[int, int, int]]] = {}  # step -> (row, obs., quantity)
+        for k, (i, quantity, step, _, _) in enumerate(rows):
+            self.by_step.setdefault(step, []).append((k, i, quantity))
         self._cache: OrderedDict[bytes, tuple] = OrderedDict()
         self.evaluations = 0
 
@@ -235,10 +242,85 @@ class _Problem:
         th[self.idx] = cat.ORIGIN[self.idx] + np.exp(z)
         return th
 
+    def _lanes(self) -> tangents.Tangents | None:
+        """The compiled library of the observed quantities, when it is to be used and built."""
+        lib = tangent.quantities_library() if self.compiled is not False else None
+        return lib if lib is not None and lib.ready else None
+
+    def _model_in_lanes(
+        self, lib: tangents.Tangents, th: np.ndarray, params: np.ndarray, dparams: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`model` through the lane library: every observation's run one lane group
+        (its value once, the fitted parameters' directions as lanes), one call per step
+        observed."""
+        scale = th[self.idx] - cat.ORIGIN[self.idx]  # d theta / d z
+        seeds_p = dparams[:, self.idx] * scale
+        turn = self._tooth_turn(params, dparams, scale)
+        constants, directions = [], []
+        # bent rest shape off: the constants at zero bends with the bend rows set, once
+        once = ro.bends_enter_as_entries(params)
+        if once:
+            n_bends = len(ro.bend_rows())
+            zero = np.zeros((n_bends, len(self.idx)))
+            q0, dq0 = tangent.lane_inputs(params, np.zeros(n_bends), seeds_p, zero)
+        for o in self.observations:
+            moments = None if o.moments_Nmm is None else np.asarray(o.moments_Nmm)
+            bends, dbends = self.map.bends(th, np.radians(o.angles_deg), moments)
+            seeds_b = dbends[:, self.idx] * scale
+            if once:
+                q = ro.set_bend_rows(q0.copy(), bends)
+                dq = ro.set_bend_rows(dq0.copy().T, seeds_b).T
+            else:
+                q, dq = tangent.lane_inputs(params, bends, seeds_p, seeds_b)
+            constants.append(q)
+            directions.append(dq)
+        q_all, dq_all = np.column_stack(constants), np.stack(directions, axis=-1)
+        y = np.zeros(len(self.rows))
+        jac = np.zeros((len(self.rows), len(self.idx)))
+        for step, rows in self.by_step.items():
+            runs = sorted({i for _, i, _ in rows})
+            values, derivs = lib.run(q_all[:, runs], dq_all[:, :, runs], step - 1)
+            n_q = len(tangent.QUANTITIES)
+            for k, i, quantity in rows:
+                col = runs.index(i)
+                if quantity < n_q:
+                    y[k] = values[quantity, col]
+                    jac[k, :] = derivs[:, quantity, col]
+                    continue
+                y[k], jac[k, :] = turn(
+                    quantity,
+                    values[_TIP, col],
+                    values[_ROT, col],
+                    derivs[:, _TIP, col],
+                    derivs[:, _ROT, col],
+                )
+        return y, jac
+
+    def _tooth_turn(self, params: np.ndarray, dparams: np.ndarray, scale: np.ndarray):
+        """``(quantity, tip, rot, d tip / dz, d rot / dz) -> (value, d value / dz)`` of a
+        tooth-frame quantity: the occlusal tip and rotation turned by the tooth frame's
+        ``tau`` (rad), whose own derivative ``d tau / dz`` enters too."""
+        v = prm.PARAMS.unpack(params)
+        tau = float(prm.tooth_frame_rad(params))
+        dtau = -v.crown_sets_tooth_frame * dparams[prm.PARAMS["crown_inclination_rad"], self.idx]
+        dtau = dtau * scale
+        c, s = math.cos(tau), math.sin(tau)
+
+        def turn(q: int, tip: float, rot: float, d_tip: np.ndarray, d_rot: np.ndarray):
+            if QUANTITIES[q] == "tip_tooth_deg":  # c tip - s rot
+                return c * tip - s * rot, c * d_tip - s * d_rot - (s * tip + c * rot) * dtau
+            # rotation_tooth_deg: s tip + c rot
+            return s * tip + c * rot, s * d_tip + c * d_rot + (c * tip - s * rot) * dtau
+
+        return turn
+
     def model(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Model values at the rows and d values / d z."""
         th = self.theta(z)
         params, dparams = self.map.params(th)
+        lib = self._lanes()
+        if lib is not None:
+            return self._model_in_lanes(lib, th, params, dparams)
         nf, nd = len(self.idx), self.nd
         y = np.zeros(len(self.rows))
         jac = np.zeros((len(self.rows), nf))
@@ -246,12 +328,7 @@ class _Problem:
         seeds_p = np.zeros((params.size, nd))
         seeds_p[:, :nf] = dparams[:, self.idx] * scale
         n_q = len(tangent.QUANTITIES)
-        # The tooth frame's turn tau (rad) and d tau / d z, for the tooth-frame quantities.
-        v = prm.PARAMS.unpack(params)
-        tau = float(prm.tooth_frame_rad(params))
-        dtau = -v.crown_sets_tooth_frame * dparams[prm.PARAMS["crown_inclination_rad"], self.idx]
-        dtau = dtau * scale
-        c, s = math.cos(tau), math.sin(tau)
+        turn = self._tooth_turn(params, dparams, scale)
         for i, o in enumerate(self.observations):
             angles = np.radians(o.angles_deg)
             moments = None if o.moments_Nmm is None else np.asarray(o.moments_Nmm)
@@ -267,15 +344,13 @@ class _Problem:
                         y[k] = values[q, col]
                         jac[k, :] = derivs[[n_q * d + q for d in range(nf)], col]
                         continue
-                    tip, rot = values[_TIP, col], values[_ROT, col]
-                    d_tip = derivs[[n_q * d + _TIP for d in range(nf)], col]
-                    d_rot = derivs[[n_q * d + _ROT for d in range(nf)], col]
-                    if QUANTITIES[q] == "tip_tooth_deg":  # c tip - s rot
-                        y[k] = c * tip - s * rot
-                        jac[k, :] = c * d_tip - s * d_rot - (s * tip + c * rot) * dtau
-                    else:  # rotation_tooth_deg: s tip + c rot
-                        y[k] = s * tip + c * rot
-                        jac[k, :] = s * d_tip + c * d_rot + (c * tip - s * rot) * dtau
+                    y[k], jac[k, :] = turn(
+                        q,
+                        values[_TIP, col],
+                        values[_ROT, col],
+                        derivs[[n_q * d + _TIP for d in range(nf)], col],
+                        derivs[[n_q * d + _ROT for d in range(nf)], col],
+                    )
         return y, jac
 
     def residuals(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -336,6 +411,15 @@ class _Objective(ca.Callback):
         r, _, _ = self._p.residuals(np.asarray(args[0]))
         return [ca.DM(float(r @ r))]
 
+    def has_eval_buffer(self) -> bool:  # NumPy on CasADi's buffers, no DM per call
+        return True
+
+    def eval_buffer(self, arg: tuple, res: tuple) -> int:
+        r, _, _ = self._p.residuals(np.frombuffer(arg[0], dtype=np.float64).copy())
+        if res[0] is not None:
+            np.frombuffer(res[0], dtype=np.float64)[:] = float(r @ r)
+        return 0
+
     def has_jacobian(self) -> bool:
         return True
 
@@ -366,18 +450,29 @@ class _Gradient(ca.Callback):
         r, jr, _ = self._p.residuals(np.asarray(args[0]))
         return [ca.DM(2.0 * jr.T @ r).T]
 
+    def has_eval_buffer(self) -> bool:
+        return True
 
-def _hessian(problem: _Problem, n: int) -> Callback:
+    def eval_buffer(self, arg: tuple, res: tuple) -> int:
+        r, jr, _ = self._p.residuals(np.frombuffer(arg[0], dtype=np.float64).copy())
+        if res[0] is not None:
+            np.frombuffer(res[0], dtype=np.float64)[:] = 2.0 * jr.T @ r
+        return 0
+
+
+def _hessian(problem: _Problem, n: int) -> BufferCallback:
     """hess_lag: upper triangle of lam_f * 2 J^T J (Gauss-Newton)."""
 
-    def upper(args: list) -> list:
-        _, jr, _ = problem.residuals(np.asarray(args[0]))
-        return [ca.DM(ca.triu(ca.DM(float(args[2]) * 2.0 * jr.T @ jr)))]
+    sparsity = ca.Sparsity.upper(n)
 
-    return Callback(
+    def upper(args: list) -> list:
+        _, jr, _ = problem.residuals(args[0])
+        return [nonzeros(float(args[2][0]) * 2.0 * jr.T @ jr, sparsity)]
+
+    return BufferCallback(  # NumPy on CasADi's buffers
         "calibration_hessian",
         [("x", dense(n)), ("p", dense(0)), ("lam_f", dense(1)), ("lam_g", dense(0))],
-        [("triu_hess_gamma_x_x", ca.Sparsity.upper(n))],
+        [("triu_hess_gamma_x_x", sparsity)],
         upper,
     )
 
