@@ -77,6 +77,7 @@ _NAMES: dict[str, tuple[str, str]] = {
     "CalibrationObservation": ("solver.solves.calibrate", "Observation"),
     "FitParameter": ("solver.solves.calibrate", "FitParameter"),
     "FitPrior": ("solver.solves.calibrate", "Prior"),
+    "ClosedObservation": ("solver.solves.calibrate", "ClosedObservation"),
     "CATALOGUE": ("solver.solves.catalogue_entries", "CATALOGUE"),
     "CATALOGUE_INDEX": ("solver.solves.catalogue_entries", "INDEX"),
     "catalogue_values": ("solver.solves.catalogue_entries", "values"),
@@ -117,6 +118,7 @@ __all__ = [
     "BendBounds",
     "CalibrationObservation",
     "CalibrationOptions",
+    "ClosedObservation",
     "Case",
     "case_title",
     "CaseOverride",
@@ -197,7 +199,7 @@ if TYPE_CHECKING:  # what type checkers and editors see; never run
     from solver.solves.bend_sensitivity import MAX_CORNER_PARAMETERS
     from solver.solves.bend_sensitivity import derivatives as bend_derivatives
     from solver.solves.bend_sensitivity import uncertainty as bend_uncertainty
-    from solver.solves.calibrate import FitParameter, Measurement, fit
+    from solver.solves.calibrate import ClosedObservation, FitParameter, Measurement, fit
     from solver.solves.calibrate import Observation as CalibrationObservation
     from solver.solves.calibrate import Options as CalibrationOptions
     from solver.solves.calibrate import Prior as FitPrior

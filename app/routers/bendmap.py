@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
 from fastapi.responses import Response
 
 from app.deps import MapBody, MapPlotBody, PoolDep
@@ -34,8 +34,47 @@ async def post_map(body: MapBody, pool: PoolDep) -> dict:
     return await pool.run("map", body.model_dump(mode="json"))
 
 
+_PLOT_DESCRIPTION = (
+    "The map of `/v1/map` (same body) as a figure: the larger of |final tip| and "
+    "|final rotation| in grey, the final tip = 0 and final rotation = 0 contours, the "
+    "region within 1 deg of upright shaded, and marked: the optimum (`/v1/optimise`, "
+    "objective 'final', unless `mark_optimum` is false), the beam-theory suggestion "
+    "and the paper's FE runs (printed angles on an angle grid, applied moment pairs on "
+    "a moment grid). Axes titled with their sign conventions (positive tip-back opposes "
+    "mesial crown tip, positive toe-in opposes mesial-in rotation)."
+)
+
+
+def _image_route(fmt: str) -> None:
+    async def post_map_plot_image(request: Request, body: MapPlotBody, pool: PoolDep) -> Response:
+        result = await pool.run("map_plot", figures.with_format(body, fmt))
+        return figures.response(result, request.headers.get("accept"))
+
+    post_map_plot_image.__name__ = f"post_map_plot_{fmt}"
+    router.post(
+        f"/map/plot/{fmt}",
+        response_class=Response,
+        responses={
+            200: {
+                "description": f"The map figure as {figures.FORMATS[fmt]}; the same bytes as "
+                "application/octet-stream when Accept asks for that alone.",
+                "content": figures.content(fmt),
+            },
+            **SOLVER_RESPONSES,
+        },
+        summary=f"Plot the bend map ({fmt.upper()})",
+        description=_PLOT_DESCRIPTION + f" Answers {figures.FORMATS[fmt]} only; `format` in "
+        "the body may be left out (a different one is 422).",
+    )(post_map_plot_image)
+
+
+_image_route("png")
+_image_route("svg")
+
+
 @router.post(
     "/map/plot",
+    include_in_schema=False,
     response_class=Response,
     responses={
         200: {

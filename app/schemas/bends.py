@@ -1,18 +1,20 @@
-"""Bends in a request (angles or moment pairs, told by their keys) and in an answer (both)."""
+"""Bends in a request (angles or moment pairs, told by ``kind`` or by their keys) and in an
+answer (both)."""
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Annotated, Literal
 
 from pydantic import (
     BaseModel,
-    Discriminator,
+    ConfigDict,
     Field,
     SerializerFunctionWrapHandler,
     Tag,
     model_serializer,
 )
 
+from app.schemas.choice import KindSchema, choice_by_kind, require_kind
 from app.schemas.common import StrictBody
 
 
@@ -26,19 +28,31 @@ class SuggestedBends(BaseModel):
 class _BendForm(StrictBody):
     """One form of the bends; a member left out is taken as 0 and named in the answer."""
 
+    model_config = ConfigDict(json_schema_extra=require_kind)
+
     def taken_as_zero(self) -> list[str]:
         """The members this request did not give (taken as 0), in field order."""
-        return [name for name in type(self).model_fields if name not in self.model_fields_set]
+        return [
+            name
+            for name in type(self).model_fields
+            if name != "kind" and name not in self.model_fields_set
+        ]
 
     @model_serializer(mode="wrap")
-    def _only_given(self, handler: SerializerFunctionWrapHandler) -> dict[str, float]:
-        # Dump only the members the client gave: a worker re-validating the dump still
-        # knows which were taken as 0.
-        return {k: v for k, v in handler(self).items() if k in self.model_fields_set}
+    def _only_given(self, handler: SerializerFunctionWrapHandler) -> dict[str, float | str]:
+        # Dump ``kind`` and only the members the client gave: a worker re-validating the
+        # dump still knows which were taken as 0.
+        return {k: v for k, v in handler(self).items() if k == "kind" or k in self.model_fields_set}
 
 
 class BendAngles(_BendForm):
     """Bends as angles, what a clinician bends (degrees; positive opposes tip / rotation)."""
+
+    kind: Literal["angles"] = Field(
+        "angles",
+        description="'angles': this form. Required by the schema; a body without it "
+        "is told by its keys.",
+    )
 
     tip_back_deg: float = Field(
         0.0, ge=-45, le=45, description="Tip-back bend, deg.", examples=[11.5]
@@ -48,6 +62,12 @@ class BendAngles(_BendForm):
 
 class BendMoments(_BendForm):
     """Bends as the paper's moment pairs m1 (tip-back) and m2 (toe-in), N mm."""
+
+    kind: Literal["moments"] = Field(
+        "moments",
+        description="'moments': this form. Required by the schema; a body without "
+        "it is told by its keys.",
+    )
 
     m1_Nmm: float = Field(
         0.0,
@@ -71,46 +91,35 @@ BOTH_FORMS_MESSAGE = (
 )
 
 
-def _bend_form(value: object) -> str | None:
-    """The form a bends object is, told by its keys (None when it mixes both forms)."""
-    if isinstance(value, dict):
-        keys = set(value)
-        angles, moments = (
-            keys & BendAngles.model_fields.keys(),
-            keys & BendMoments.model_fields.keys(),
-        )
-        if angles and moments:
-            return None
-        return "BendMoments" if moments else "BendAngles"
-    return "BendMoments" if isinstance(value, BendMoments) else "BendAngles"
+def _bend_form(value: dict) -> str | None:
+    """The form a bends object without ``kind`` is, told by its keys (None when it mixes
+    both forms)."""
+    keys = set(value) - {"kind"}
+    angles = keys & BendAngles.model_fields.keys()
+    moments = keys & BendMoments.model_fields.keys()
+    if angles and moments:
+        return None
+    return "BendMoments" if moments else "BendAngles"
 
 
-class _AnyOf:
-    """JSON Schema ``anyOf`` for the choice: ``{}`` (no bends) is valid as either form."""
-
-    def __get_pydantic_json_schema__(self, core_schema: Any, handler: Any) -> dict[str, Any]:
-        schema = handler(core_schema)
-        if "oneOf" in schema:
-            schema["anyOf"] = schema.pop("oneOf")
-        return schema
-
+_BEND_KINDS = {"angles": BendAngles, "moments": BendMoments}
 
 BendInput = Annotated[
     Annotated[BendAngles, Tag("BendAngles")] | Annotated[BendMoments, Tag("BendMoments")],
-    Discriminator(
-        _bend_form, custom_error_type="angles_or_moments", custom_error_message=BOTH_FORMS_MESSAGE
-    ),
-    _AnyOf(),
+    choice_by_kind(_BEND_KINDS, _bend_form, "angles_or_moments", BOTH_FORMS_MESSAGE),
+    KindSchema(_BEND_KINDS),
 ]
-"""Bends as angles or as moment pairs, the form told by the keys given: errors name only
-the form that was meant, and keys of both forms are one error, ``angles_or_moments``. A
-member left out is 0 (``taken_as_zero()``). Use it wherever a request carries bends."""
+"""Bends as angles (``kind`` "angles") or as moment pairs (``kind`` "moments"); without
+``kind`` the form is told by the keys given: errors name only the form that was meant, and
+keys of both forms are one error, ``angles_or_moments``. A member left out is 0
+(``taken_as_zero()``). Use it wherever a request carries bends."""
 
 
 BENDS_DESCRIPTION = (
-    "Bends as angles {tip_back_deg, toe_in_deg} or as moment pairs {m1_Nmm, m2_Nmm}, not "
-    "both. A member left out is taken as 0 and the answer says so (bends.taken_as_zero and "
-    "warnings). Default: no bends."
+    'Bends as angles {"kind": "angles", tip_back_deg, toe_in_deg} or as moment pairs '
+    '{"kind": "moments", m1_Nmm, m2_Nmm}, not both. A member left out is taken as 0 and the '
+    "answer says so (bends.taken_as_zero and caveats, code bend_taken_as_zero). Without "
+    "kind the server tells the form by the keys. Default: no bends."
 )
 
 

@@ -10,6 +10,7 @@ from pydantic_core import PydanticCustomError
 
 from app.schemas.bends import BendAngles, BendInput
 from app.schemas.catalogue import CATALOGUE_NAMES, CatalogueName
+from app.schemas.caveats import ANSWER_CONFIG, Caveat, caveats_field, deprecated_notes
 from app.schemas.common import CaseBody, SolverReport, StrictBody
 from solver.api import Case
 
@@ -45,9 +46,10 @@ class Observation(StrictBody):
     label: str = Field("", max_length=80, description="Free text shown with the residuals.")
     bends: BendInput = Field(
         default_factory=BendAngles,
-        description="Bends as angles {tip_back_deg, toe_in_deg} or as moment pairs "
-        "{m1_Nmm, m2_Nmm} (converted with the per-plane bend element lengths, which a fit "
-        "may estimate); default none.",
+        description='Bends as angles {"kind": "angles", tip_back_deg, toe_in_deg} or as '
+        'moment pairs {"kind": "moments", m1_Nmm, m2_Nmm} (converted with the per-plane bend '
+        "element lengths, which a fit may estimate); default none (an observation without "
+        "bends is named in the caveats).",
     )
     steps: int | None = Field(
         None,
@@ -244,6 +246,8 @@ class CalibrateResponse(BaseModel):
     """Fitted values with their uncertainty, residuals, identifiability and the calibrated
     case."""
 
+    model_config = ANSWER_CONFIG
+
     parameters: list[FittedParameterOut]
     correlation: CorrelationOut | None = Field(description="Null when the fit is singular.")
     residuals: list[ResidualOut]
@@ -254,7 +258,8 @@ class CalibrateResponse(BaseModel):
     case: Case = Field(
         description="The calibrated case: accepted by /v1/simulate and /v1/optimise unchanged."
     )
-    assumptions: list[str] = Field(description="What the answer assumed.")
+    caveats: list[Caveat] = caveats_field()
+    assumptions: list[str] = deprecated_notes()
 
 
 CALIBRATE_EXAMPLES = {

@@ -7,7 +7,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, Field
 
 from app.schemas.common import StrictBody
-from app.schemas.plans import PlanKind
+from app.schemas.plans import PlanKind, per_kind
 
 
 class JobCreate(StrictBody):
@@ -37,7 +37,7 @@ class JobSummary(BaseModel):
     """A background job's state and progress, without its request, result or error."""
 
     id: str
-    kind: str
+    kind: PlanKind = Field(description="Which computation: POST /v1/<kind>.")
     client: str
     status: JobStatus
     progress: float = Field(
@@ -56,12 +56,23 @@ class JobSummary(BaseModel):
     updated_at: str
 
 
-class JobRecord(JobSummary):
+class JobRecordBase(JobSummary):
     """A background job: its state, progress and, when finished, its result or error."""
 
     request: dict[str, Any] = Field(description="The full request, defaults filled in.")
     result: dict[str, Any] | None = Field(description="The answer when succeeded.")
     error: JobError | None = Field(description="Why it failed.")
+
+
+JobRecord = per_kind(
+    JobRecordBase,
+    "JobRecord",
+    "result",
+    True,
+    "A background {kind} job: its state, progress and, when it succeeded, the answer of "
+    "POST /v1/{kind} (null before, or its error when it failed).",
+)
+"""A job record, typed by its ``kind``: ``result`` is that kind's answer model or null."""
 
 
 class JobPage(BaseModel):

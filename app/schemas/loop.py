@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pydantic import BaseModel, Field
 
+from app.schemas.caveats import ANSWER_CONFIG, Caveat, caveats_field
 from app.schemas.common import CaseBody
 
 
@@ -22,6 +23,8 @@ class LoopRequest(CaseBody):
 class LoopResponse(BaseModel):
     """The wire's force system at the bracket."""
 
+    model_config = ANSWER_CONFIG
+
     bracket_position_mm: float = Field(description="Bracket position along x, mm.")
     flexibility_matrix: list[list[float]] = Field(
         description="6x6 Cw: loads (Fx,Fy,Fz,Mx,My,Mz) to (ux,uy,uz,rx,ry,rz); mm, rad, N, N mm."
@@ -37,3 +40,4 @@ class LoopResponse(BaseModel):
     moment_to_force_ratio_mm: float = Field(
         description="My / Fz of that activation, mm (signed: x mesial, y buccal, z occlusal)."
     )
+    caveats: list[Caveat] = caveats_field()

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import BaseModel, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, Tag, model_validator
 from pydantic_core import PydanticCustomError
 
+from app.schemas.caveats import ANSWER_CONFIG, Caveat, caveats_field, deprecated_notes
+from app.schemas.choice import KindSchema, choice_by_kind, require_kind
 from app.schemas.common import CaseBody, StrictBody
 from solver.api import axis_count
 
@@ -47,6 +49,14 @@ class MomentRange(StrictBody):
 class AngleGrid(StrictBody):
     """The grid as bend angles (what a clinician bends), deg; positive opposes tip / rotation."""
 
+    model_config = ConfigDict(json_schema_extra=require_kind)
+
+    kind: Literal["angles"] = Field(
+        "angles",
+        description="'angles': this form (required by the schema; a body without "
+        "it is told by its keys).",
+    )
+
     tip_back_deg: AngleRange = Field(default_factory=AngleRange, description="Tip-back axis.")
     toe_in_deg: AngleRange = Field(default_factory=AngleRange, description="Toe-in axis.")
 
@@ -54,17 +64,53 @@ class AngleGrid(StrictBody):
 class MomentGrid(StrictBody):
     """The grid as the paper's moment pairs m1 (tip-back) and m2 (toe-in), N mm."""
 
+    model_config = ConfigDict(json_schema_extra=require_kind)
+
+    kind: Literal["moments"] = Field(
+        "moments",
+        description="'moments': this form (required by the schema; a body without "
+        "it is told by its keys).",
+    )
+
     m1_Nmm: MomentRange = Field(default_factory=MomentRange, description="m1 axis.")
     m2_Nmm: MomentRange = Field(default_factory=MomentRange, description="m2 axis.")
+
+
+GRID_BOTH_FORMS_MESSAGE = (
+    "give an angle grid or a moment grid, not both: tip_back_deg and toe_in_deg ranges (deg), "
+    "or m1_Nmm and m2_Nmm ranges (N mm)"
+)
+
+
+def _grid_form(value: dict) -> str | None:
+    """The form of a grid without ``kind``, told by its keys (None: both forms' keys)."""
+    keys = set(value) - {"kind"}
+    angles = keys & AngleGrid.model_fields.keys()
+    moments = keys & MomentGrid.model_fields.keys()
+    if angles and moments:
+        return None
+    return "MomentGrid" if moments else "AngleGrid"
+
+
+_GRID_KINDS = {"angles": AngleGrid, "moments": MomentGrid}
+
+GridInput = Annotated[
+    Annotated[AngleGrid, Tag("AngleGrid")] | Annotated[MomentGrid, Tag("MomentGrid")],
+    choice_by_kind(_GRID_KINDS, _grid_form, "angles_or_moments", GRID_BOTH_FORMS_MESSAGE),
+    KindSchema(_GRID_KINDS),
+]
+"""A grid as angle ranges (``kind`` "angles") or moment ranges (``kind`` "moments"); without
+``kind`` told by its keys, so a fault is reported against the form meant, once."""
 
 
 class MapRequest(CaseBody):
     """A case and a grid of bends."""
 
-    grid: AngleGrid | MomentGrid = Field(
+    grid: GridInput = Field(
         default_factory=AngleGrid,
-        description="{tip_back_deg, toe_in_deg} ranges (deg) or {m1_Nmm, m2_Nmm} ranges (N mm), "
-        "each {start, stop, step}; default 0 to 25 deg every 1 deg on both (676 points).",
+        description='{"kind": "angles", tip_back_deg, toe_in_deg} ranges (deg) or {"kind": '
+        '"moments", m1_Nmm, m2_Nmm} ranges (N mm), each {start, stop, step}; default 0 to 25 '
+        "deg every 1 deg on both (676 points).",
     )
 
     def axis_ranges(
@@ -99,6 +145,8 @@ class MapResponse(BaseModel):
     along toe-in (m2). Signs as the API's frame: tip + = mesial crown tip, rotation + =
     mesial-in, mesial + = towards the premolar."""
 
+    model_config = ANSWER_CONFIG
+
     axes: Literal["angles", "moments"] = Field(description="How the grid was given.")
     tip_back_deg: list[float] = Field(description="Tip-back of each i, deg.")
     toe_in_deg: list[float] = Field(description="Toe-in of each j, deg.")
@@ -114,7 +162,8 @@ class MapResponse(BaseModel):
     points: int = Field(description="Grid points.")
     steps_requested: int = Field(description="case.steps, the run length of every point.")
     rejected: list[MapPointError] = Field(description="Points the model rejects.")
-    assumptions: list[str] = Field(description="What the numbers assume, in words.")
+    caveats: list[Caveat] = caveats_field()
+    assumptions: list[str] = deprecated_notes()
     compiled: bool = Field(description="True when the runs were compiled C code.")
     threads: int = Field(description="Threads the evaluation used.")
     timing_ms: float = Field(description="Wall time of the vectorised evaluation, ms.")
@@ -126,6 +175,7 @@ MAP_EXAMPLES = {
         "summary": "The paper's moment pairs, m1 0-400 and m2 0-200 N mm",
         "value": {
             "grid": {
+                "kind": "moments",
                 "m1_Nmm": {"start": 0, "stop": 400, "step": 20},
                 "m2_Nmm": {"start": 0, "stop": 200, "step": 10},
             }
@@ -136,6 +186,7 @@ MAP_EXAMPLES = {
         "value": {
             "case": {"mechanics": {"friction_coefficient": 0.3}},
             "grid": {
+                "kind": "angles",
                 "tip_back_deg": {"start": 0, "stop": 20, "step": 0.5},
                 "toe_in_deg": {"start": 0, "stop": 20, "step": 0.5},
             },

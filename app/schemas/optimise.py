@@ -11,9 +11,9 @@ from pydantic_core import PydanticCustomError
 from app.schemas.answer_checks import BendSensitivity, BendUncertainty
 from app.schemas.bends import BendAngles, Bends, SuggestedBends
 from app.schemas.catalogue import CatalogueName, ParameterRange
+from app.schemas.caveats import ANSWER_CONFIG, Caveat, caveats_field, deprecated_notes
 from app.schemas.common import (
     TRAVEL_DESCRIPTION,
-    WARNINGS_DESCRIPTION,
     CaseBody,
     SolverReport,
     StrictBody,
@@ -147,6 +147,8 @@ class RobustReport(BaseModel):
 class OptimiseResponse(BaseModel):
     """Optimal bends, verified by an independent forward run."""
 
+    model_config = ANSWER_CONFIG
+
     bends: Bends = Field(description="The bends found.")
     final: ToothState = Field(
         description="The molar after the last step of a forward run of them (the step where "
@@ -158,7 +160,8 @@ class OptimiseResponse(BaseModel):
     )
     closed_at_step: int | None = Field(description="Step at which the bracket met the loop.")
     travel_available_mm: float = Field(description=TRAVEL_DESCRIPTION)
-    warnings: list[str] = Field(description=WARNINGS_DESCRIPTION)
+    caveats: list[Caveat] = caveats_field()
+    warnings: list[str] = deprecated_notes()
     solver: SolverReport
     beam_theory: SuggestedBends = Field(description="The closed-form suggestion, to compare.")
     model_version: str = Field(

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal, Union
 
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, Field, create_model
 
-from app.registry import PLAN_KINDS
+from app.registry import BY_NAME, PLAN_KINDS
 from app.schemas.common import StrictBody
 
 PlanKind = Literal[PLAN_KINDS]  # type: ignore[valid-type]
@@ -44,7 +44,7 @@ class PlanSummary(BaseModel):
     """A stored plan without its request and answer."""
 
     id: str = Field(description="The plan's id (opaque).")
-    kind: str = Field(description="optimise, simulate, calibrate or map.")
+    kind: PlanKind = Field(description="Which computation: POST /v1/<kind>.")
     reference: str | None = Field(description="The clinic's opaque identifier, as given.")
     client: str = Field(description="The client (API key's name) that owns the plan.")
     package_version: str = Field(description="loopbend version that computed it.")
@@ -57,11 +57,49 @@ class PlanSummary(BaseModel):
     created_at: str = Field(description="When the record was stored (UTC, ISO 8601).")
 
 
-class PlanRecord(PlanSummary):
+class PlanRecordBase(PlanSummary):
     """An immutable plan: what was asked (defaults filled in) and what was answered."""
 
     request: dict[str, Any] = Field(description="The full request, every default filled in.")
     response: dict[str, Any] = Field(description="The full answer, as the kind's route gave it.")
+
+
+def camel(kind: str) -> str:
+    """``'map_plot'`` -> ``'MapPlot'``: a kind's name in a model name."""
+    return "".join(part.capitalize() for part in kind.split("_"))
+
+
+def per_kind(
+    base: type[BaseModel], suffix: str, answer_field: str, optional: bool, doc: str
+) -> Any:
+    """A union of ``base`` per plannable kind (from ``app.registry``), discriminated on
+    ``kind``: each variant's ``kind`` is that kind and ``answer_field`` its answer model
+    (``| None`` when ``optional``), so a generated client parses a stored answer into it."""
+    variants = []
+    for kind in PLAN_KINDS:
+        answer = BY_NAME[kind].response_model()
+        answer_type = answer | None if optional else answer
+        description = base.model_fields[answer_field].description
+        variants.append(
+            create_model(
+                f"{camel(kind)}{suffix}",
+                __base__=base,
+                __doc__=doc.format(kind=kind),
+                kind=(Literal[kind], Field(description=f"'{kind}': POST /v1/{kind}.")),
+                **{answer_field: (answer_type, Field(description=description))},
+            )
+        )
+    return Annotated[Union[tuple(variants)], Field(discriminator="kind")]  # noqa: UP007
+
+
+PlanRecord = per_kind(
+    PlanRecordBase,
+    "PlanRecord",
+    "response",
+    False,
+    "A stored {kind} plan: its request (defaults filled in) and the answer of POST /v1/{kind}.",
+)
+"""A plan record, typed by its ``kind``: ``response`` is that kind's answer model."""
 
 
 class PlanPage(BaseModel):

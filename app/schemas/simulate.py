@@ -7,7 +7,8 @@ from typing import Literal
 from pydantic import BaseModel, Field
 
 from app.schemas.bends import BENDS_DESCRIPTION, BendAngles, BendInput, Bends
-from app.schemas.common import TRAVEL_DESCRIPTION, WARNINGS_DESCRIPTION, CaseBody
+from app.schemas.caveats import ANSWER_CONFIG, Caveat, caveats_field, deprecated_notes
+from app.schemas.common import TRAVEL_DESCRIPTION, CaseBody
 
 
 class ToothState(BaseModel):
@@ -61,6 +62,8 @@ class SimulateRequest(CaseBody):
 class SimulateResponse(BaseModel):
     """A forward run over case.steps remodelling steps."""
 
+    model_config = ANSWER_CONFIG
+
     final: ToothState = Field(description="The molar after the last completed step.")
     history: list[HistoryRow] = Field(description="The molar every history_every steps.")
     bends: Bends = Field(description="The bends used, in both forms.")
@@ -68,7 +71,8 @@ class SimulateResponse(BaseModel):
     closed_space: bool = Field(description="True when the bracket reached the loop.")
     closed_at_step: int | None = Field(description="Step at which the bracket met the loop.")
     travel_available_mm: float = Field(description=TRAVEL_DESCRIPTION)
-    warnings: list[str] = Field(default_factory=list, description=WARNINGS_DESCRIPTION)
+    caveats: list[Caveat] = caveats_field()
+    warnings: list[str] = deprecated_notes()
     timing_ms: float = Field(description="Solver wall time, ms.")
     model_version: str = Field(
         description="Package version + short fingerprint of the model "
@@ -83,11 +87,17 @@ SIMULATE_EXAMPLES = {
     "no_bends": {"summary": "The paper's case without bends", "value": {"history_every": 100}},
     "paper_bodily": {
         "summary": "The paper's bodily case, bends as angles (11.5 / 9.9 deg)",
-        "value": {"bends": {"tip_back_deg": 11.5, "toe_in_deg": 9.9}, "history_every": 100},
+        "value": {
+            "bends": {"kind": "angles", "tip_back_deg": 11.5, "toe_in_deg": 9.9},
+            "history_every": 100,
+        },
     },
     "paper_moments": {
         "summary": "Bends as the paper's moment pairs (m1 = 200, m2 = 60 N mm)",
-        "value": {"bends": {"m1_Nmm": 200.0, "m2_Nmm": 60.0}, "history_every": 100},
+        "value": {
+            "bends": {"kind": "moments", "m1_Nmm": 200.0, "m2_Nmm": 60.0},
+            "history_every": 100,
+        },
     },
 }
 
@@ -111,7 +121,7 @@ PLOT_EXAMPLES = {
     "paper_bodily_compare": {
         "summary": "The paper's bodily bends (11.5 / 9.9 deg) against no bends, PNG",
         "value": {
-            "bends": {"tip_back_deg": 11.5, "toe_in_deg": 9.9},
+            "bends": {"kind": "angles", "tip_back_deg": 11.5, "toe_in_deg": 9.9},
             "history_every": 10,
             "compare_without_bends": True,
         },

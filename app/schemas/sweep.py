@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pydantic import BaseModel, Field
 
+from app.schemas.caveats import ANSWER_CONFIG, Caveat, caveats_field, deprecated_notes
 from solver.api import SweepSpec
 
 __all__ = ["SWEEP_EXAMPLES", "SweepResponse", "SweepSpec"]
@@ -12,6 +13,8 @@ __all__ = ["SWEEP_EXAMPLES", "SweepResponse", "SweepSpec"]
 
 class SweepResponse(BaseModel):
     """The sweep's table: one row per case, in row order."""
+
+    model_config = ANSWER_CONFIG
 
     columns: list[str] = Field(
         description="Column names: row, each varied input by its path, tip_back_deg and "
@@ -24,7 +27,8 @@ class SweepResponse(BaseModel):
     )
     row_count: int = Field(description="Rows.")
     error_count: int = Field(description="Rows the model rejected.")
-    assumptions: list[str] = Field(description="What the numbers assume, in words.")
+    caveats: list[Caveat] = caveats_field()
+    assumptions: list[str] = deprecated_notes()
 
 
 SWEEP_EXAMPLES = {

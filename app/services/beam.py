@@ -3,13 +3,24 @@
 from __future__ import annotations
 
 from app.schemas.beam import BeamRequest, BeamResponse
+from app.services import caveats
 from solver.api import beam_estimate
 
 
 def beam_response(request: BeamRequest) -> BeamResponse:
     """Run the estimate (paper equations 2 to 5); the answer validates from its result."""
     est = beam_estimate(request.case, request.net_force_N)
-    return BeamResponse.model_validate(est, from_attributes=True)
+    response = BeamResponse.model_validate(est, from_attributes=True)
+    notes = caveats.unused(caveats.BEAM_UNUSED)
+    if request.net_force_N is not None:
+        notes += caveats.unused(
+            {
+                "case.mechanics.protraction_force_N": "net_force_N is given: "
+                "case.mechanics.protraction_force_N (N) and the friction do not enter F"
+            }
+        )
+    response.caveats = notes
+    return response
 
 
 def beam_job(payload: dict) -> dict:

@@ -6,7 +6,7 @@ import math
 from collections.abc import Callable
 
 from app.schemas.map import MapPlotRequest, MapRequest
-from app.services import figures
+from app.services import caveats, figures
 
 Progress = Callable[[int, int], None]
 
@@ -50,6 +50,7 @@ def map_response(result: object) -> dict:
         "steps_requested": m.steps_requested,
         "rejected": rejected,
         "assumptions": m.assumptions(),
+        "caveats": caveats.map_notes(m.assumptions()),
         "compiled": m.compiled,
         "threads": m.threads,
         "timing_ms": m.evaluation_ms,

@@ -13,9 +13,10 @@ import math
 from collections.abc import Callable
 
 from app import budget
-from app.errors import field_error
+from app.errors import ServiceError, field_error
 from app.schemas.bends import BendMoments
 from app.schemas.calibrate import DEFAULT_SIGMA, CalibrateRequest, FitSpec, Measured
+from app.schemas.caveats import caveat
 
 MAX_OBSERVATIONS = 50
 """Most observations in one fit (422 ``limit_exceeded`` above)."""
@@ -182,8 +183,97 @@ def calibrate(
     options = api.CalibrationOptions(
         max_wall_s=max_wall_s, absolute_sigma=req.absolute_sigma, progress=progress
     )
-    r = api.fit(req.case, _observations(req), fit, priors, options)
-    return response(r)
+    try:
+        r = api.fit(req.case, _observations(req), fit, priors, options)
+    except api.ClosedObservation as exc:
+        run = exc.run
+        raise field_error(
+            f"observations.{run.observation}.steps",
+            "run_within_space",
+            f"the run closes the space at step {run.closed_at_step} of {run.steps} at the "
+            "start values: the closure step jumps with the fitted parameters, so no smooth "
+            f"fit exists; give steps of at most {run.closed_at_step - 1}, or place the loop "
+            "further from the molar bracket (case.loop.distance_from_molar_bracket_mm, mm)",
+        ) from exc
+    if r.status == "time_limit":
+        raise time_limit_error(max_wall_s, r.iterations)
+    out = response(r)
+    out["caveats"] = _bend_caveats(req) + out["caveats"]
+    return out
+
+
+def time_limit_error(max_wall_s: float, iterations: int) -> ServiceError:
+    """503 ``fit_time_limit``: the fit stopped at IPOPT's wall-time limit, no values."""
+    if budget.in_background():
+        hint = (
+            "it ran out of the background job's limit too (LOOPBEND_JOB_IPOPT_MAX_WALL_S); "
+            "fit fewer parameters or observations"
+        )
+    else:
+        hint = (
+            'submit it as a background job (POST /v1/jobs {"kind": "calibrate", "request": '
+            "<this body>}), which runs under LOOPBEND_JOB_IPOPT_MAX_WALL_S"
+        )
+    message = (
+        f"the fit stopped at the {max_wall_s:g} s time limit after {iterations} iterations, "
+        f"before it converged: no fitted values; {hint}"
+    )
+    return ServiceError(
+        503,
+        "fit_time_limit",
+        message,
+        [{"field": "body", "rule": "time_limit", "message": message}],
+    )
+
+
+def _bend_caveats(req: CalibrateRequest) -> list[dict]:
+    """Observations whose bends were not given in full (taken as 0)."""
+    out = []
+    for i, o in enumerate(req.observations):
+        missing = o.bends.taken_as_zero()
+        where = f"observations.{i}.bends"
+        if len(missing) == 2:
+            out.append(
+                caveat(
+                    "observation_bends_empty",
+                    f"observations[{i}] gives no bends: taken as no bends ({' = '.join(missing)}"
+                    " = 0)",
+                    where,
+                )
+            )
+        else:
+            out += [
+                caveat(
+                    "bend_taken_as_zero",
+                    f"observations[{i}]: {m} not given: taken as 0",
+                    f"{where}.{m}",
+                )
+                for m in missing
+            ]
+    return out
+
+
+def _caveats(r: object) -> list[dict]:
+    """The fit's own caveats: its statistics, closed runs, identifiability, convergence."""
+    out = []
+    for sentence in r.assumptions:
+        if sentence.startswith("observations[") and "space closed" in sentence:
+            index = sentence[len("observations[") : sentence.index("]")]
+            out.append(caveat("observation_space_closed", sentence, f"observations.{index}.steps"))
+        else:
+            out.append(caveat("model_assumption", sentence))
+    if not r.identifiability.identifiable:
+        out += [caveat("parameters_not_identifiable", m, "fit") for m in r.identifiability.messages]
+    if not r.success and r.status != "bound_limited":
+        out.append(
+            caveat(
+                "fit_not_converged",
+                f"the fit did not converge ({r.status}): {r.message} The values are the best "
+                "point found, not a result",
+                "fit",
+            )
+        )
+    return out
 
 
 def response(r: object) -> dict:
@@ -273,6 +363,7 @@ def response(r: object) -> dict:
         },
         "case": r.case.model_dump(mode="json"),
         "assumptions": r.assumptions,
+        "caveats": _caveats(r),
     }
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from app.schemas.loop import LoopRequest, LoopResponse
+from app.services import caveats
 
 
 def loop_job(payload: dict) -> dict:
@@ -11,4 +12,6 @@ def loop_job(payload: dict) -> dict:
 
     req = LoopRequest.model_validate(payload)
     fs = loop_force_system(req.case, req.bracket_position_mm)
-    return LoopResponse.model_validate(fs, from_attributes=True).model_dump(mode="json")
+    out = LoopResponse.model_validate(fs, from_attributes=True).model_dump(mode="json")
+    out["caveats"] = caveats.unused(caveats.LOOP_UNUSED)
+    return out

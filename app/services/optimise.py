@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from app import budget
 from app.schemas.optimise import OptimiseRequest, OptimiseResponse
-from app.services import answer_checks
+from app.services import answer_checks, caveats
 from app.services.provenance import Stamped, stamp
 
 
@@ -17,9 +17,9 @@ def optimise_job(payload: dict) -> dict:
     api.note_request(req.case.steps)
     if req.objective == "robust":
         stamped = Stamped(_robust(req, budget.ipopt_max_wall_s()), stamp(req.case))
-        return OptimiseResponse.model_validate(stamped, from_attributes=True).model_dump(
-            mode="json"
-        )
+        out = OptimiseResponse.model_validate(stamped, from_attributes=True).model_dump(mode="json")
+        out["caveats"] = caveats.closure(out["warnings"])
+        return out
     guess = req.initial_guess
     options = api.InverseOptions(
         objective=req.objective,
@@ -33,6 +33,7 @@ def optimise_job(payload: dict) -> dict:
     stamped = Stamped(result, stamp(req.case))
     out = OptimiseResponse.model_validate(stamped, from_attributes=True).model_dump(mode="json")
     out.update(answer_checks.blocks(req, result))  # sensitivity / uncertainty, when asked
+    out["caveats"] = caveats.closure(out["warnings"])
     return out
 
 

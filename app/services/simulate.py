@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from app.schemas.bends import BendMoments, bends_note
 from app.schemas.simulate import SimulateRequest, SimulateResponse
+from app.services import caveats
 from app.services.provenance import Stamped, stamp
 
 
@@ -29,4 +30,8 @@ def simulate_job(payload: dict) -> dict:
     note = bends_note(response.bends.taken_as_zero)
     if note:
         response.warnings.append(note)
-    return response.model_dump(mode="json")
+    out = response.model_dump(mode="json")
+    out["caveats"] = caveats.closure(run.warnings) + caveats.taken_as_zero(
+        response.bends.taken_as_zero
+    )
+    return out

@@ -13,6 +13,8 @@ import math
 from collections.abc import Callable
 from pathlib import Path
 
+from app.services import caveats
+
 Progress = Callable[[int, int], None]
 
 
@@ -27,19 +29,22 @@ def sweep_job(payload: dict, progress: Progress | None = None) -> dict:
     names = list(table)
     n = len(table["row"]) if table else 0
     errors = sum(e is not None for e in table.get("error", []))
+    notes = [
+        "every row is a forward run from the unloaded start; its state is that after "
+        "the last completed step (steps_completed, closed_space)",
+        "bends given as moment pairs are converted with each row's case "
+        "(beta = m h / (E I)); tip_back_deg and toe_in_deg are the angles used",
+        f"{errors} of {n} rows were rejected by the model; their error says why and "
+        "their state is null",
+    ]
     return {
         "columns": names,
         "rows": [[table[c][i] for c in names] for i in range(n)],
         "row_count": n,
         "error_count": errors,
-        "assumptions": [
-            "every row is a forward run from the unloaded start; its state is that after "
-            "the last completed step (steps_completed, closed_space)",
-            "bends given as moment pairs are converted with each row's case "
-            "(beta = m h / (E I)); tip_back_deg and toe_in_deg are the angles used",
-            f"{errors} of {n} rows were rejected by the model; their error says why and "
-            "their state is null",
-        ],
+        "assumptions": notes,
+        "caveats": caveats.assumptions(notes[:2])
+        + caveats.assumptions(notes[2:], code="points_rejected" if errors else "model_assumption"),
     }
 
 

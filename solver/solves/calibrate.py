@@ -151,6 +151,18 @@ class ObservationRun:
     closed_at_step: int | None
 
 
+class ClosedObservation(ValueError):
+    """An observation whose run closes the space at the start values: the closure step
+    jumps with the parameters, so the residual is not smooth there and no fit is made."""
+
+    def __init__(self, run: ObservationRun) -> None:
+        self.run = run
+        super().__init__(
+            f"observations[{run.observation}]: the run closes the space at step "
+            f"{run.closed_at_step} of {run.steps} at the start values"
+        )
+
+
 @dataclass(frozen=True)
 class Result(Outcome):
     parameters: list[FittedParameter]
@@ -412,6 +424,9 @@ def fit(
         start_case, observations, parameters, priors, options.compiled, options.progress
     )
     z0 = np.log([f.start for f in parameters])
+    for run in _runs(start_case, problem):
+        if run.closed_space:
+            raise ClosedObservation(run)
     if not np.all(np.isfinite(problem.residuals(z0)[0])):
         raise ValueError(
             "the model cannot be evaluated at the start (the rollout diverges or "

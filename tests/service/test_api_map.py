@@ -108,7 +108,8 @@ def test_closed_space_points_say_so(client):
         ({"tip_back_deg": {"start": 5, "stop": 1}}, "grid.tip_back_deg", "start_not_above_stop"),
         ({"tip_back_deg": {"step": 0}}, "grid.tip_back_deg.step", "greater_than"),
         ({"toe_in_deg": {"stop": 60}}, "grid.toe_in_deg.stop", "less_than_equal"),
-        ({"m1_Nmm": {"start": 0}, "toe_in_deg": {}}, "grid", "extra_forbidden"),
+        ({"m1_Nmm": {"start": 0}, "toe_in_deg": {}}, "grid", "angles_or_moments"),
+        ({"kind": "angles", "m1_Nmm": {}}, "grid.m1_Nmm", "extra_forbidden"),
     ],
 )
 def test_bad_grids_answer_422_naming_the_field(client, grid: dict, field: str, rule: str):
@@ -204,3 +205,19 @@ def test_a_vanishing_step_is_a_limit_not_a_crash(client):
         "/v1/sweep", json={"vary": {"loop.diameter_mm": {"start": 0, "stop": 5, "step": 5e-324}}}
     )
     assert (r.status_code, r.json()["details"][0]["rule"]) == (422, "max_sweep_rows")
+
+
+@pytest.mark.parametrize(
+    "grid",
+    [
+        {"tip_back_deg": {"start": 10, "stop": 0, "step": 1}},
+        {"kind": "angles", "tip_back_deg": {"start": 10, "stop": 0, "step": 1}},
+        {"kind": "moments", "m1_Nmm": {"start": 10, "stop": 0, "step": 1}},
+    ],
+)
+def test_a_reversed_range_is_the_only_error(client, grid: dict):
+    r = client.post("/v1/map", json={"grid": grid})
+    assert r.status_code == 422, r.text
+    details = r.json()["details"]
+    assert [d["rule"] for d in details] == ["start_not_above_stop"], details
+    assert "Extra inputs" not in r.json()["message"]

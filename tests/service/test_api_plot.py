@@ -123,12 +123,34 @@ def test_invalid_bodies_answer_json_errors_naming_the_field(client, body, field)
     assert field in [d["field"] for d in err["details"]]
 
 
-def test_plot_route_is_documented(client):
-    op = client.app.openapi()["paths"]["/v1/simulate/plot"]["post"]
+@pytest.mark.parametrize("fmt,media_type", [("png", "image/png"), ("svg", "image/svg+xml")])
+def test_plot_routes_are_documented_one_image_type_each(client, fmt, media_type):
+    paths = client.app.openapi()["paths"]
+    assert "/v1/simulate/plot" not in paths  # still served, but two image types on one answer
+    op = paths[f"/v1/simulate/plot/{fmt}"]["post"]
     content = op["responses"]["200"]["content"]
-    assert {"image/png", "image/svg+xml"} <= set(content)
+    assert set(content) == {media_type, "application/octet-stream"}
     schema = op["requestBody"]["content"]["application/json"]["schema"]
     assert "PlotRequest" in schema.get("$ref", "")
+
+
+def test_plot_route_per_format_answers_its_type(client):
+    body = {"history_every": 50, "case": {"steps": 100}}
+    png = client.post("/v1/simulate/plot/png", json=body)
+    assert png.status_code == 200 and png.headers["content-type"] == "image/png"
+    _png_pixels(png.content)
+    svg = client.post("/v1/simulate/plot/svg", json=body)
+    assert svg.status_code == 200 and svg.headers["content-type"].startswith("image/svg+xml")
+    assert "tip (deg)" in _svg_texts(svg.content)
+    octet = client.post(
+        "/v1/simulate/plot/png", json=body, headers={"accept": "application/octet-stream"}
+    )
+    assert octet.headers["content-type"] == "application/octet-stream"
+    assert octet.content[:8] == png.content[:8] == b"\x89PNG\r\n\x1a\n"
+    clash = client.post("/v1/simulate/plot/png", json={**body, "format": "svg"})
+    assert clash.status_code == 422 and clash.json()["details"][0]["field"] == "format"
+    same = client.post("/v1/simulate/plot/svg", json={**body, "format": "svg"})
+    assert same.status_code == 200
 
 
 def test_cli_plot_writes_png(tmp_path, capsys):

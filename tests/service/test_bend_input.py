@@ -51,12 +51,37 @@ def test_angles_and_moments_together_is_one_error(bare, route):
     assert "give angles or moments, not both" in r.json()["message"]
 
 
-def test_bends_schema_is_a_choice_that_accepts_no_bends(bare):
+def test_bends_schema_is_a_choice_told_by_kind(bare):
     spec = bare.app.openapi()
-    bends = spec["components"]["schemas"]["SimulateRequest"]["properties"]["bends"]
-    refs = [item["$ref"].rsplit("/", 1)[1] for item in bends["anyOf"]]
-    assert refs == ["BendAngles", "BendMoments"]  # anyOf: {} (no bends) is either form
+    schemas = spec["components"]["schemas"]
+    bends = schemas["SimulateRequest"]["properties"]["bends"]
+    refs = [item["$ref"].rsplit("/", 1)[1] for item in bends["oneOf"]]
+    assert refs == ["BendAngles", "BendMoments"]
+    assert bends["discriminator"] == {
+        "propertyName": "kind",
+        "mapping": {
+            "angles": "#/components/schemas/BendAngles",
+            "moments": "#/components/schemas/BendMoments",
+        },
+    }
+    for name, kind in (("BendAngles", "angles"), ("BendMoments", "moments")):
+        assert "kind" in schemas[name]["required"]
+        assert schemas[name]["properties"]["kind"]["const"] == kind
     assert "not both" in bends["description"] and "taken as 0" in bends["description"]
+
+
+@pytest.mark.parametrize(
+    "bends,error",
+    [
+        ({"kind": "angles", "m1_Nmm": 100}, ("bends.m1_Nmm", "extra_forbidden")),
+        ({"kind": "moments", "tip_back_deg": 5}, ("bends.tip_back_deg", "extra_forbidden")),
+        ({"kind": "moments", "m1_Nmm": 3000}, ("bends.m1_Nmm", "less_than_equal")),
+    ],
+)
+def test_kind_picks_the_form_and_its_rules(bare, bends, error):
+    r = bare.post("/v1/simulate", json={"bends": bends})
+    assert r.status_code == 422
+    assert _details(r) == [error]
 
 
 @pytest.mark.parametrize(
