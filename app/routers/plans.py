@@ -34,7 +34,10 @@ PLAN_EXAMPLES = {
         "summary": "A forward run with the paper's bodily bends",
         "value": {
             "kind": "simulate",
-            "request": {"bends": {"tip_back_deg": 11.5, "toe_in_deg": 9.9}, "history_every": 100},
+            "request": {
+                "bends": {"kind": "angles", "tip_back_deg": 11.5, "toe_in_deg": 9.9},
+                "history_every": 100,
+            },
         },
     },
 }

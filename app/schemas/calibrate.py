@@ -269,14 +269,14 @@ CALIBRATE_EXAMPLES = {
             "observations": [
                 {
                     "label": "FE 0/0",
-                    "bends": {"m1_Nmm": 0.0, "m2_Nmm": 0.0},
+                    "bends": {"kind": "moments", "m1_Nmm": 0.0, "m2_Nmm": 0.0},
                     "tip_deg": 9.6,
                     "rotation_deg": 5.4,
                     "mesial_mm": {"value": 4.6, "sigma": 0.2},
                 },
                 {
                     "label": "FE 320/50",
-                    "bends": {"m1_Nmm": 320.0, "m2_Nmm": 50.0},
+                    "bends": {"kind": "moments", "m1_Nmm": 320.0, "m2_Nmm": 50.0},
                     "tip_deg": -4.9,
                     "rotation_deg": -1.5,
                 },
@@ -293,7 +293,7 @@ CALIBRATE_EXAMPLES = {
         "value": {
             "observations": [
                 {
-                    "bends": {"tip_back_deg": 10.0, "toe_in_deg": 4.0},
+                    "bends": {"kind": "angles", "tip_back_deg": 10.0, "toe_in_deg": 4.0},
                     "tip_deg": [{"step": 500, "value": 1.9}, {"step": 1500, "value": 1.1}],
                     "mesial_mm": [{"step": 500, "value": 0.9}, {"step": 1500, "value": 2.5}],
                 },
