@@ -6,7 +6,7 @@ import argparse
 import json
 import sys
 
-from app.cli.common import StatusLine
+from app.cli.common import StatusLine, caveat_lines
 
 
 def _calibration_table(result: dict) -> str:
@@ -43,7 +43,7 @@ def _calibration_table(result: dict) -> str:
         f"solver: {s['status']} in {s['iterations']} iterations, "
         f"{s['wall_ms']:.0f} ms. {s['message']}"
     )
-    lines += [f"assumed: {a}" for a in result["assumptions"]]
+    lines += caveat_lines(result["caveats"])
     return "\n".join(lines)
 
 

@@ -79,6 +79,19 @@ def print_payload(payload: dict, as_json: bool, title: str) -> None:
     print(title)
     for key, value in _flatten(payload):
         print(f"  {key:<34} {value:.4g}" if isinstance(value, float) else f"  {key:<34} {value}")
+    for line in caveat_lines(payload.get("caveats", [])):
+        print(line)
+
+
+def caveat_lines(caveats: list[dict]) -> list[str]:
+    """The answer's caveats under its table: one line each, code, field and sentence."""
+    if not caveats:
+        return ["caveats: none"]
+    lines = ["caveats:"]
+    for c in caveats:
+        where = f" ({c['field']})" if c.get("field") else ""
+        lines.append(f"  - {c['code']}{where}: {c['message']}")
+    return lines
 
 
 def _flatten(payload: dict, prefix: str = "") -> list[tuple[str, object]]:

@@ -22,7 +22,8 @@ def cmd_beam(args: argparse.Namespace) -> int:
     from app.services.beam import beam_response
 
     request = BeamRequest(case=case_from_args(args), net_force_N=args.net_force_N)
-    print_payload(beam_response(request).model_dump(), args.json, "Beam-theory estimate (deg, N)")
+    answer = beam_response(request).model_dump(mode="json")
+    print_payload(answer, args.json, "Beam-theory estimate (deg, N)")
     return 0
 
 
@@ -48,6 +49,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             "steps_completed": result["steps_completed"],
             "closed_space": result["closed_space"],
             "timing_ms": result["timing_ms"],
+            "caveats": result["caveats"],
         },
         False,
         "Forward simulation: the molar after the last step (deg, mm, N)",

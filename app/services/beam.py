@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from app.schemas.beam import BeamRequest, BeamResponse
+from app.schemas.caveats import Caveat
 from app.services import caveats
 from solver.api import beam_estimate
 
@@ -19,7 +20,7 @@ def beam_response(request: BeamRequest) -> BeamResponse:
                 "case.mechanics.protraction_force_N (N) and the friction do not enter F"
             }
         )
-    response.caveats = notes
+    response.caveats = [Caveat.model_validate(c) for c in notes]
     return response
 
 

@@ -404,7 +404,7 @@ def optimise(case: Case, options: Options | None = None) -> Result:
     if warnings:
         solved["message"] += (
             f" But the space closed at step {check.closed_at_step} of {case.steps}: these "
-            "bends are for the molar when its bracket meets the loop (see warnings)."
+            "bends are for the molar when its bracket meets the loop (see caveats)."
         )
     return Result(
         tip_back_deg=tb_deg,

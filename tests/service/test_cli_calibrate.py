@@ -17,7 +17,7 @@ BODY = copy.deepcopy(CALIBRATE_EXAMPLES["paper_fe_moments"]["value"])
 
 
 def test_calibrate_command_prints_json_and_writes_the_case(tmp_path, capsys):
-    assert BODY["observations"][1]["bends"] == {"m1_Nmm": 320.0, "m2_Nmm": 50.0}
+    assert BODY["observations"][1]["bends"] == {"kind": "moments", "m1_Nmm": 320.0, "m2_Nmm": 50.0}
     path = tmp_path / "observations.json"
     path.write_text(json.dumps(BODY))
     out_case = tmp_path / "case.json"
