@@ -17,6 +17,35 @@ log = logging.getLogger("loopbend")
 EMPTY_BODY_MESSAGE = "the body is empty (or null): send {} for the paper's case"
 _NAMED_FIELD = re.compile(r"^([a-z_]+(?:\.[a-z_]+)+) \(")
 
+_BOUND_RULES = {"less_than", "less_than_equal", "greater_than", "greater_than_equal"}
+_UNITS = (
+    ("_N_per_mm", "N/mm"),
+    ("_Nmm2", "N mm^2"),
+    ("_Nmm", "N mm"),
+    ("_MPa", "MPa"),
+    ("_deg", "deg"),
+    ("_rad", "rad"),
+    ("_mm", "mm"),
+    ("_N", "N"),
+    ("_s", "s"),
+)
+"""Name suffix -> unit (units live in the names)."""
+_COUNTS = {"steps": "steps", "history_every": "steps", "samples": "samples"}
+
+
+def unit_of(loc: list[str]) -> str | None:
+    """The unit of the field at ``loc``: its name's suffix, or its parent's for a range
+    member (``grid.tip_back_deg.stop`` is in deg); None for a plain number."""
+    for part in reversed(loc):
+        if part in _COUNTS:
+            return _COUNTS[part]
+        for suffix, unit in _UNITS:
+            if part.endswith(suffix):
+                return unit
+        if part not in ("start", "stop", "step", "low", "high", "value", "sigma", "mean", "sd"):
+            return None
+    return None
+
 
 class ErrorDetail(BaseModel):
     """One violated rule."""
@@ -97,6 +126,9 @@ def validation_details(errors: list[dict[str, Any]]) -> list[dict[str, str]]:
         # schemas.BendInput)
         loc = [str(p) for p in err.get("loc", ()) if p != "body" and not str(p)[:1].isupper()]
         field = ".".join(loc) or "body"
+        unit = unit_of(loc) if err.get("type") in _BOUND_RULES else None
+        if unit and set(err.get("ctx") or {}) & {"le", "lt", "ge", "gt"}:
+            msg = f"{msg} {unit}"
         named = _NAMED_FIELD.match(msg)
         if named:  # a cross-field rule names its first field (relative to the case)
             base = loc[: loc.index("case") + 1] if "case" in loc else []
