@@ -31,8 +31,13 @@ router = APIRouter(prefix="/v1", tags=["calibration"])
         "identifiability block (combinations the data cannot fix, |corr| > 0.95, relative "
         "errors > 50 %), the solver report as in /v1/optimise and the calibrated case, "
         "which /v1/simulate and /v1/optimise accept unchanged. At most 50 observations "
-        "(422 limit_exceeded). A fit that does not converge answers 200 with "
-        "`solver.success` false and the best point found."
+        "(422 limit_exceeded). An observation whose run closes the space at the start "
+        "values is 422 `run_within_space` naming `observations.<i>.steps`. A fit stopped by "
+        "the time limit is 422 `fit_time_limit` (no values; submit it as a job: POST "
+        "/v1/jobs with kind calibrate). A fit stopped at the iteration limit answers 200 "
+        "with `solver.success` false, the best point found and the caveat "
+        "`fit_not_converged`; observations without bends are the caveat "
+        "`observation_bends_empty`."
     ),
 )
 async def post_calibrate(body: CalibrateBody, pool: PoolDep) -> dict:

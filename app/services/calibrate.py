@@ -203,7 +203,9 @@ def calibrate(
 
 
 def time_limit_error(max_wall_s: float, iterations: int) -> ServiceError:
-    """503 ``fit_time_limit``: the fit stopped at IPOPT's wall-time limit, no values."""
+    """422 ``fit_time_limit``: the fit stopped at IPOPT's wall-time limit, no values (not
+    503: neither a client nor the job runner should retry the same fit under the same
+    limit)."""
     if budget.in_background():
         hint = (
             "it ran out of the background job's limit too (LOOPBEND_JOB_IPOPT_MAX_WALL_S); "
@@ -219,7 +221,7 @@ def time_limit_error(max_wall_s: float, iterations: int) -> ServiceError:
         f"before it converged: no fitted values; {hint}"
     )
     return ServiceError(
-        503,
+        422,
         "fit_time_limit",
         message,
         [{"field": "body", "rule": "time_limit", "message": message}],

@@ -50,7 +50,11 @@ def test_calibration_answer_is_complete(calibrated):
 
 
 def test_calibrated_case_is_accepted_unchanged_and_reproduces_the_residuals(client, calibrated):
-    assert FE_BODY["observations"][1]["bends"] == {"m1_Nmm": 320.0, "m2_Nmm": 50.0}
+    assert FE_BODY["observations"][1]["bends"] == {
+        "kind": "moments",
+        "m1_Nmm": 320.0,
+        "m2_Nmm": 50.0,
+    }
     case = calibrated["case"]
     fitted = {p["name"]: p["value"] for p in calibrated["parameters"]}
     assert case["mechanics"]["bend_element_length_toe_mm"] == fitted["bend_element_length_toe_mm"]

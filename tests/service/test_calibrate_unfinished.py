@@ -77,7 +77,7 @@ def test_a_fit_stopped_by_the_time_limit_has_no_values(background):
     with budget.running(background), pytest.raises(ServiceError) as stopped:
         calibrate(req, max_wall_s=0.01)
     error = stopped.value
-    assert (error.status, error.code) == (503, "fit_time_limit")
+    assert (error.status, error.code) == (422, "fit_time_limit")
     assert "0.01 s time limit" in error.message and "no fitted values" in error.message
     assert ("POST /v1/jobs" in error.message) is not background
 
@@ -91,7 +91,7 @@ def test_time_limit_over_http_then_as_a_job():
     ) as port:
         base = f"http://127.0.0.1:{port}"
         r = httpx.post(f"{base}/v1/calibrate", json=FIT, timeout=120)
-        assert r.status_code == 503, r.text
+        assert r.status_code == 422, r.text
         assert r.json()["error"] == "fit_time_limit" and "parameters" not in r.json()
         job = httpx.post(
             f"{base}/v1/jobs", json={"kind": "calibrate", "request": FIT}, timeout=60
