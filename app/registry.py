@@ -140,6 +140,15 @@ REGISTRY: tuple[Kind, ...] = (
         "app.services.bendmap:map_plot_job",
         "app.limits:check_map_grid",
     ),
+    # A tooth mesh to its anatomy record (root area, CR, 6x6 PDL stiffness), on the pool: the
+    # film-law quadrature over up to LOOPBEND_MAX_MESH_FACES triangles.
+    Kind(
+        "anatomy",
+        "app.schemas.anatomy:AnatomyRequest",
+        "app.schemas.anatomy:AnatomyRecord",
+        "app.schemas.anatomy:ANATOMY_EXAMPLES",
+        "app.services.anatomy_mesh:anatomy_job",
+    ),
 )
 """Every kind, plannable ones first in the order plans and jobs list them."""
 

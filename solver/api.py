@@ -32,6 +32,11 @@ moment_driven_table                     the FE cases driven by their moment pair
 FE_BODILY_LIMIT_DEG, FE_LEG_ANGLES_DEG  the paper's printed FE figures
 FE_OPTIMUM_NMM                          the paper's optimal moment pairs m1, m2 (N mm)
 holdout, holdout_table                  fit on two FE cases, predict the third; its table
+coupling_holdout, COUPLING_FIT          the same with the loop inclination fitted too
+load_fitted_case                        the case fitted on all three FE cases (provenance)
+MolarAnatomy, Pdl, film_constants       a patient's tooth in a case; the PDL film's constants
+build_anatomy_record, MeshError         a tooth mesh to its anatomy record (6x6, CR, axes)
+universal_to_fdi                        tooth numbers
 PLOT_CONTENT_TYPES, case_title          image format -> content type; a case's title
 render_simulation_plot                  tip, rotation and movement against step
 Marker, paper_markers, render_map_plot  the bend map figure and its markers
@@ -79,6 +84,7 @@ _NAMES: dict[str, tuple[str, str]] = {
     "FitPrior": ("solver.solves.calibrate", "Prior"),
     "ClosedObservation": ("solver.solves.calibrate", "ClosedObservation"),
     "CATALOGUE": ("solver.solves.catalogue_entries", "CATALOGUE"),
+    "CATALOGUE_ORIGIN": ("solver.solves.catalogue_entries", "ORIGIN"),
     "CATALOGUE_INDEX": ("solver.solves.catalogue_entries", "INDEX"),
     "catalogue_values": ("solver.solves.catalogue_entries", "values"),
     "uses_pdl_film": ("solver.solves.catalogue_entries", "uses_pdl_film"),
@@ -90,6 +96,13 @@ _NAMES: dict[str, tuple[str, str]] = {
     "warm_up_bend_map": ("solver.studies.bendmap", "warm_up"),
     "run_sweep": ("solver.studies.sweep", "run"),
     "run_sweep_on_dask": ("solver.studies.sweep_dask", "run"),
+    # the patient's own tooth (a segmented mesh)
+    "MolarAnatomy": ("solver.model.case", "MolarAnatomy"),
+    "Pdl": ("solver.model.case", "Pdl"),
+    "film_constants": ("solver.model.inputs", "film_constants"),
+    "build_anatomy_record": ("solver.model.anatomy", "build_record"),
+    "MeshError": ("solver.model.tooth_mesh", "MeshError"),
+    "universal_to_fdi": ("solver.model.tooth_axes", "universal_to_fdi"),
     # validation against the paper
     "validate_against_paper": ("solver.validation.paper", "validate_against_paper"),
     "moment_driven_table": ("solver.validation.paper", "moment_driven_table"),
@@ -98,6 +111,9 @@ _NAMES: dict[str, tuple[str, str]] = {
     "FE_OPTIMUM_NMM": ("solver.validation.paper", "FE_OPTIMUM_NMM"),
     "holdout": ("solver.validation.holdout", "holdout"),
     "holdout_table": ("solver.validation.holdout", "table"),
+    "coupling_holdout": ("solver.validation.holdout", "coupling_holdout"),
+    "COUPLING_FIT": ("solver.validation.holdout", "COUPLING_FIT"),
+    "load_fitted_case": ("solver.validation.fitted_case", "load"),
     # figures
     "PLOT_CONTENT_TYPES": ("solver.figures.plot", "CONTENT_TYPES"),
     "case_title": ("solver.figures.plot", "case_title"),
@@ -109,6 +125,12 @@ _NAMES: dict[str, tuple[str, str]] = {
 """Public name -> (module, attribute): what ``__getattr__`` imports on first use."""
 
 __all__ = [
+    "build_anatomy_record",
+    "film_constants",
+    "MeshError",
+    "MolarAnatomy",
+    "Pdl",
+    "universal_to_fdi",
     "apply_override",
     "axis_count",
     "beam_estimate",
@@ -124,6 +146,7 @@ __all__ = [
     "CaseOverride",
     "CATALOGUE",
     "CATALOGUE_INDEX",
+    "CATALOGUE_ORIGIN",
     "catalogue_values",
     "DEFAULT_CASE",
     "FE_BODILY_LIMIT_DEG",
@@ -134,6 +157,9 @@ __all__ = [
     "FitPrior",
     "holdout",
     "holdout_table",
+    "coupling_holdout",
+    "COUPLING_FIT",
+    "load_fitted_case",
     "InverseOptions",
     "loop_force_system",
     "Marker",
@@ -191,11 +217,15 @@ if TYPE_CHECKING:  # what type checkers and editors see; never run
     from solver.forward.simulate import loop_force_system, simulate
     from solver.forward.simulate import warm_up as warm_up_simulate
     from solver.forward.tangent import warm_up as warm_up_tangent
+    from solver.model.anatomy import build_record as build_anatomy_record
     from solver.model.beam import estimate as beam_estimate
     from solver.model.bends import moments_from_angles
-    from solver.model.case import DEFAULT_CASE, BendBounds, Case
+    from solver.model.case import DEFAULT_CASE, BendBounds, Case, MolarAnatomy, Pdl
+    from solver.model.inputs import film_constants
     from solver.model.overrides import CaseOverride
     from solver.model.overrides import apply as apply_override
+    from solver.model.tooth_axes import universal_to_fdi
+    from solver.model.tooth_mesh import MeshError
     from solver.solves.bend_sensitivity import MAX_CORNER_PARAMETERS
     from solver.solves.bend_sensitivity import derivatives as bend_derivatives
     from solver.solves.bend_sensitivity import uncertainty as bend_uncertainty
@@ -205,6 +235,7 @@ if TYPE_CHECKING:  # what type checkers and editors see; never run
     from solver.solves.calibrate import Prior as FitPrior
     from solver.solves.catalogue_entries import CATALOGUE, uses_pdl_film
     from solver.solves.catalogue_entries import INDEX as CATALOGUE_INDEX
+    from solver.solves.catalogue_entries import ORIGIN as CATALOGUE_ORIGIN
     from solver.solves.catalogue_entries import values as catalogue_values
     from solver.solves.inverse import Options as InverseOptions
     from solver.solves.inverse import optimise
@@ -218,7 +249,8 @@ if TYPE_CHECKING:  # what type checkers and editors see; never run
     from solver.studies.sweep import run as run_sweep
     from solver.studies.sweep_dask import run as run_sweep_on_dask
     from solver.studies.sweep_spec import SweepSpec
-    from solver.validation.holdout import holdout
+    from solver.validation.fitted_case import load as load_fitted_case
+    from solver.validation.holdout import COUPLING_FIT, coupling_holdout, holdout
     from solver.validation.holdout import table as holdout_table
     from solver.validation.paper import (
         FE_BODILY_LIMIT_DEG,

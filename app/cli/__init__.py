@@ -6,7 +6,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from app.cli import calibrate, forward, server, storage, sweep, validate
+from app.cli import anatomy, calibrate, forward, server, storage, sweep, validate
 from app.cli.common import UsageError
 
 
@@ -24,6 +24,7 @@ def build_parser() -> argparse.ArgumentParser:
     server.add_openapi_command(sub)
     storage.add_storage_commands(sub)
     sweep.add_sweep_command(sub)
+    anatomy.add_anatomy_command(sub)
     return parser
 
 

@@ -101,13 +101,17 @@ class FitSpec(StrictBody):
 
     name: CatalogueName = Field(description="Catalogue name of the parameter.")
     low: float | None = Field(
-        None, ge=0, le=1e3, description="Lower bound; default the case schema's limit."
+        None, ge=-1e3, le=1e3, description="Lower bound; default the case schema's limit."
     )
     high: float | None = Field(
-        None, ge=0, le=1e3, description="Upper bound; default the case schema's limit."
+        None, ge=-1e3, le=1e3, description="Upper bound; default the case schema's limit."
     )
     start: float | None = Field(
-        None, gt=0, le=1e3, description="Start value; default the case's value."
+        None,
+        ge=-1e3,
+        le=1e3,
+        description="Start value; default the case's value. Positive, except for the signed "
+        "angles loop_inclination_deg and crown_inclination_deg (above -90).",
     )
 
 

@@ -23,6 +23,7 @@ def optimise_job(payload: dict) -> dict:
     guess = req.initial_guess
     options = api.InverseOptions(
         objective=req.objective,
+        objective_frame=req.objective_frame,
         weight_tip=req.weights.tip,
         weight_rotation=req.weights.rotation,
         bounds=req.bounds,

@@ -81,6 +81,18 @@ class Loop(_Strict):
         "(0.635 mm for 0.025 in) for a helix wound from a straight wire.",
         examples=[0.0],
     )
+    inclination_deg: float = Field(
+        0.0,
+        ge=-60.0,
+        le=60.0,
+        description="Inclination kappa of the loop plane about the wire's axis (+x, mesial) at "
+        "the loop, deg, right-handed: negative turns the apex lingually (kappa = -15 puts the "
+        "apex D sin 15 deg = 0.78 mm lingual of the legs for D = 3 mm), positive buccally. The "
+        "section turns with the loop and the tip-back / toe-in kinks act about the loop's own "
+        "axes (its normal and its in-plane vertical), as the FE applies its moment pairs at "
+        "the apex. 0 = the loop in the vertical xz plane (the paper's beam model).",
+        examples=[0.0],
+    )
 
 
 class Brackets(_Strict):
@@ -255,6 +267,46 @@ class BendBounds(_Strict):
         return self
 
 
+ANATOMY_ID_PATTERN = r"^an_[0-9a-f]{24}$"
+
+
+class MolarAnatomy(_Strict):
+    """A patient's own root (POST /v1/anatomy's ``case_anatomy``): the film law's geometry
+    integrated over the root's triangles, in the tooth frame (x mesial, y buccal, z occlusal)
+    about the point where the long axis meets the cervical plane. The case's ``molar.pdl``
+    film multiplies it, ``K = kn * normal_matrix + ks * shear_matrix``, and the root is placed
+    (as the default one) with its centre of resistance on the case's ``r_CR``."""
+
+    mesh_sha256: str = Field(
+        pattern=r"^[0-9a-f]{64}$",
+        description="SHA-256 of the tooth's geometry (POST /v1/anatomy's mesh_sha256).",
+    )
+    normal_matrix: list[list[float]] = Field(
+        description="Kn = integral G^T n n^T G dA over the root, 6x6 (mm^2, mm^3, mm^4)."
+    )
+    shear_matrix: list[list[float]] = Field(
+        description="Ks = integral G^T (I - n n^T) G dA over the root, 6x6 (mm^2, mm^3, mm^4)."
+    )
+
+    @model_validator(mode="after")
+    def _geometry(self) -> MolarAnatomy:
+        for name in ("normal_matrix", "shear_matrix"):
+            rows = getattr(self, name)
+            if len(rows) != 6 or any(len(r) != 6 for r in rows):
+                raise PydanticCustomError("six_by_six", f"molar.anatomy.{name} must be 6x6")
+        total = [
+            [a + b for a, b in zip(ra, rb, strict=True)]
+            for ra, rb in zip(self.normal_matrix, self.shear_matrix, strict=True)
+        ]
+        try:
+            check_user_stiffness(total)
+        except ValueError as exc:
+            raise PydanticCustomError(
+                "symmetric_positive_definite_6x6", f"molar.anatomy (normal + shear): {exc}"
+            ) from None
+        return self
+
+
 class Molar(_Strict):
     """The molar: centre of resistance, PDL and (optionally) a caller's own stiffness."""
 
@@ -281,11 +333,49 @@ class Molar(_Strict):
         "N mm/mm and N mm/rad; symmetric positive definite. Replaces the PDL film model.",
         examples=[None],
     )
+    anatomy_id: str | None = Field(
+        None,
+        pattern=ANATOMY_ID_PATTERN,
+        description="A stored anatomy (POST /v1/anatomy) of this client: the patient's own "
+        "root replaces molar.root. The service fills molar.anatomy from it (and records its "
+        "mesh_sha256 with a plan).",
+        examples=[None],
+    )
+    anatomy: MolarAnatomy | None = Field(
+        None,
+        description="The patient's own root inline (an anatomy record's case_anatomy), for "
+        "one-off calls; replaces molar.root. Filled in by the service from molar.anatomy_id.",
+        examples=[None],
+    )
     pdl_turns_with_tooth: bool = Field(
         False,
         description="Turn the tooth's 6x6 PDL stiffness with its accumulated rotation at every "
         "step (K = T K0 T^T, T the small rotation) instead of keeping it in the initial axes.",
         examples=[False],
+    )
+    crown_inclination_deg: float = Field(
+        0.0,
+        ge=-45.0,
+        le=45.0,
+        description="Buccolingual inclination of the molar's long axis from the occlusal-plane "
+        "normal (+z), deg: negative crown-lingual, positive crown-buccal (a turn of -this "
+        "about +x, mesial). Mandibular first molars are typically about -20 deg "
+        "(crown-lingual). Its effects are switched by crown_turns_slot and "
+        "crown_sets_tooth_frame; 0 = the long axis on the occlusal-plane normal.",
+        examples=[0.0],
+    )
+    crown_turns_slot: bool = Field(
+        True,
+        description="With crown_inclination_deg: the tube's slot turned with the crown about x "
+        "(the contact law's two planes and their play in the slot's own axes).",
+        examples=[True],
+    )
+    crown_sets_tooth_frame: bool = Field(
+        True,
+        description="With crown_inclination_deg: the answer's tooth-frame angles are read in "
+        "the tooth's own axes (tip about its buccolingual axis, rotation about its long axis); "
+        "false: the tooth frame is the occlusal-plane frame.",
+        examples=[True],
     )
 
     @field_validator("substructure_stiffness")
@@ -298,6 +388,18 @@ class Molar(_Strict):
         except ValueError as exc:
             raise PydanticCustomError("symmetric_positive_definite_6x6", str(exc)) from None
         return value
+
+    @model_validator(mode="after")
+    def _one_tooth_model(self) -> Molar:
+        if self.substructure_stiffness is not None and (
+            self.anatomy is not None or self.anatomy_id is not None
+        ):
+            raise PydanticCustomError(
+                "one_tooth_model",
+                "molar.substructure_stiffness and molar.anatomy / molar.anatomy_id exclude "
+                "each other: give the tooth's stiffness or its root, not both",
+            )
+        return self
 
 
 class AnchorageTooth(_Strict):
@@ -430,6 +532,12 @@ class Case(_Strict):
                 f"loop.helix_offset_mm ({self.loop.helix_offset_mm}) must be 0 when "
                 "loop.diameter_mm is 0: a plain wire has no helix whose legs could be offset",
             )
+        if self.loop.diameter_mm == 0.0 and self.loop.inclination_deg != 0.0:
+            raise PydanticCustomError(
+                "inclination_needs_a_loop",
+                f"loop.inclination_deg ({self.loop.inclination_deg}) must be 0 when "
+                "loop.diameter_mm is 0: a plain wire has no loop plane to incline",
+            )
         return self
 
     # Derived quantities (mm, rad) used by the solvers.
@@ -476,6 +584,7 @@ __all__ = [
     "Loop",
     "Mechanics",
     "Molar",
+    "MolarAnatomy",
     "Pdl",
     "Root",
     "Wire",

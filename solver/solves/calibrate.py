@@ -4,7 +4,9 @@ Weighted least squares ``min sum ((y(theta) - y_obs) / sigma)^2`` (plus Gaussian
 terms ``((theta - mean) / sd)^2``) with IPOPT, exact Jacobians from the tangent-linear
 rollout (``solver.forward.tangent``) through the exact map ``theta -> params`` of
 ``solver.solves.catalogue``, the Gauss-Newton Hessian ``2 J^T J``, and every parameter on a log
-scale (all catalogue parameters are positive): the decision is ``z = log theta``.
+scale: the decision is ``z = log(theta - origin)`` with the catalogue's ``origin`` (0 for the
+positive parameters, below the schema's limit for the signed angles, e.g. -90 deg for the
+loop's inclination); "relative" standard errors are relative to ``theta - origin``.
 
 Uncertainty (Gauss-Newton): ``cov_z = s^2 (J_z^T J_z)^-1`` with ``s^2 = SSR / (n - p)`` when
 ``n > p`` (else, or with ``absolute_sigma``, ``s^2 = 1``: the sigmas are taken as given);
@@ -32,6 +34,7 @@ from scipy.special import stdtrit  # t quantile (scipy.stats imports for seconds
 
 from solver.forward import rollout as ro
 from solver.forward import tangent
+from solver.model import parameters as prm
 from solver.model.case import Case
 from solver.solves import callbacks
 from solver.solves import catalogue as cat
@@ -42,11 +45,19 @@ MAX_OBSERVATIONS = 50
 CORRELATION_LIMIT = 0.95
 RELATIVE_ERROR_LIMIT = 0.5
 SINGULAR_RATIO_LIMIT = 1e-3
+QUANTITIES = (*tangent.QUANTITIES, "tip_tooth_deg", "rotation_tooth_deg")
+"""Observable quantities: the tangent rollout's, and the tip and rotation in the tooth's own
+frame (``solver.forward.rollout.OUTPUTS``), turned here from the occlusal tip and rotation
+by the tooth frame's angle (``solver.model.parameters.tooth_frame_rad``), derivatives
+included (a fitted crown inclination turns the frame)."""
+_TIP, _ROT = tangent.QUANTITIES.index("tip_deg"), tangent.QUANTITIES.index("rotation_deg")
+_EXP_MAX = 700.0
+"""Largest exponent of an interval end (a hopeless fit's interval stays finite: e^700)."""
 
 
 @dataclass(frozen=True)
 class Measurement:
-    """One observed value: ``quantity`` (``tangent.QUANTITIES``) after ``step`` (None: the
+    """One observed value: ``quantity`` (``QUANTITIES``) after ``step`` (None: the
     observation's last step), with its standard deviation ``sigma`` (same unit)."""
 
     quantity: str
@@ -204,7 +215,7 @@ class _Problem:
                 step = m.step or last
                 if not 1 <= step <= last:
                     raise ValueError(f"observations[{i}]: step {step} outside 1..{last}")
-                rows.append((i, tangent.QUANTITIES.index(m.quantity), step, m.value, m.sigma))
+                rows.append((i, QUANTITIES.index(m.quantity), step, m.value, m.sigma))
         if not rows:
             raise ValueError("no observed values")
         self.rows = rows
@@ -233,7 +244,7 @@ class _Problem:
 
     def theta(self, z: np.ndarray) -> np.ndarray:
         th = self.map.theta_ref.copy()
-        th[self.idx] = np.exp(z)
+        th[self.idx] = cat.ORIGIN[self.idx] + np.exp(z)
         return th
 
     def model(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -243,10 +254,16 @@ class _Problem:
         nf, nd = len(self.idx), self.nd
         y = np.zeros(len(self.rows))
         jac = np.zeros((len(self.rows), nf))
-        scale = th[self.idx]  # d theta / d z
+        scale = th[self.idx] - cat.ORIGIN[self.idx]  # d theta / d z
         seeds_p = np.zeros((params.size, nd))
         seeds_p[:, :nf] = dparams[:, self.idx] * scale
         n_q = len(tangent.QUANTITIES)
+        # The tooth frame's turn tau (rad) and d tau / d z, for the tooth-frame quantities.
+        v = prm.PARAMS.unpack(params)
+        tau = float(prm.tooth_frame_rad(params))
+        dtau = -v.crown_sets_tooth_frame * dparams[prm.PARAMS["crown_inclination_rad"], self.idx]
+        dtau = dtau * scale
+        c, s = math.cos(tau), math.sin(tau)
         for i, o in enumerate(self.observations):
             angles = np.radians(o.angles_deg)
             moments = None if o.moments_Nmm is None else np.asarray(o.moments_Nmm)
@@ -258,8 +275,19 @@ class _Problem:
                 values, derivs = values.full(), derivs.full()
                 for k, col in where:
                     q = self.rows[k][1]
-                    y[k] = values[q, col]
-                    jac[k, :] = derivs[[n_q * d + q for d in range(nf)], col]
+                    if q < n_q:
+                        y[k] = values[q, col]
+                        jac[k, :] = derivs[[n_q * d + q for d in range(nf)], col]
+                        continue
+                    tip, rot = values[_TIP, col], values[_ROT, col]
+                    d_tip = derivs[[n_q * d + _TIP for d in range(nf)], col]
+                    d_rot = derivs[[n_q * d + _ROT for d in range(nf)], col]
+                    if QUANTITIES[q] == "tip_tooth_deg":  # c tip - s rot
+                        y[k] = c * tip - s * rot
+                        jac[k, :] = c * d_tip - s * d_rot - (s * tip + c * rot) * dtau
+                    else:  # rotation_tooth_deg: s tip + c rot
+                        y[k] = s * tip + c * rot
+                        jac[k, :] = s * d_tip + c * d_rot + (c * tip - s * rot) * dtau
         return y, jac
 
     def residuals(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -274,12 +302,13 @@ class _Problem:
         r = (y - self.y_obs) / self.sigma
         jr = jac / self.sigma[:, None]
         if self.priors:
-            th = np.exp(z)
+            origin = cat.ORIGIN[self.idx]
+            th = origin + np.exp(z)
             extra_r, extra_j = [], []
             for j, prior in self.priors:
                 extra_r.append((th[j] - prior.mean) / prior.sd)
                 row = np.zeros(len(self.idx))
-                row[j] = th[j] / prior.sd
+                row[j] = (th[j] - origin[j]) / prior.sd
                 extra_j.append(row)
             r = np.concatenate([r, extra_r])
             jr = np.vstack([jr, extra_j])
@@ -375,6 +404,11 @@ _MESSAGES = {
 }
 
 
+def origins(parameters: list[FitParameter]) -> np.ndarray:
+    """The catalogue's log-scale origin of each fitted parameter (``z = log(theta - origin)``)."""
+    return np.array([cat.ORIGIN[cat.INDEX[f.name]] for f in parameters], dtype=float)
+
+
 def check_inputs(
     case: Case, observations: list[Observation], fit: list[FitParameter], priors: dict[str, Prior]
 ) -> None:
@@ -389,12 +423,13 @@ def check_inputs(
     for f in fit:
         if f.name not in cat.INDEX:
             raise ValueError(f"fit: unknown parameter {f.name!r}; known: {', '.join(cat.NAMES)}")
-        if not 0.0 <= f.low < f.high:
-            raise ValueError(f"fit.{f.name}: need 0 <= low < high, got {f.low}, {f.high}")
-        if not f.low <= f.start <= f.high or f.start <= 0.0:
+        origin = float(cat.ORIGIN[cat.INDEX[f.name]])
+        if not origin <= f.low < f.high:
+            raise ValueError(f"fit.{f.name}: need {origin:g} <= low < high, got {f.low}, {f.high}")
+        if not f.low <= f.start <= f.high or f.start <= origin:
             raise ValueError(
                 f"fit.{f.name}: start {f.start} outside the bounds "
-                f"[{f.low}, {f.high}] (or not positive)"
+                f"[{f.low}, {f.high}] (or not above {origin:g})"
             )
     if len(set(names)) != len(names):
         raise ValueError("fit: a parameter is named twice")
@@ -423,7 +458,8 @@ def fit(
     problem = _Problem(
         start_case, observations, parameters, priors, options.compiled, options.progress
     )
-    z0 = np.log([f.start for f in parameters])
+    origin = origins(parameters)
+    z0 = np.log([f.start for f in parameters] - origin)
     for run in _runs(start_case, problem):
         if run.closed_space:
             raise ClosedObservation(run)
@@ -456,8 +492,8 @@ def fit(
         },
     )
     with np.errstate(divide="ignore"):
-        lbz = np.log([f.low for f in parameters])
-    ubz = np.log([f.high for f in parameters])
+        lbz = np.log([f.low for f in parameters] - origin)
+    ubz = np.log([f.high for f in parameters] - origin)
     t0 = time.perf_counter()
     sol = solver(x0=z0, lbx=lbz, ubx=ubz)
     wall_ms = 1e3 * (time.perf_counter() - t0)
@@ -513,7 +549,8 @@ def _summarise(
     ssr = float(r @ r)
     scaled = dof > 0 and not options.absolute_sigma
     s2 = ssr / dof if scaled else 1.0
-    theta = np.exp(z)
+    origin = origins(parameters)
+    theta = origin + np.exp(z)
     u, sv, vt = np.linalg.svd(jz, full_matrices=False)
     sv_max = float(sv.max()) if sv.size else 0.0
     singular = sv.size < n_par or sv_max == 0.0 or sv.min() < 1e-10 * sv_max
@@ -538,9 +575,13 @@ def _summarise(
                 start=f.start,
                 low=f.low,
                 high=f.high,
-                standard_error=None if se_z is None else float(theta[j] * se_z),
-                interval_low=None if se_z is None else float(math.exp(z[j] - quantile * se_z)),
-                interval_high=None if se_z is None else float(math.exp(z[j] + quantile * se_z)),
+                standard_error=None if se_z is None else float((theta[j] - origin[j]) * se_z),
+                interval_low=None
+                if se_z is None
+                else float(origin[j] + math.exp(min(z[j] - quantile * se_z, _EXP_MAX))),
+                interval_high=None
+                if se_z is None
+                else float(origin[j] + math.exp(min(z[j] + quantile * se_z, _EXP_MAX))),
                 relative_standard_error=se_z,
                 at_bound=at,
             )
@@ -554,7 +595,7 @@ def _summarise(
         Residual(
             observation=row[0],
             label=problem.observations[row[0]].label,
-            quantity=tangent.QUANTITIES[row[1]],
+            quantity=QUANTITIES[row[1]],
             step=row[2],
             observed=row[3],
             model=float(y[k]),

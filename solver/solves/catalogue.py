@@ -15,7 +15,10 @@ rollout is exact by AD):
   own stiffness (given about the bracket) is moved to the new CR, ``K^-1`` about the CR =
   ``T^-1 K_b^-1 T^-T``;
 - ``bend_element_length_tip_mm``, ``bend_element_length_toe_mm``: only through bends given
-  as moment pairs, ``beta = m h / (E I)`` (a bend given as an angle does not depend on h).
+  as moment pairs, ``beta = m h / (E I)`` (a bend given as an angle does not depend on h);
+- ``loop_inclination_deg``, ``crown_inclination_deg``: entries of the parameter vector (in
+  rad); their cosines and sines are taken inside the rollout. Signed: the fit works on
+  ``log(value - origin)`` with ``origin`` -90 deg, below their schema limits.
 
 ``tests/model/test_catalogue.py`` checks the map against ``parameter_vector`` of the case
 with the values put in, so a change of the rollout's inputs cannot slip past it.
@@ -23,6 +26,7 @@ with the values put in, so a change of the rollout's inputs cannot slip past it.
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 
 import casadi as ca
@@ -36,6 +40,7 @@ from solver.solves.catalogue_entries import (  # noqa: F401 - re-exported: the e
     H_TOE,
     INDEX,
     NAMES,
+    ORIGIN,
     PDL_E,
     N,
     Parameter,
@@ -72,6 +77,8 @@ def params_map() -> ca.Function:
     v = prm.PARAMS.unpack_dict(scaled)
     v["friction_coefficient"] = t["friction_coefficient"]
     v["protraction_force_N"] = t["protraction_force_N"]
+    v["loop_inclination_rad"] = t["loop_inclination_deg"] * (math.pi / 180.0)
+    v["crown_inclination_rad"] = t["crown_inclination_deg"] * (math.pi / 180.0)
     r_cr = ca.vertcat(v["r_cr0_mm"][0], -t["cr_lingual_mm"], -t["cr_apical_mm"])
     v["r_cr0_mm"] = r_cr
     t_inv = ca.SX.eye(6)

@@ -9,6 +9,7 @@ import pytest
 from scipy.optimize import minimize
 
 from solver.forward import rollout as ro
+from solver.forward.reference import simulate_reference
 from solver.forward.simulate import simulate
 from solver.model import parameters as prm
 from solver.model.bends import moments_from_angles
@@ -37,13 +38,20 @@ def test_default_case_converges_to_bodily_movement(default_answer):
     assert 0 < r.iterations < 50
 
 
-def test_verification_is_an_independent_forward_run(default_answer):
+def test_verification_agrees_with_the_numpy_reference(default_answer):
+    """The answer's bends through the plain NumPy reference (a second implementation of the
+    rollout, solver.forward.reference), not through simulate(), which the solve itself uses:
+    the molar ends upright there too, and the reported verification is what it computes."""
     r = default_answer
-    run = simulate(Case(), tip_back_deg=r.tip_back_deg, toe_in_deg=r.toe_in_deg)
-    assert run.final.tip_deg == pytest.approx(r.verified_tip_deg, abs=1e-9)
-    assert run.final.rotation_deg == pytest.approx(r.verified_rotation_deg, abs=1e-9)
-    unbent = simulate(Case())
-    assert unbent.final.tip_deg > 1.0  # without the bends the molar does tip
+    case = Case()
+    bends = prm.bend_vector(r.tip_back_deg, r.toe_in_deg)
+    _, out = simulate_reference(prm.parameter_vector(case), bends, case.steps)
+    tip_deg, rotation_deg = out[-1, ro.OUTPUTS["tip_deg"]], out[-1, ro.OUTPUTS["rotation_deg"]]
+    assert abs(tip_deg) < 0.05 and abs(rotation_deg) < 0.05
+    assert r.verified_tip_deg == pytest.approx(tip_deg, abs=1e-6)
+    assert r.verified_rotation_deg == pytest.approx(rotation_deg, abs=1e-6)
+    _, unbent = simulate_reference(prm.parameter_vector(case), np.zeros(2), case.steps)
+    assert unbent[-1, ro.OUTPUTS["tip_deg"]] > 1.0  # without the bends the molar does tip
 
 
 def test_moments_and_angles_are_consistent(default_answer):
@@ -74,19 +82,64 @@ def test_nelder_mead_on_the_forward_model_finds_the_same_bends(default_answer):
     assert nm.x[1] == pytest.approx(default_answer.toe_in_deg, abs=0.1)
 
 
-def _mean_square_tip(case: Case, tip_back_deg: float, toe_in_deg: float) -> float:
+def _mean_squares(case: Case, tip_back_deg: float, toe_in_deg: float) -> np.ndarray:
+    """(mean tip^2, mean rotation^2) over the steps, deg^2, from a forward run's history."""
     run = simulate(case, tip_back_deg=tip_back_deg, toe_in_deg=toe_in_deg, history_every=1)
-    tips = np.array([row.tip_deg for row in run.history if row.step > 0])
-    return float(np.mean(tips**2))
+    angles = np.array([(row.tip_deg, row.rotation_deg) for row in run.history if row.step > 0])
+    assert len(angles) == case.steps
+    return np.mean(angles**2, axis=0)
 
 
 def test_trajectory_objective_keeps_the_tooth_more_upright(default_answer):
+    """The trajectory objective is the mean over the steps of tip^2 + rotation^2 (weights 1):
+    its answer has the smaller value of that sum than the final objective's answer, and the
+    value IPOPT reports is the one a forward run's history gives."""
     case = Case()
     traj = optimise(case, Options(objective="trajectory"))
     assert traj.status == "converged" and traj.success
-    assert _mean_square_tip(case, traj.tip_back_deg, traj.toe_in_deg) < _mean_square_tip(
-        case, default_answer.tip_back_deg, default_answer.toe_in_deg
-    )
+    upright = _mean_squares(case, traj.tip_back_deg, traj.toe_in_deg)
+    final_only = _mean_squares(case, default_answer.tip_back_deg, default_answer.toe_in_deg)
+    assert upright.sum() < final_only.sum()
+    assert traj.objective_value == pytest.approx(upright.sum(), rel=1e-6)
+
+
+WEIGHTINGS = ((10.0, 1.0), (1.0, 10.0))
+"""(weight_tip, weight_rotation) pairs: tip-heavy, rotation-heavy."""
+
+
+@pytest.fixture(scope="module")
+def weighted_trajectories(built_once) -> dict[tuple[float, float], inverse.Result]:
+    case = Case()
+    return {
+        w: optimise(case, Options(objective="trajectory", weight_tip=w[0], weight_rotation=w[1]))
+        for w in WEIGHTINGS
+    }
+
+
+def test_trajectory_weights_act_on_their_own_angle(weighted_trajectories):
+    """Weighting the tip more keeps the tip smaller (and lets the rotation grow) than
+    weighting the rotation more: a swap of the two weights inverts both comparisons."""
+    case = Case()
+    tip_heavy, rotation_heavy = (weighted_trajectories[w] for w in WEIGHTINGS)
+    assert tip_heavy.success and rotation_heavy.success
+    a = _mean_squares(case, tip_heavy.tip_back_deg, tip_heavy.toe_in_deg)
+    b = _mean_squares(case, rotation_heavy.tip_back_deg, rotation_heavy.toe_in_deg)
+    assert a[0] < b[0] and a[1] > b[1]
+
+
+def test_weighted_trajectory_answer_is_the_minimum_of_the_weighted_history(
+    weighted_trajectories,
+):
+    """At the tip-heavy answer the weighted mean square computed from forward runs
+    (10 tip^2 + rotation^2) matches IPOPT's objective and no nearby bend pair does better."""
+    case = Case()
+    w = np.array(WEIGHTINGS[0])
+    r = weighted_trajectories[WEIGHTINGS[0]]
+    centre = np.array([r.tip_back_deg, r.toe_in_deg])
+    at_answer = float(w @ _mean_squares(case, *centre))
+    assert r.objective_value == pytest.approx(at_answer, rel=1e-6)
+    for offset in ((0.05, 0.0), (-0.05, 0.0), (0.0, 0.05), (0.0, -0.05)):
+        assert float(w @ _mean_squares(case, *(centre + offset))) >= at_answer - 1e-9
 
 
 def test_bounds_that_exclude_the_answer_are_reported(default_answer):
@@ -153,6 +206,7 @@ def test_the_final_terms_through_the_steps_library_equal_casadis(bent_rest_shape
         bend_element_length_toe_mm=case.mechanics.h_toe_mm(),
         weight_tip=1.0,
         weight_rotation=2.0,
+        frame_cos_sin=(np.cos(0.35), np.sin(0.35)),  # a tooth frame: both paths turn alike
     )
     for z in ([0.0, 0.0], [2.2, 1.7], [3.0, -1.0], [0.4, 2.6]):
         fast = terms(np.array(z), p)

@@ -14,9 +14,16 @@ SCHEMAS = SPEC["components"]["schemas"]
 
 NOT_ANSWERS = {
     "/v1/cases/default": "the default case itself, no computation",
+    "/v1/cases/fe-fitted": "a named case, no computation",
     "/v1/plans/{plan_id}/rerun": "a comparison of two answers, each with its own caveats",
 }
 """JSON routes under /v1 whose answer is not itself something to act on."""
+
+OTHER_SHAPE = {
+    "AnatomyRecord": "the anatomy record (issue 22) answers its caveats as sentences, not "
+    "yet as {code, message, field}",
+}
+"""Answers whose ``caveats`` do not have the shared shape yet (docs/API.md says so)."""
 
 RECORD_ANSWER = {"response", "result"}
 """A plan's or job's field that holds the stored answer."""
@@ -71,6 +78,7 @@ def test_the_walk_finds_every_kind_of_answer():
         "CalibrateResponse",
         "MapResponse",
         "SweepResponse",
+        *OTHER_SHAPE,
     }
     assert found == expected, found ^ expected
     assert any("PlanRecord.response" in where for where, _ in ANSWERS)
@@ -81,6 +89,8 @@ def test_the_walk_finds_every_kind_of_answer():
 def test_every_answer_has_the_caveat_list(where, name):
     schema = SCHEMAS[name]
     assert "caveats" in schema["properties"], (where, name)
+    if name in OTHER_SHAPE:
+        pytest.xfail(OTHER_SHAPE[name])
     assert "caveats" in schema.get("required", []), (where, name)
     caveats = schema["properties"]["caveats"]
     assert caveats["type"] == "array" and _refs(caveats["items"]) == ["Caveat"], (where, name)

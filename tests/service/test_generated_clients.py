@@ -296,6 +296,16 @@ def test_every_route_through_the_generated_client(api, gen):
     call("operations", "get_metrics_metrics_get")
     default = call("cases", "get_default_case_v1_cases_default_get")
     assert default.steps == 1500
+    call("cases", "get_fe_fitted_case_v1_cases_fe_fitted_get")
+
+    # the patient's own molar, as the JSON form of the upload, read back by its id
+    from tests.service.test_anatomy_api import OPTIONS, _json_mesh, _tooth
+
+    mesh = {"mesh": _json_mesh(_tooth()), **OPTIONS}
+    body = m.PostAnatomyV1AnatomyPostJsonAnatomyRequest.from_dict(mesh)
+    record = call("anatomy", "post_anatomy_v1_anatomy_post", body=body, status=201)
+    again = call("anatomy", "get_anatomy_v1_anatomy_anatomy_id_get", record.id)
+    assert again.mesh_sha256 == record.mesh_sha256
 
     generated = {
         f"{p.parent.name}.{p.stem}"

@@ -100,25 +100,21 @@ def test_rerun_on_the_same_model_finds_no_difference(api):
         assert report["stored"]["response"] == plan["response"]
 
 
-def test_rerun_shows_what_changed_against_an_older_answer(api):
-    """A plan stored by 'another model' (its answer edited before storing): the rerun
-    names the changed field and the fingerprint change."""
+def _insert_older_plan(api, plan, older, *, kind, version, model_version, fingerprint, case_sha256):
+    """Store ``older`` as the answer of a copy of ``plan`` made by another model version."""
     from app.db.ids import new_id, utcnow
 
-    plan = api.post("/v1/plans", {"kind": "optimise", "request": {}}).json()
-    older = json.loads(stored_row(api, plan["id"]).response_json)
-    older["bends"]["tip_back_deg"] += 0.5
     row = Plan(
         id=new_id("pl"),
         client=plan["client"],
-        kind="optimise",
+        kind=kind,
         reference=None,
         request_json=canonical(plan["request"]).decode(),
         response_json=canonical(older).decode(),
-        package_version="0.0.1",
-        model_version="0.0.1+000000000000",
-        model_fingerprint="0" * 64,
-        case_sha256=plan["case_sha256"],
+        package_version=version,
+        model_version=model_version,
+        model_fingerprint=fingerprint,
+        case_sha256=case_sha256,
         requested_at=utcnow(),
         created_at=utcnow(),
     )
@@ -128,11 +124,61 @@ def test_rerun_shows_what_changed_against_an_older_answer(api):
             session.add(row)
 
     api.storage.run(insert)
+    return row
+
+
+def test_rerun_shows_what_changed_against_an_older_answer(api):
+    """A plan stored by 'another model' (its answer edited before storing): the rerun
+    names the changed field and the fingerprint change."""
+
+    plan = api.post("/v1/plans", {"kind": "optimise", "request": {}}).json()
+    older = json.loads(stored_row(api, plan["id"]).response_json)
+    older["bends"]["tip_back_deg"] += 0.5
+    row = _insert_older_plan(
+        api,
+        plan,
+        older,
+        kind="optimise",
+        version="0.0.1",
+        model_version="0.0.1+000000000000",
+        fingerprint="0" * 64,
+        case_sha256=plan["case_sha256"],
+    )
     report = api.post(f"/v1/plans/{row.id}/rerun", {}).json()
     assert report["same_model"] is False and report["identical"] is False
     paths = [d["path"] for d in report["differences"]]
     assert paths == ["bends.tip_back_deg"], paths
     assert report["differences"][0]["abs_change"] == pytest.approx(0.5)
+
+
+def test_a_plan_from_before_a_file_move_still_reruns_identical(api):
+    """A model whose files moved (another fingerprint in the stored answer's stamps) and whose
+    answer gained fields since: the numbers are the same, so the rerun says identical, names
+    the added fields and that the model changed."""
+
+    plan = api.post("/v1/plans", {"kind": "simulate", "request": {}}).json()
+    older = json.loads(stored_row(api, plan["id"]).response_json)
+    older["model_version"] = "0.1.0+1b177b8ed669"
+    older["case_sha256"] = "f" * 64
+    del older["final"]["tip_tooth_deg"]
+    row = _insert_older_plan(
+        api,
+        plan,
+        older,
+        kind="simulate",
+        version="0.1.0",
+        model_version="0.1.0+1b177b8ed669",
+        fingerprint="1" * 64,
+        case_sha256="f" * 64,
+    )
+    report = api.post(f"/v1/plans/{row.id}/rerun", {}).json()
+    assert report["same_model"] is False and report["identical"] is True, report
+    assert [d["path"] for d in report["differences"]] == ["final.tip_tooth_deg"]
+    assert report["differences"][0].get("added") is True, report["differences"]
+    older["final"]["tip_deg"] += 1e-6  # a real change still shows
+    assert [
+        d["path"] for d in diff.changed(diff.differences(older, report["rerun"]["response"]))
+    ] == ["final.tip_deg"]
 
 
 def test_plans_are_listed_newest_first_a_page_at_a_time(api):
