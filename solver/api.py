@@ -82,6 +82,7 @@ _NAMES: dict[str, tuple[str, str]] = {
     "CalibrationObservation": ("solver.solves.calibrate", "Observation"),
     "FitParameter": ("solver.solves.calibrate", "FitParameter"),
     "FitPrior": ("solver.solves.calibrate", "Prior"),
+    "ClosedObservation": ("solver.solves.calibrate", "ClosedObservation"),
     "CATALOGUE": ("solver.solves.catalogue_entries", "CATALOGUE"),
     "CATALOGUE_ORIGIN": ("solver.solves.catalogue_entries", "ORIGIN"),
     "CATALOGUE_INDEX": ("solver.solves.catalogue_entries", "INDEX"),
@@ -139,6 +140,7 @@ __all__ = [
     "BendBounds",
     "CalibrationObservation",
     "CalibrationOptions",
+    "ClosedObservation",
     "Case",
     "case_title",
     "CaseOverride",
@@ -227,7 +229,7 @@ if TYPE_CHECKING:  # what type checkers and editors see; never run
     from solver.solves.bend_sensitivity import MAX_CORNER_PARAMETERS
     from solver.solves.bend_sensitivity import derivatives as bend_derivatives
     from solver.solves.bend_sensitivity import uncertainty as bend_uncertainty
-    from solver.solves.calibrate import FitParameter, Measurement, fit
+    from solver.solves.calibrate import ClosedObservation, FitParameter, Measurement, fit
     from solver.solves.calibrate import Observation as CalibrationObservation
     from solver.solves.calibrate import Options as CalibrationOptions
     from solver.solves.calibrate import Prior as FitPrior

@@ -10,6 +10,7 @@ from pydantic_core import PydanticCustomError
 
 from app.schemas.bends import BendAngles, BendInput
 from app.schemas.catalogue import CATALOGUE_NAMES, CatalogueName
+from app.schemas.caveats import ANSWER_CONFIG, Caveat, caveats_field, deprecated_notes
 from app.schemas.common import CaseBody, SolverReport, StrictBody
 from solver.api import Case
 
@@ -45,9 +46,10 @@ class Observation(StrictBody):
     label: str = Field("", max_length=80, description="Free text shown with the residuals.")
     bends: BendInput = Field(
         default_factory=BendAngles,
-        description="Bends as angles {tip_back_deg, toe_in_deg} or as moment pairs "
-        "{m1_Nmm, m2_Nmm} (converted with the per-plane bend element lengths, which a fit "
-        "may estimate); default none.",
+        description='Bends as angles {"kind": "angles", tip_back_deg, toe_in_deg} or as '
+        'moment pairs {"kind": "moments", m1_Nmm, m2_Nmm} (converted with the per-plane bend '
+        "element lengths, which a fit may estimate); default none (an observation without "
+        "bends is named in the caveats).",
     )
     steps: int | None = Field(
         None,
@@ -248,6 +250,8 @@ class CalibrateResponse(BaseModel):
     """Fitted values with their uncertainty, residuals, identifiability and the calibrated
     case."""
 
+    model_config = ANSWER_CONFIG
+
     parameters: list[FittedParameterOut]
     correlation: CorrelationOut | None = Field(description="Null when the fit is singular.")
     residuals: list[ResidualOut]
@@ -258,7 +262,8 @@ class CalibrateResponse(BaseModel):
     case: Case = Field(
         description="The calibrated case: accepted by /v1/simulate and /v1/optimise unchanged."
     )
-    assumptions: list[str] = Field(description="What the answer assumed.")
+    caveats: list[Caveat] = caveats_field()
+    assumptions: list[str] = deprecated_notes()
 
 
 CALIBRATE_EXAMPLES = {
@@ -268,14 +273,14 @@ CALIBRATE_EXAMPLES = {
             "observations": [
                 {
                     "label": "FE 0/0",
-                    "bends": {"m1_Nmm": 0.0, "m2_Nmm": 0.0},
+                    "bends": {"kind": "moments", "m1_Nmm": 0.0, "m2_Nmm": 0.0},
                     "tip_deg": 9.6,
                     "rotation_deg": 5.4,
                     "mesial_mm": {"value": 4.6, "sigma": 0.2},
                 },
                 {
                     "label": "FE 320/50",
-                    "bends": {"m1_Nmm": 320.0, "m2_Nmm": 50.0},
+                    "bends": {"kind": "moments", "m1_Nmm": 320.0, "m2_Nmm": 50.0},
                     "tip_deg": -4.9,
                     "rotation_deg": -1.5,
                 },
@@ -292,7 +297,7 @@ CALIBRATE_EXAMPLES = {
         "value": {
             "observations": [
                 {
-                    "bends": {"tip_back_deg": 10.0, "toe_in_deg": 4.0},
+                    "bends": {"kind": "angles", "tip_back_deg": 10.0, "toe_in_deg": 4.0},
                     "tip_deg": [{"step": 500, "value": 1.9}, {"step": 1500, "value": 1.1}],
                     "mesial_mm": [{"step": 500, "value": 0.9}, {"step": 1500, "value": 2.5}],
                 },
