@@ -67,11 +67,27 @@ def _node_id_for_lazy_schemas(request):
         request.node._nodeid = request.node.nodeid
 
 
-def _excluded_checks() -> list:
-    load_all_checks()
-    from schemathesis.specs.openapi.checks import positive_data_acceptance
+def _without_kind(body: object) -> bool:
+    """True when a bends or grid object of ``body`` has no ``kind``: the published schema
+    requires it, the server still tells such a body by its keys (docs/API.md)."""
+    if not isinstance(body, dict):
+        return False
+    objects = [body.get("bends"), body.get("grid")]
+    objects += [o.get("bends") for o in body.get("observations") or [] if isinstance(o, dict)]
+    return any(isinstance(o, dict) and "kind" not in o for o in objects)
 
-    return [positive_data_acceptance]
+
+def _excluded_checks(body: object = None) -> list:
+    load_all_checks()
+    from schemathesis.specs.openapi.checks import (
+        negative_data_rejection,
+        positive_data_acceptance,
+    )
+
+    excluded = [positive_data_acceptance]
+    if _without_kind(body):  # accepted on purpose: every body valid before kind stays valid
+        excluded.append(negative_data_rejection)
+    return excluded
 
 
 @schema.parametrize()
@@ -90,7 +106,7 @@ def test_every_operation_holds_its_contract(case):
     SENT[label] += 1
     started = time.perf_counter()
     try:
-        case.call_and_validate(excluded_checks=_excluded_checks())
+        case.call_and_validate(excluded_checks=_excluded_checks(case.body))
     finally:
         SPENT[case.operation.label] += time.perf_counter() - started
 
