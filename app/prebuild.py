@@ -2,9 +2,10 @@
 
 ``python -m app.prebuild [--timeout-s S]`` runs one solver worker's warm-up
 (``app.services.jobs.warm_up``), which starts the background compiles of
-``solver.engine.background_build``, and waits until none is left (no ``*.lock`` in the cache
-directory, ``solver.engine.build_cache``). The image's build runs it, so that a container's
-workers load these libraries instead of compiling them. Exit 0 with the libraries listed on
+``solver.engine.background_build``, and waits until none is left (no library's kernel lock
+held in the cache directory, ``solver.engine.build_cache``; the lock files themselves
+stay). The image's build runs it, so that a container's workers load these libraries
+instead of compiling them. Exit 0 with the libraries listed on
 stdout; 1 when there is no C compiler, no writable cache, or the compiles outlast the timeout.
 """
 
@@ -21,8 +22,11 @@ from app.worker import THREAD_ENV
 
 
 def pending(directory: str) -> list[str]:
-    """Libraries of ``directory`` whose compile is still running (their lock exists)."""
-    return sorted(glob.glob(os.path.join(directory, "*.so.lock")))
+    """Libraries of ``directory`` whose compile is still running (their lock is held)."""
+    from solver.api import library_being_built
+
+    locks = glob.glob(os.path.join(directory, "*.so.lock"))
+    return sorted(p for p in locks if library_being_built(p[: -len(".lock")]))
 
 
 def libraries(directory: str) -> list[str]:
@@ -36,12 +40,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     for key, value in THREAD_ENV.items():
         os.environ.setdefault(key, value)
-    from solver.engine import build_cache, jit
+    from solver.api import build_cache_directory, jit_available
 
-    if not jit.jit_available():
+    if not jit_available():
         print("prebuild: no C compiler (or LOOPBEND_JIT=0): nothing to build", file=sys.stderr)
         return 1
-    directory = build_cache.cache_directory()
+    directory = build_cache_directory()
     if directory is None:
         print("prebuild: the build cache directory is not writable", file=sys.stderr)
         return 1

@@ -37,6 +37,8 @@ load_fitted_case                        the case fitted on all three FE cases (p
 MolarAnatomy, Pdl, film_constants       a patient's tooth in a case; the PDL film's constants
 build_anatomy_record, MeshError         a tooth mesh to its anatomy record (6x6, CR, axes)
 universal_to_fdi                        tooth numbers
+jit_available, build_cache_directory    the compiled engine: a compiler? where libraries go
+library_being_built                     True while a process holds a library's build lock
 PLOT_CONTENT_TYPES, case_title          image format -> content type; a case's title
 render_simulation_plot                  tip, rotation and movement against step
 Marker, paper_markers, render_map_plot  the bend map figure and its markers
@@ -96,6 +98,10 @@ _NAMES: dict[str, tuple[str, str]] = {
     "warm_up_bend_map": ("solver.studies.bendmap", "warm_up"),
     "run_sweep": ("solver.studies.sweep", "run"),
     "run_sweep_on_dask": ("solver.studies.sweep_dask", "run"),
+    # the compiled engine's build cache (the image's build fills it)
+    "jit_available": ("solver.engine.jit", "jit_available"),
+    "build_cache_directory": ("solver.engine.build_cache", "cache_directory"),
+    "library_being_built": ("solver.engine.build_cache", "holder_alive"),
     # the patient's own tooth (a segmented mesh)
     "MolarAnatomy": ("solver.model.case", "MolarAnatomy"),
     "Pdl": ("solver.model.case", "Pdl"),
@@ -125,6 +131,9 @@ _NAMES: dict[str, tuple[str, str]] = {
 """Public name -> (module, attribute): what ``__getattr__`` imports on first use."""
 
 __all__ = [
+    "build_cache_directory",
+    "jit_available",
+    "library_being_built",
     "build_anatomy_record",
     "film_constants",
     "MeshError",
@@ -210,6 +219,9 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:  # what type checkers and editors see; never run
+    from solver.engine.build_cache import cache_directory as build_cache_directory
+    from solver.engine.build_cache import holder_alive as library_being_built
+    from solver.engine.jit import jit_available
     from solver.figures.mapplot import Marker, paper_markers, render_map_plot
     from solver.figures.plot import CONTENT_TYPES as PLOT_CONTENT_TYPES
     from solver.figures.plot import case_title, render_simulation_plot

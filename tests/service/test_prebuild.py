@@ -3,16 +3,25 @@
 from __future__ import annotations
 
 import pytest
+from filelock import FileLock
 
 from app import prebuild
-from solver.engine import jit
+from solver.api import jit_available
 
 
 def test_pending_and_built_libraries_are_told_apart(tmp_path):
-    for name in ("a-1.so", "b-2.so", "b-2.so.lock", "c-3.so.part-99", "notes.txt"):
+    """A library is pending while its build lock is held; a lock file left by a finished
+    build (the file stays, the kernel lock went with its holder) is not pending."""
+    for name in ("a-1.so", "a-1.so.lock", "b-2.so", "c-3.so.part-99", "notes.txt"):
         (tmp_path / name).write_text("")
-    assert prebuild.libraries(str(tmp_path)) == ["a-1.so", "b-2.so"]
-    assert [p.rsplit("/", 1)[1] for p in prebuild.pending(str(tmp_path))] == ["b-2.so.lock"]
+    held = FileLock(str(tmp_path / "b-2.so.lock"))
+    held.acquire()
+    try:
+        assert prebuild.libraries(str(tmp_path)) == ["a-1.so", "b-2.so"]
+        assert [p.rsplit("/", 1)[1] for p in prebuild.pending(str(tmp_path))] == ["b-2.so.lock"]
+    finally:
+        held.release()
+    assert prebuild.pending(str(tmp_path)) == []
 
 
 def test_without_a_compiler_it_fails_before_any_warm_up(monkeypatch, capsys):
@@ -21,7 +30,7 @@ def test_without_a_compiler_it_fails_before_any_warm_up(monkeypatch, capsys):
     assert "no C compiler" in capsys.readouterr().err
 
 
-@pytest.mark.skipif(not jit.jit_available(), reason="no C compiler: the first check answers")
+@pytest.mark.skipif(not jit_available(), reason="no C compiler: the first check answers")
 def test_without_a_writable_cache_it_fails(monkeypatch, tmp_path, capsys):
     blocker = tmp_path / "a-file"
     blocker.write_text("")
