@@ -91,22 +91,11 @@ BOTH_FORMS_MESSAGE = (
 )
 
 
-def _bend_form(value: dict) -> str | None:
-    """The form a bends object without ``kind`` is, told by its keys (None when it mixes
-    both forms)."""
-    keys = set(value) - {"kind"}
-    angles = keys & BendAngles.model_fields.keys()
-    moments = keys & BendMoments.model_fields.keys()
-    if angles and moments:
-        return None
-    return "BendMoments" if moments else "BendAngles"
-
-
 _BEND_KINDS = {"angles": BendAngles, "moments": BendMoments}
 
 BendInput = Annotated[
     Annotated[BendAngles, Tag("BendAngles")] | Annotated[BendMoments, Tag("BendMoments")],
-    choice_by_kind(_BEND_KINDS, _bend_form, "angles_or_moments", BOTH_FORMS_MESSAGE),
+    choice_by_kind(_BEND_KINDS, "angles_or_moments", BOTH_FORMS_MESSAGE),
     KindSchema(_BEND_KINDS),
 ]
 """Bends as angles (``kind`` "angles") or as moment pairs (``kind`` "moments"); without

@@ -23,18 +23,35 @@ def require_kind(schema: dict[str, Any]) -> None:
         required.insert(0, "kind")
 
 
+def form_by_keys(tags: Mapping[str, type]) -> Callable[[dict], str | None]:
+    """The key rule of a choice: a body without ``kind`` is the variant whose fields its keys
+    name (the first variant when they name none), or None when they name fields of more
+    than one variant. Answers the variant's class name (its tag)."""
+    fields = {model: set(model.model_fields) - {"kind"} for model in tags.values()}
+    first = next(iter(tags.values()))
+
+    def keys_of(value: dict) -> str | None:
+        keys = set(value) - {"kind"}
+        named = [model for model, own in fields.items() if keys & own]
+        if len(named) > 1:
+            return None
+        return (named[0] if named else first).__name__
+
+    return keys_of
+
+
 def choice_by_kind(
     tags: Mapping[str, type],
-    keys_of: Callable[[dict], str | None],
     error_type: str,
     error_message: str,
 ) -> Discriminator:
-    """The discriminator of a choice: ``kind`` when given, else ``keys_of(body)``.
+    """The discriminator of a choice: ``kind`` when given, else :func:`form_by_keys`.
 
-    ``tags`` maps each ``kind`` value to its model; ``keys_of`` tells a body without
-    ``kind`` by its keys (None: it mixes variants, one ``error_type`` error). The tags are
-    the class names, so error locations drop them (``app.errors``).
+    ``tags`` maps each ``kind`` value to its model; a body whose keys mix variants is one
+    ``error_type`` error. The tags are the class names, so error locations drop them
+    (``app.errors``).
     """
+    keys_of = form_by_keys(tags)
     by_kind = {kind: model.__name__ for kind, model in tags.items()}
     by_class = {model: model.__name__ for model in tags.values()}
 

@@ -82,21 +82,11 @@ GRID_BOTH_FORMS_MESSAGE = (
 )
 
 
-def _grid_form(value: dict) -> str | None:
-    """The form of a grid without ``kind``, told by its keys (None: both forms' keys)."""
-    keys = set(value) - {"kind"}
-    angles = keys & AngleGrid.model_fields.keys()
-    moments = keys & MomentGrid.model_fields.keys()
-    if angles and moments:
-        return None
-    return "MomentGrid" if moments else "AngleGrid"
-
-
 _GRID_KINDS = {"angles": AngleGrid, "moments": MomentGrid}
 
 GridInput = Annotated[
     Annotated[AngleGrid, Tag("AngleGrid")] | Annotated[MomentGrid, Tag("MomentGrid")],
-    choice_by_kind(_GRID_KINDS, _grid_form, "angles_or_moments", GRID_BOTH_FORMS_MESSAGE),
+    choice_by_kind(_GRID_KINDS, "angles_or_moments", GRID_BOTH_FORMS_MESSAGE),
     KindSchema(_GRID_KINDS),
 ]
 """A grid as angle ranges (``kind`` "angles") or moment ranges (``kind`` "moments"); without
