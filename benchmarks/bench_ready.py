@@ -1,6 +1,6 @@
 """Ready means fast: the first requests after /readyz turns 200, against later ones.
 
-    .venv/bin/python benchmarks/bench_ready.py [--starts 3]
+    .venv/bin/python benchmarks/bench_ready.py [--starts 3] [--root CHECKOUT]
 
 Starts ``loopbend serve`` on a free 127.0.0.1 port (temporary data directory), polls
 /readyz every 20 ms, then times the first ``/v1/optimise {}``, the first ``/v1/simulate
@@ -19,7 +19,7 @@ import tempfile
 import time
 import urllib.request
 
-from bench_plans import ROOT, free_port, post
+from http_client import ROOT, free_port, post
 
 
 def ready_after(base: str, started: float, timeout_s: float = 300.0) -> float:
@@ -37,6 +37,7 @@ def ready_after(base: str, started: float, timeout_s: float = 300.0) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--starts", type=int, default=3)
+    ap.add_argument("--root", default=str(ROOT), help="the checkout to serve (default: this one)")
     args = ap.parse_args()
     print(
         "| start | ready after (s) | first optimise (ms) | first simulate (ms) | "
@@ -48,7 +49,9 @@ def main() -> None:
         base = f"http://127.0.0.1:{port}"
         with tempfile.TemporaryDirectory(prefix="loopbend-bench-") as data_dir:
             env = {k: v for k, v in os.environ.items() if not k.startswith("LOOPBEND_")}
-            env.update(LOOPBEND_LOG_LEVEL="warning", LOOPBEND_DATA_DIR=data_dir)
+            env.update(
+                LOOPBEND_LOG_LEVEL="warning", LOOPBEND_DATA_DIR=data_dir, PYTHONPATH=args.root
+            )
             started = time.perf_counter()
             server = subprocess.Popen(
                 [
@@ -61,7 +64,7 @@ def main() -> None:
                     "--port",
                     str(port),
                 ],
-                cwd=ROOT,
+                cwd=args.root,
                 env=env,
                 stdout=subprocess.DEVNULL,
                 stderr=subprocess.DEVNULL,

@@ -3,7 +3,9 @@
 With a C compiler on the path a function is compiled (CasADi ``jit``, ``-O2``) in a private
 temporary directory of the process (removed at exit; directories of killed processes are
 swept by the next process that compiles); else it runs on CasADi's virtual machine.
-``LOOPBEND_JIT=0`` forces the virtual machine.
+``LOOPBEND_JIT=0`` forces the virtual machine. The compile step goes through
+``solver.engine.cached_compile``, which keeps the object files in the shared build cache
+(``solver.engine.build_cache``): a later process links them instead of compiling.
 """
 
 from __future__ import annotations
@@ -11,11 +13,15 @@ from __future__ import annotations
 import atexit
 import logging
 import os
+import shlex
 import shutil
+import sys
 import tempfile
 from functools import lru_cache
 
 import casadi as ca
+
+from solver.engine import build_cache
 
 _LOG = logging.getLogger(__name__)
 
@@ -77,9 +83,19 @@ def _jit_directory() -> str:
     return _JIT_DIRS[pid]
 
 
+def _compile_command(compiler: str) -> str:
+    """The compiler command CasADi's shell compiler runs: ``compiler`` through the object
+    cache of ``solver.engine.cached_compile`` when there is a shared build cache."""
+    cache = build_cache.cache_directory()
+    if cache is None:
+        return compiler
+    script = os.path.join(os.path.dirname(os.path.abspath(__file__)), "cached_compile.py")
+    return " ".join(shlex.quote(a) for a in (sys.executable, "-I", script, cache, compiler))
+
+
 def _jit_options() -> dict:
     """Function options for compiled evaluation with the system C compiler (``-O2``)."""
-    compiler = "gcc" if shutil.which("gcc") else "cc"
+    compiler = _compile_command("gcc" if shutil.which("gcc") else "cc")
     directory = _jit_directory()
     return {
         "jit": True,

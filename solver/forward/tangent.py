@@ -18,7 +18,8 @@ d final state (STATE x nd))`` without per-step outputs (cheapest, for the answer
 sensitivity).
 
 Compilation takes 25 s to minutes per function, far too long for a request. For step
-counts marked hot (``mark_hot``, ``warm_up``) the C code is generated at once and the
+counts marked hot (``mark_hot``, ``warm_up``) where the lane libraries below cannot be
+made (they do the same work faster), the C code is generated at once and the
 library comes from the machine's shared build cache (``solver.engine.build_cache``), where one
 process compiles it with the system C compiler in the background; until it is there,
 calls run on CasADi's virtual machine (the same numbers, about 5 times slower), afterwards
@@ -68,8 +69,9 @@ def should_compile(n_steps: int) -> bool:
 
 def warm_up(n_steps: int = 1500, build: bool = False) -> None:
     """Mark ``n_steps`` hot and start compiling, in the background, the functions a
-    calibration of up to 3 parameters and the answer's sensitivity use; with ``build``,
-    compile them now instead (about 3 s each)."""
+    calibration of up to 3 parameters and the answer's sensitivity use (the lane libraries;
+    the tangent rollouts compiled only where there are none); with ``build``, compile them
+    now instead (about 3 s each)."""
     mark_hot(n_steps)
     compiled = True if build else None
     outputs_function(n_steps, 3, compiled)
@@ -128,13 +130,20 @@ def _background(kind: str, n_steps: int, nd: int) -> Background:
 _FOREGROUND: dict[tuple[str, int, int], ca.Function] = {}
 
 
+def _lanes(kind: str) -> tangents.Tangents | None:
+    """The lane library that does the work of ``kind`` (None where there is none)."""
+    return quantities_library() if kind == "outputs" else final_state_library()
+
+
 def _pick(kind: str, n_steps: int, nd: int, compiled: bool | None) -> ca.Function:
     n_steps, nd = int(n_steps), int(nd)
     build = _outputs if kind == "outputs" else _final
     if compiled is None:
         if (kind, n_steps, nd) in _FOREGROUND:  # compiled already (warm_up(build=True))
             return _FOREGROUND[(kind, n_steps, nd)]
-        if not should_compile(n_steps):
+        if not should_compile(n_steps) or _lanes(kind) is not None:
+            # the lane library serves hot step counts: no second compiled copy (its C code
+            # alone, 5 to 11 MB, takes seconds to generate)
             return build(n_steps, nd, False)
         return _background(kind, n_steps, nd).get()
     function = build(n_steps, nd, bool(compiled) and jit_available())
