@@ -11,14 +11,17 @@ a short simulate, with an Idempotency-Key) and reads of its own plans. At a thir
 run replica A gets SIGKILL; it is started again at once (it is back when ready). Every
 acknowledged plan (201) is read back from replica B at the end.
 
-It prints the counts by outcome (2xx, 503, refused connection, other) and replica, and
-exits 1 if an acknowledged plan is missing or any error other than a 503 or a refused
-connection was seen.
+A request cut mid-way by the kill (no answer) is sent once more to the other replica, a
+write with the same Idempotency-Key, as a client should. It prints the counts by outcome
+(2xx, 503, refused connection, cut and the retry's outcome, other) and replica, and exits
+1 if an acknowledged plan is missing, a key was answered with two plan ids, a request got
+neither replica's answer, or any status other than 2xx and 503 was seen.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import secrets
 import signal
@@ -75,45 +78,66 @@ class Tally:
         self.lock = threading.Lock()
         self.counts: Counter[tuple[str, str, str]] = Counter()
         self.acknowledged: list[str] = []
+        self.by_key: dict[str, str] = {}
+        self.duplicates: list[str] = []
         self.others: list[str] = []
 
     def add(self, replica: str, kind: str, outcome: str, detail: str = "") -> None:
         with self.lock:
             self.counts[(replica, kind, outcome)] += 1
-            if outcome == "other" and len(self.others) < 20:
-                self.others.append(detail)
+            if outcome.endswith("other") and len(self.others) < 20:
+                self.others.append(detail[:160])
+
+    def acknowledge(self, key: str, plan_id: str) -> None:
+        """Record a 201; a key answered with two different ids is a duplicate record."""
+        with self.lock:
+            earlier = self.by_key.setdefault(key, plan_id)
+            if earlier != plan_id:
+                self.duplicates.append(key)
+            self.acknowledged.append(plan_id)
+
+
+def _send(http: httpx.Client, base: str, kind: str, key: str, plan_id: str) -> httpx.Response:
+    if kind == "write":
+        return http.post(f"{base}/v1/plans", json=PLAN, headers={"Idempotency-Key": key})
+    return http.get(f"{base}/v1/plans/{plan_id}")
+
+
+def _outcome(r: httpx.Response) -> str:
+    return "2xx" if r.status_code < 300 else "503" if r.status_code == 503 else "other"
 
 
 def client_loop(number: int, bases: dict[str, str], stop_at: float, tally: Tally) -> None:
+    """Alternate replicas; a request cut mid-way by the kill is sent again, once, to the
+    other replica (a write with the same Idempotency-Key, as a client should)."""
     names = sorted(bases)
     mine: list[str] = []
     i = 0
     with httpx.Client(timeout=30) as http:
         while time.monotonic() < stop_at:
             replica = names[i % 2]
-            base = bases[replica]
             i += 1
-            kind = "write" if i % 3 else "read"
-            try:
-                if kind == "write" or not mine:
-                    kind = "write"
-                    key = f"c{number}-{i}-{secrets.token_hex(4)}"
-                    r = http.post(f"{base}/v1/plans", json=PLAN, headers={"Idempotency-Key": key})
-                    if r.status_code == 201:
-                        with tally.lock:
-                            tally.acknowledged.append(r.json()["id"])
-                        mine.append(r.json()["id"])
-                else:
-                    r = http.get(f"{base}/v1/plans/{mine[-1]}")
-                outcome = (
-                    "2xx" if r.status_code < 300 else "503" if r.status_code == 503 else "other"
-                )
-                tally.add(replica, kind, outcome, f"{r.status_code} {r.text[:120]}")
-            except httpx.ConnectError:
-                tally.add(replica, kind, "refused")
-                time.sleep(0.05)
-            except httpx.TransportError as exc:  # cut mid-request by the kill
-                tally.add(replica, kind, "cut", type(exc).__name__)
+            kind = "write" if i % 3 or not mine else "read"
+            key = f"c{number}-{i}-{secrets.token_hex(4)}"
+            target = mine[-1] if mine else ""
+            for attempt, where in enumerate((replica, names[i % 2])):
+                try:
+                    r = _send(http, bases[where], kind, key, target)
+                except httpx.ConnectError:
+                    tally.add(where, kind, "refused")
+                    time.sleep(0.05)
+                    break
+                except httpx.TransportError as exc:  # cut mid-request by the kill
+                    tally.add(where, kind, "cut", type(exc).__name__)
+                    continue  # once more, on the other replica
+                outcome = _outcome(r)
+                tally.add(where, kind, outcome if attempt == 0 else f"retry {outcome}", r.text)
+                if kind == "write" and r.status_code == 201:
+                    tally.acknowledge(key, r.json()["id"])
+                    mine.append(r.json()["id"])
+                break
+            else:
+                tally.add(replica, kind, "cut twice")  # no answer from either: a failure
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -121,6 +145,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--database-url", default=os.environ.get("LOOPBEND_TEST_DATABASE_URL"))
     parser.add_argument("--clients", type=int, default=16)
     parser.add_argument("--duration", type=float, default=60.0)
+    parser.add_argument("--json", help="also write the counts to this file")
     args = parser.parse_args(argv)
     if not args.database_url:
         parser.error("--database-url (or LOOPBEND_TEST_DATABASE_URL) names a PostgreSQL")
@@ -174,18 +199,42 @@ def main(argv: list[str] | None = None) -> int:
         f"{args.clients} clients, {duration_s:g} s, replica A killed at {killed_at:.1f} s and "
         f"ready again {back_s:.1f} s later; {total} requests"
     )
-    print("| replica | kind | 2xx | 503 | refused | cut mid-request | other |")
-    print("|---|---|---|---|---|---|---|")
+    outcomes = ("2xx", "503", "refused", "cut", "retry 2xx", "retry 503", "cut twice")
+    print(
+        "| replica | kind | 2xx | 503 | refused | cut mid-request | its retry on the other: "
+        "2xx | 503 | cut again | other |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for replica in ("A", "B"):
         for kind in ("write", "read"):
-            row = [tally.counts[(replica, kind, o)] for o in ("2xx", "503", "refused", "cut")]
-            other = tally.counts[(replica, kind, "other")]
+            row = [tally.counts[(replica, kind, o)] for o in outcomes]
+            other = sum(
+                v
+                for (r, k, o), v in tally.counts.items()
+                if (r, k) == (replica, kind) and o not in outcomes
+            )
             print(f"| {replica} | {kind} | {' | '.join(map(str, row))} | {other} |")
-    print(f"acknowledged plans: {len(tally.acknowledged)}, missing after the run: {len(missing)}")
+    print(
+        f"acknowledged plans: {len(tally.acknowledged)} ({len(tally.by_key)} keys), missing "
+        f"after the run: {len(missing)}, keys answered with two ids: {len(tally.duplicates)}"
+    )
     for line in tally.others:
         print(f"other: {line}")
-    others = sum(v for (_, _, o), v in tally.counts.items() if o == "other")
-    return 1 if missing or others else 0
+    if args.json:
+        counts = [[r, k, o, v] for (r, k, o), v in sorted(tally.counts.items())]
+        report = {
+            "killed_at_s": killed_at,
+            "back_after_s": back_s,
+            "counts": counts,  # [replica, kind, outcome, requests]
+            "acknowledged": len(tally.acknowledged),
+            "missing": missing,
+            "duplicate_keys": tally.duplicates,
+        }
+        Path(args.json).write_text(json.dumps(report, indent=1))
+    failures = sum(
+        v for (_, _, o), v in tally.counts.items() if o not in outcomes[:-1]
+    )  # other statuses and requests neither replica answered
+    return 1 if missing or failures or tally.duplicates else 0
 
 
 if __name__ == "__main__":
