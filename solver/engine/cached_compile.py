@@ -21,7 +21,7 @@ import sys
 import tempfile
 
 KEEP_OBJECTS = 64
-"""Objects kept in the cache (the least recently used go first)."""
+"""Objects kept in the cache (the oldest go first)."""
 
 
 def object_key(compiler: str, flags: list[str], source: bytes) -> str | None:
@@ -65,8 +65,7 @@ def compile_cached(cache: str, compiler: str, args: list[str]) -> int:
         return subprocess.call([compiler, *args])
     stored = os.path.join(cache, f"jit-{key[:24]}.o")
     try:
-        shutil.copyfile(stored, output)
-        os.utime(stored)
+        shutil.copyfile(stored, output)  # read only: an image's cache stays unchanged
         return 0
     except OSError:
         pass  # not stored yet (or unreadable): compile
