@@ -5,7 +5,8 @@
 ``solver.engine.background_build``, and waits until none is left (no library's kernel lock
 held in the cache directory, ``solver.engine.build_cache``; the lock files themselves
 stay). The image's build runs it, so that a container's workers load these libraries
-instead of compiling them. Exit 0 with the libraries listed on
+instead of compiling them (the JIT's object files, ``solver.engine.cached_compile``, go
+there too). Exit 0 with the libraries listed on
 stdout; 1 when there is no C compiler, no writable cache, or the compiles outlast the timeout.
 """
 
@@ -30,8 +31,11 @@ def pending(directory: str) -> list[str]:
 
 
 def libraries(directory: str) -> list[str]:
-    """Compiled libraries in ``directory`` (file names)."""
-    return sorted(os.path.basename(p) for p in glob.glob(os.path.join(directory, "*.so")))
+    """Compiled libraries and the JIT's stored object files in ``directory`` (file names)."""
+    found = glob.glob(os.path.join(directory, "*.so")) + glob.glob(
+        os.path.join(directory, "jit-*.o")
+    )
+    return sorted(os.path.basename(p) for p in found)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -12,12 +12,13 @@ from solver.api import jit_available
 def test_pending_and_built_libraries_are_told_apart(tmp_path):
     """A library is pending while its build lock is held; a lock file left by a finished
     build (the file stays, the kernel lock went with its holder) is not pending."""
-    for name in ("a-1.so", "a-1.so.lock", "b-2.so", "c-3.so.part-99", "notes.txt"):
+    names = ("a-1.so", "a-1.so.lock", "b-2.so", "c-3.so.part-99", "jit-4.o", "jit-5.part")
+    for name in (*names, "notes.txt"):
         (tmp_path / name).write_text("")
     held = FileLock(str(tmp_path / "b-2.so.lock"))
     held.acquire()
     try:
-        assert prebuild.libraries(str(tmp_path)) == ["a-1.so", "b-2.so"]
+        assert prebuild.libraries(str(tmp_path)) == ["a-1.so", "b-2.so", "jit-4.o"]
         assert [p.rsplit("/", 1)[1] for p in prebuild.pending(str(tmp_path))] == ["b-2.so.lock"]
     finally:
         held.release()
