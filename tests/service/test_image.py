@@ -229,9 +229,5 @@ def test_root_owned_data_directory_fails_the_start_clearly(names, tmp_path):
         time.sleep(0.5)
     log = logs(name)
     assert current["ExitCode"] != 0, log[-3000:]
-    if "Traceback" in log:
-        pytest.xfail(
-            "the start still ends in a Python traceback: the one-line storage start check "
-            "(issue 20, storage part) is not on this branch"
-        )
+    assert "Traceback" not in log, log[-3000:]  # one clear line, not a traceback
     assert DATA in log, log[-3000:]  # the message names the directory to fix
