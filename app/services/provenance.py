@@ -1,12 +1,12 @@
 """What an answer was computed by and from: model fingerprint, case hash, canonical JSON.
 
-``model_fingerprint()`` is the SHA-256 of every source file of the ``solver`` package (by
-relative path, in order), the paper's default case as canonical JSON (the constants every
-request starts from) and the versions of the numerical libraries that compute the numbers
-(CasADi, NumPy, SciPy). ``model_version()`` is the package version with the first 12 hex
-digits of it, e.g. ``0.1.0+3f2a9c1b2d4e``: any edit of the solver, its defaults or its
-libraries changes it. ``case_sha256(case)`` is the SHA-256 of the case as canonical JSON,
-every default filled in.
+``model_fingerprint()`` is the SHA-256 of every source file of the ``solver`` package
+(Python, C and JSON data, by relative path, in order), the paper's default case as
+canonical JSON (the constants every request starts from) and the versions of the
+numerical libraries that compute the numbers (CasADi, NumPy, SciPy). ``model_version()``
+is the package version with the first 12 hex digits of it, e.g. ``0.1.0+3f2a9c1b2d4e``:
+any edit of the solver, its defaults or its libraries changes it. ``case_sha256(case)``
+is the SHA-256 of the case as canonical JSON, every default filled in.
 """
 
 from __future__ import annotations
@@ -20,6 +20,8 @@ from typing import Any
 from app import __version__
 
 FINGERPRINT_LIBRARIES = ("casadi", "numpy", "scipy")
+SOURCE_SUFFIXES = (".py", ".c", ".json")
+"""The solver's source files: Python, the steps library's C driver, its data tables."""
 
 
 def canonical_json(value: Any) -> str:
@@ -46,7 +48,7 @@ def model_fingerprint() -> str:
 
     digest = hashlib.sha256()
     root = source_root()
-    for path in sorted(root.rglob("*.py")):
+    for path in sorted(p for p in root.rglob("*") if p.suffix in SOURCE_SUFFIXES):
         digest.update(path.relative_to(root).as_posix().encode() + b"\0")
         digest.update(path.read_bytes() + b"\0")
     digest.update(canonical_json(Case().model_dump(mode="json")).encode() + b"\0")
