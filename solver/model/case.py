@@ -7,7 +7,7 @@ otherwise (the wire and slot sizes are in inches, as orthodontists quote them).
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 from pydantic_core import PydanticCustomError
@@ -22,147 +22,112 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True, strict=True)
 
 
+def _value(default: Any, description: str, **rules: Any) -> Any:
+    """A field whose default is also its schema example; ``rules``: pydantic's constraints
+    (``gt``, ``ge``, ``lt``, ``le`` in the field's own unit, ``pattern``)."""
+    return Field(default, description=description, examples=[default], **rules)
+
+
 class Wire(_Strict):
     """Rectangular stainless-steel archwire."""
 
-    height_in: float = Field(
-        0.018,
-        gt=0.005,
-        le=0.03,
-        description="Wire height along z (occlusogingival), inches.",
-        examples=[0.018],
+    height_in: float = _value(
+        0.018, "Wire height along z (occlusogingival), inches.", gt=0.005, le=0.03
     )
-    width_in: float = Field(
-        0.025,
-        gt=0.005,
-        le=0.03,
-        description="Wire width along y (buccolingual), inches.",
-        examples=[0.025],
-    )
-    youngs_modulus_GPa: float = Field(
-        200.0, gt=1.0, le=500.0, description="Young's modulus of the wire, GPa.", examples=[200.0]
-    )
-    poisson_ratio: float = Field(
-        0.3, ge=0.0, lt=0.5, description="Poisson's ratio of the wire.", examples=[0.3]
-    )
-    torsion_constant: Literal["paper", "saint_venant"] = Field(
+    width_in: float = _value(0.025, "Wire width along y (buccolingual), inches.", gt=0.005, le=0.03)
+    youngs_modulus_GPa: float = _value(200.0, "Young's modulus of the wire, GPa.", gt=1.0, le=500.0)
+    poisson_ratio: float = _value(0.3, "Poisson's ratio of the wire.", ge=0.0, lt=0.5)
+    torsion_constant: Literal["paper", "saint_venant"] = _value(
         "paper",
-        description="Torsion constant J: 'paper' = 0.181 w b^3 (equation 5), "
+        "Torsion constant J: 'paper' = 0.181 w b^3 (equation 5), "
         "'saint_venant' = beta b w^3 (about 1.8 times softer in twist).",
-        examples=["paper"],
     )
 
 
 class Loop(_Strict):
     """The running loop: one helical turn in the vertical (xz) plane, hanging gingivally."""
 
-    diameter_mm: float = Field(
-        3.0,
-        ge=0.0,
-        le=10.0,
-        description="Loop diameter D, mm; 0 means a plain wire without a loop.",
-        examples=[3.0],
+    diameter_mm: float = _value(
+        3.0, "Loop diameter D, mm; 0 means a plain wire without a loop.", ge=0.0, le=10.0
     )
-    distance_from_molar_bracket_mm: float = Field(
+    distance_from_molar_bracket_mm: float = _value(
         10.5,
+        "Loop position a, centre to centre: from the molar bracket centre to the "
+        "loop centre, mm. The bracket can travel a - D/2 - W/2 before it meets the loop.",
         gt=0.0,
         le=40.0,
-        description="Loop position a, centre to centre: from the molar bracket centre to the "
-        "loop centre, mm. The bracket can travel a - D/2 - W/2 before it meets the loop.",
-        examples=[10.5],
     )
-    helix_offset_mm: float = Field(
+    helix_offset_mm: float = _value(
         0.0,
-        ge=-2.0,
-        le=2.0,
-        description="Buccolingual offset of the loop's two legs, mm: the turn is a helix and the "
+        "Buccolingual offset of the loop's two legs, mm: the turn is a helix and the "
         "mesial leg (with the premolar bracket) lies this far lingual of the distal leg "
         "(negative: buccal). 0 = a planar turn (the paper's beam model); one wire width "
         "(0.635 mm for 0.025 in) for a helix wound from a straight wire.",
-        examples=[0.0],
+        ge=-2.0,
+        le=2.0,
     )
-    inclination_deg: float = Field(
+    inclination_deg: float = _value(
         0.0,
-        ge=-60.0,
-        le=60.0,
-        description="Inclination kappa of the loop plane about the wire's axis (+x, mesial) at "
+        "Inclination kappa of the loop plane about the wire's axis (+x, mesial) at "
         "the loop, deg, right-handed: negative turns the apex lingually (kappa = -15 puts the "
         "apex D sin 15 deg = 0.78 mm lingual of the legs for D = 3 mm), positive buccally. The "
         "section turns with the loop and the tip-back / toe-in kinks act about the loop's own "
         "axes (its normal and its in-plane vertical), as the FE applies its moment pairs at "
         "the apex. 0 = the loop in the vertical xz plane (the paper's beam model).",
-        examples=[0.0],
+        ge=-60.0,
+        le=60.0,
     )
 
 
 class Brackets(_Strict):
     """Premolar clamp and molar bracket."""
 
-    interbracket_distance_mm: float = Field(
+    interbracket_distance_mm: float = _value(
         16.1,
+        "Distance from the molar bracket centre to the premolar bracket (the wire's "
+        "clamp), mm; the beam-theory estimate uses it as C.",
         gt=1.0,
         le=50.0,
-        description="Distance from the molar bracket centre to the premolar bracket (the wire's "
-        "clamp), mm; the beam-theory estimate uses it as C.",
-        examples=[16.1],
     )
-    molar_bracket_width_mm: float = Field(
-        4.0,
-        gt=0.5,
-        le=10.0,
-        description="Mesiodistal width W of the molar bracket, mm.",
-        examples=[4.0],
+    molar_bracket_width_mm: float = _value(
+        4.0, "Mesiodistal width W of the molar bracket, mm.", gt=0.5, le=10.0
     )
-    slot_height_in: float = Field(
-        0.022, gt=0.005, le=0.04, description="Slot height (along z), inches.", examples=[0.022]
-    )
-    slot_depth_in: float = Field(
-        0.028, gt=0.005, le=0.04, description="Slot depth (along y), inches.", examples=[0.028]
-    )
+    slot_height_in: float = _value(0.022, "Slot height (along z), inches.", gt=0.005, le=0.04)
+    slot_depth_in: float = _value(0.028, "Slot depth (along y), inches.", gt=0.005, le=0.04)
 
 
 class Mechanics(_Strict):
     """Loads and the bend model."""
 
-    protraction_force_N: float = Field(
-        2.0,
-        gt=0.0,
-        le=10.0,
-        description="Protraction force P on the molar bracket towards the premolar, N.",
-        examples=[2.0],
+    protraction_force_N: float = _value(
+        2.0, "Protraction force P on the molar bracket towards the premolar, N.", gt=0.0, le=10.0
     )
-    friction_coefficient: float = Field(
-        0.15, ge=0.0, le=1.0, description="Wire-slot friction coefficient mu.", examples=[0.15]
-    )
-    bend_element_length_mm: float = Field(
+    friction_coefficient: float = _value(0.15, "Wire-slot friction coefficient mu.", ge=0.0, le=1.0)
+    bend_element_length_mm: float = _value(
         1.0,
-        gt=0.01,
-        le=10.0,
-        description="Element length h that converts a bend moment pair m into an angle "
+        "Element length h that converts a bend moment pair m into an angle "
         "m h / (E I), mm; sets both planes unless the per-plane lengths below are given.",
-        examples=[1.0],
+        gt=0.01,
+        le=10.0,
     )
-    bent_rest_shape: bool = Field(
+    bent_rest_shape: bool = _value(
         False,
-        description="Compute the wire's flexibility on the bent centerline (the half turn and "
+        "Compute the wire's flexibility on the bent centerline (the half turn and "
         "the distal leg turned by the bends) instead of the straight one.",
-        examples=[False],
     )
-    bend_element_length_tip_mm: float | None = Field(
+    bend_element_length_tip_mm: float | None = _value(
         None,
+        "Element length h of the tip-back moment pair m1 (in-plane, E Iy), mm; "
+        "default bend_element_length_mm.",
         gt=0.01,
         le=10.0,
-        description="Element length h of the tip-back moment pair m1 (in-plane, E Iy), mm; "
-        "default bend_element_length_mm.",
-        examples=[None],
     )
-    bend_element_length_toe_mm: float | None = Field(
+    bend_element_length_toe_mm: float | None = _value(
         None,
+        "Element length h of the toe-in moment pair m2 (out-of-plane, E Iz), mm; "
+        "default bend_element_length_mm.",
         gt=0.01,
         le=10.0,
-        description="Element length h of the toe-in moment pair m2 (out-of-plane, E Iz), mm; "
-        "default bend_element_length_mm.",
-        examples=[None],
     )
 
     def h_tip_mm(self) -> float:
@@ -179,54 +144,28 @@ class Mechanics(_Strict):
 class Pdl(_Strict):
     """Periodontal ligament film."""
 
-    youngs_modulus_MPa: float = Field(
-        0.13, ge=0.01, le=100.0, description="PDL Young's modulus, MPa.", examples=[0.13]
-    )
-    poisson_ratio: float = Field(
-        0.45, ge=0.0, lt=0.5, description="PDL Poisson's ratio (below 0.5).", examples=[0.45]
-    )
-    thickness_mm: float = Field(
-        0.2, gt=0.01, le=2.0, description="PDL film thickness, mm.", examples=[0.2]
-    )
+    youngs_modulus_MPa: float = _value(0.13, "PDL Young's modulus, MPa.", ge=0.01, le=100.0)
+    poisson_ratio: float = _value(0.45, "PDL Poisson's ratio (below 0.5).", ge=0.0, lt=0.5)
+    thickness_mm: float = _value(0.2, "PDL film thickness, mm.", gt=0.01, le=2.0)
 
 
 class Root(_Strict):
     """Idealised two-rooted mandibular first molar root (trunk and two elliptic paraboloids)."""
 
-    mesiodistal_width_mm: float = Field(
-        9.0,
-        gt=2.0,
-        le=16.0,
-        description="Mesiodistal width of the root at the cervical line, mm.",
-        examples=[9.0],
+    mesiodistal_width_mm: float = _value(
+        9.0, "Mesiodistal width of the root at the cervical line, mm.", gt=2.0, le=16.0
     )
-    buccolingual_width_mm: float = Field(
-        8.5,
-        gt=2.0,
-        le=16.0,
-        description="Buccolingual width of the trunk and each root, mm.",
-        examples=[8.5],
+    buccolingual_width_mm: float = _value(
+        8.5, "Buccolingual width of the trunk and each root, mm.", gt=2.0, le=16.0
     )
-    trunk_length_mm: float = Field(
-        3.0,
-        gt=0.2,
-        le=10.0,
-        description="Cervical line to furcation (root trunk height), mm.",
-        examples=[3.0],
+    trunk_length_mm: float = _value(
+        3.0, "Cervical line to furcation (root trunk height), mm.", gt=0.2, le=10.0
     )
-    root_length_mm: float = Field(
-        13.5,
-        gt=3.0,
-        le=30.0,
-        description="Cervical line to apex, trunk included, mm.",
-        examples=[13.5],
+    root_length_mm: float = _value(
+        13.5, "Cervical line to apex, trunk included, mm.", gt=3.0, le=30.0
     )
-    root_separation_mm: float = Field(
-        5.0,
-        gt=1.0,
-        le=16.0,
-        description="Distance between the mesial and distal root axes, mm.",
-        examples=[5.0],
+    root_separation_mm: float = _value(
+        5.0, "Distance between the mesial and distal root axes, mm.", gt=1.0, le=16.0
     )
 
     @model_validator(mode="after")
@@ -310,72 +249,63 @@ class MolarAnatomy(_Strict):
 class Molar(_Strict):
     """The molar: centre of resistance, PDL and (optionally) a caller's own stiffness."""
 
-    cr_apical_mm: float = Field(
+    cr_apical_mm: float = _value(
         7.3,
+        "Centre of resistance, apical of the bracket slot centre, mm (tipping arm).",
         gt=0.5,
         le=20.0,
-        description="Centre of resistance, apical of the bracket slot centre, mm (tipping arm).",
-        examples=[7.3],
     )
-    cr_lingual_mm: float = Field(
+    cr_lingual_mm: float = _value(
         5.3,
+        "Centre of resistance, lingual of the bracket slot centre, mm (rotation arm).",
         gt=0.0,
         le=15.0,
-        description="Centre of resistance, lingual of the bracket slot centre, mm (rotation arm).",
-        examples=[5.3],
     )
     pdl: Pdl = Field(default_factory=Pdl, description="PDL film properties.")
     root: Root = Field(default_factory=Root, description="Root geometry of the default PDL model.")
-    substructure_stiffness: list[list[float]] | None = Field(
+    substructure_stiffness: list[list[float]] | None = _value(
         None,
-        description="Optional 6x6 tooth stiffness about the bracket slot centre (the paper's "
+        "Optional 6x6 tooth stiffness about the bracket slot centre (the paper's "
         "substructure element), (ux,uy,uz,rx,ry,rz) to (Fx,Fy,Fz,Mx,My,Mz) in N/mm, N/rad, "
         "N mm/mm and N mm/rad; symmetric positive definite. Replaces the PDL film model.",
-        examples=[None],
     )
-    anatomy_id: str | None = Field(
+    anatomy_id: str | None = _value(
         None,
-        pattern=ANATOMY_ID_PATTERN,
-        description="A stored anatomy (POST /v1/anatomy) of this client: the patient's own "
+        "A stored anatomy (POST /v1/anatomy) of this client: the patient's own "
         "root replaces molar.root. The service fills molar.anatomy from it (and records its "
         "mesh_sha256 with a plan).",
-        examples=[None],
+        pattern=ANATOMY_ID_PATTERN,
     )
-    anatomy: MolarAnatomy | None = Field(
+    anatomy: MolarAnatomy | None = _value(
         None,
-        description="The patient's own root inline (an anatomy record's case_anatomy), for "
+        "The patient's own root inline (an anatomy record's case_anatomy), for "
         "one-off calls; replaces molar.root. Filled in by the service from molar.anatomy_id.",
-        examples=[None],
     )
-    pdl_turns_with_tooth: bool = Field(
+    pdl_turns_with_tooth: bool = _value(
         False,
-        description="Turn the tooth's 6x6 PDL stiffness with its accumulated rotation at every "
+        "Turn the tooth's 6x6 PDL stiffness with its accumulated rotation at every "
         "step (K = T K0 T^T, T the small rotation) instead of keeping it in the initial axes.",
-        examples=[False],
     )
-    crown_inclination_deg: float = Field(
+    crown_inclination_deg: float = _value(
         0.0,
-        ge=-45.0,
-        le=45.0,
-        description="Buccolingual inclination of the molar's long axis from the occlusal-plane "
+        "Buccolingual inclination of the molar's long axis from the occlusal-plane "
         "normal (+z), deg: negative crown-lingual, positive crown-buccal (a turn of -this "
         "about +x, mesial). Mandibular first molars are typically about -20 deg "
         "(crown-lingual). Its effects are switched by crown_turns_slot and "
         "crown_sets_tooth_frame; 0 = the long axis on the occlusal-plane normal.",
-        examples=[0.0],
+        ge=-45.0,
+        le=45.0,
     )
-    crown_turns_slot: bool = Field(
+    crown_turns_slot: bool = _value(
         True,
-        description="With crown_inclination_deg: the tube's slot turned with the crown about x "
+        "With crown_inclination_deg: the tube's slot turned with the crown about x "
         "(the contact law's two planes and their play in the slot's own axes).",
-        examples=[True],
     )
-    crown_sets_tooth_frame: bool = Field(
+    crown_sets_tooth_frame: bool = _value(
         True,
-        description="With crown_inclination_deg: the answer's tooth-frame angles are read in "
+        "With crown_inclination_deg: the answer's tooth-frame angles are read in "
         "the tooth's own axes (tip about its buccolingual axis, rotation about its long axis); "
         "false: the tooth frame is the occlusal-plane frame.",
-        examples=[True],
     )
 
     @field_validator("substructure_stiffness")
@@ -448,14 +378,13 @@ def _default_anchorage_teeth() -> list[AnchorageTooth]:
 class Anchorage(_Strict):
     """The teeth the wire is clamped to (MODEL.md 5.2)."""
 
-    mode: Literal["fixed", "reciprocal"] = Field(
+    mode: Literal["fixed", "reciprocal"] = _value(
         "fixed",
-        description="'fixed': the wire is clamped at an immovable premolar bracket (the beam "
+        "'fixed': the wire is clamped at an immovable premolar bracket (the beam "
         "theory's assumption). 'reciprocal': the first premolar and the anterior teeth of the "
         "modelled side form one unit on their own PDL that carries the clamp and moves by the "
         "same step rule under the reactions (sagittal motion only: the midline symmetry holds "
         "its buccolingual translation and its rotations about x and z).",
-        examples=["fixed"],
     )
     teeth: list[AnchorageTooth] = Field(
         default_factory=_default_anchorage_teeth,
@@ -464,14 +393,13 @@ class Anchorage(_Strict):
         description="The unit's teeth from the premolar towards the midline (used when mode is "
         "'reciprocal'); the PDL film is molar.pdl's.",
     )
-    spread: float = Field(
+    spread: float = _value(
         1.0,
-        ge=0.0,
-        le=1.0,
-        description="Scale of the teeth's spacing along the wire (1: unrolled arch, each tooth "
+        "Scale of the teeth's spacing along the wire (1: unrolled arch, each tooth "
         "half the sum of neighbouring crown widths from the last; 0: every root under the "
         "premolar bracket).",
-        examples=[1.0],
+        ge=0.0,
+        le=1.0,
     )
 
 
@@ -486,12 +414,11 @@ class Case(_Strict):
     anchorage: Anchorage = Field(
         default_factory=Anchorage, description="The anchorage teeth that carry the wire's clamp."
     )
-    steps: int = Field(
+    steps: int = _value(
         1500,
-        ge=1,
-        description="Number of remodelling steps N (the paper's 1500 closes its space). The "
+        "Number of remodelling steps N (the paper's 1500 closes its space). The "
         "service takes at most LOOPBEND_MAX_STEPS (the maximum its schema shows).",
-        examples=[1500],
+        ge=1,
     )
 
     @model_validator(mode="after")
