@@ -30,6 +30,7 @@ runs once per call and only the directions' arithmetic in lanes.
 from __future__ import annotations
 
 import re
+from collections.abc import Iterator, Sequence
 
 LANES = 4
 """Points per lane function call (four doubles fill one AVX2 register)."""
@@ -82,6 +83,48 @@ def _body(source: str, name: str) -> list[str]:
     return head.group(2).splitlines()
 
 
+def _statements(source: str, name: str) -> Iterator[tuple[str, str, Sequence[str]]]:
+    """``name``'s statements as ``(line, kind, parts)``: ``"declare"`` with the locals'
+    names, ``"output"`` with ``(row, local)``, ``"assign"`` with ``(target, expression)``;
+    ``return 0;`` skipped, anything else Unsupported."""
+    for line in _body(source, name):
+        s = line.strip()
+        if s.startswith("casadi_real ") and s.endswith(";"):
+            names = [n.strip() for n in s[len("casadi_real ") : -1].split(",")]
+            if not all(re.fullmatch(r"a\d+", n) for n in names):
+                raise Unsupported(s)
+            yield s, "declare", names
+            continue
+        if s == "return 0;":
+            continue
+        match = _OUTPUT.fullmatch(s)
+        if match:
+            yield s, "output", match.groups()
+            continue
+        match = _ASSIGN.fullmatch(s)
+        if match is None:
+            raise Unsupported(s)
+        yield s, "assign", match.groups()
+
+
+def _check(s: str, expression: str) -> None:
+    """Unsupported unless ``expression`` (its inputs rewritten) reads no argument, result or
+    work array and holds only the operators this rewrite knows."""
+    if "arg" in expression or "res" in expression or "iw" in expression:
+        raise Unsupported(s)
+    if re.search(r"\bw\b", expression) or not _ALLOWED.fullmatch(expression):
+        raise Unsupported(s)
+
+
+def _head(c_name: str) -> list[str]:
+    """The lane function's signature and its lane counter."""
+    return [
+        f"static LOOPBEND_LANE_TARGETS void {c_name}(const casadi_real* restrict in0,",
+        "    const casadi_real* restrict in1, casadi_real* restrict out0) {",
+        "  int l;",
+    ]
+
+
 def lane_function(
     source: str, name: str, lanes: int, c_name: str, shared: tuple[int, int] = (0, 0)
 ) -> str:
@@ -89,33 +132,18 @@ def lane_function(
     ``shared`` entries of the two inputs the same in every lane (see above)."""
     if any(shared):
         return _shared_lane_function(source, name, lanes, c_name, shared)
-    out = [_CLONES, f"static LOOPBEND_LANE_TARGETS void {c_name}(const casadi_real* restrict in0,"]
-    out.append("    const casadi_real* restrict in1, casadi_real* restrict out0) {")
-    out.append("  int l;")
-    for line in _body(source, name):
-        s = line.strip()
-        if s.startswith("casadi_real ") and s.endswith(";"):
-            names = [n.strip() for n in s[len("casadi_real ") : -1].split(",")]
-            if not all(re.fullmatch(r"a\d+", n) for n in names):
-                raise Unsupported(s)
-            out.append("  casadi_real " + ", ".join(f"{n}[{lanes}]" for n in names) + ";")
+    out = [_CLONES, *_head(c_name)]
+    for s, kind, parts in _statements(source, name):
+        if kind == "declare":
+            out.append("  casadi_real " + ", ".join(f"{n}[{lanes}]" for n in parts) + ";")
             continue
-        if s == "return 0;":
-            continue
-        match = _OUTPUT.fullmatch(s)
-        if match:
-            row, local = match.groups()
+        if kind == "output":
+            row, local = parts
             out.append(f"  for (l=0; l<{lanes}; ++l) out0[{row}*{lanes}+l]={local}[l];")
             continue
-        match = _ASSIGN.fullmatch(s)
-        if match is None:
-            raise Unsupported(s)
-        target, expression = match.groups()
+        target, expression = parts
         expression = _INPUT.sub(lambda m: f"in{m.group(1)}[{m.group(2)}*{lanes}+l]", expression)
-        if "arg" in expression or "res" in expression or "iw" in expression:
-            raise Unsupported(s)
-        if re.search(r"\bw\b", expression) or not _ALLOWED.fullmatch(expression):
-            raise Unsupported(s)
+        _check(s, expression)
         expression = _LOCAL.sub(r"\1[l]", expression)
         out.append(f"  for (l=0; l<{lanes}; ++l) {target}[l]={expression};")
     out.append("}")
@@ -153,17 +181,11 @@ def _shared_lane_function(
         current[target] = f"{target}_{kind}{versions[target]}"
         return current[target]
 
-    for line in _body(source, name):
-        s = line.strip()
-        if s.startswith("casadi_real ") and s.endswith(";"):
-            if not all(re.fullmatch(r"a\d+", n.strip()) for n in s[12:-1].split(",")):
-                raise Unsupported(s)
+    for s, kind, parts in _statements(source, name):
+        if kind == "declare":
             continue
-        if s == "return 0;":
-            continue
-        match = _OUTPUT.fullmatch(s)
-        if match:
-            row, local = match.groups()
+        if kind == "output":
+            row, local = parts
             if local not in current:
                 raise Unsupported(s)
             value = current[local]
@@ -172,16 +194,10 @@ def _shared_lane_function(
             else:
                 outputs.append(f"  __builtin_memcpy(out0+{row}*{lanes}, &{value}, sizeof {value});")
             continue
-        match = _ASSIGN.fullmatch(s)
-        if match is None:
-            raise Unsupported(s)
-        target, expression = match.groups()
+        target, expression = parts
         inputs = [(int(m.group(1)), int(m.group(2))) for m in _INPUT.finditer(expression)]
         expression = _INPUT.sub(read, expression)
-        if "arg" in expression or "res" in expression or "iw" in expression:
-            raise Unsupported(s)
-        if re.search(r"\bw\b", expression) or not _ALLOWED.fullmatch(expression):
-            raise Unsupported(s)
+        _check(s, expression)
         locals_ = _LOCAL.findall(expression)
         if any(n not in current for n in locals_):
             raise Unsupported(s)
@@ -205,10 +221,7 @@ def _shared_lane_function(
         new = fresh(target, "v")
         lane_code.append(f"  loopbend_lanes_t {new};")
         lane_code.append(f"  for (l=0; l<{lanes}; ++l) {new}[l]={value};")
-    out = [_CLONES, _VECTORS.replace("LB_VECTOR_BYTES", str(8 * lanes))]
-    out.append(f"static LOOPBEND_LANE_TARGETS void {c_name}(const casadi_real* restrict in0,")
-    out.append("    const casadi_real* restrict in1, casadi_real* restrict out0) {")
-    out.append("  int l;")
+    out = [_CLONES, _VECTORS.replace("LB_VECTOR_BYTES", str(8 * lanes)), *_head(c_name)]
     out += scalar_code + lane_code + outputs
     out.append("}")
     return "\n".join(out) + "\n"
