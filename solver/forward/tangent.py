@@ -149,19 +149,26 @@ def outputs_function(n_steps: int, nd: int, compiled: bool | None = None) -> ca.
     return _pick("outputs", n_steps, nd, compiled)
 
 
+def _rolled(n_steps: int, nd: int, with_outputs: bool) -> tuple[list[ca.MX], ca.MX, ca.MX]:
+    """``([params, bends_rad, dparams, dbends], final augmented state, per-step outputs)``
+    of the tangent step rolled over ``n_steps`` from zero (MX)."""
+    p, b, dp, db, c = _constants(nd)
+    step = _augmented_step(nd, with_outputs)
+    x0 = ca.MX(ca.DM.zeros(ro.STATE.size * (1 + nd)))
+    x, out = steps.roll(step, x0, c, n_steps, with_outputs)
+    return [p, b, dp, db], x, out
+
+
 @lru_cache(maxsize=8)
 def _outputs(n_steps: int, nd: int, compiled: bool) -> ca.Function:
-    p, b, dp, db, c = _constants(nd)
-    step = _augmented_step(nd, True)
-    x0 = ca.MX(ca.DM.zeros(ro.STATE.size * (1 + nd)))
-    _, out = steps.roll(step, x0, c, n_steps, True)
+    inputs, _, out = _rolled(n_steps, nd, True)
     select = ca.MX.sym("select", n_steps, SELECT_COLUMNS)
     picked = ca.mtimes(out, select)
     n_q = len(QUANTITIES)
     name = f"tangent_outputs_{n_steps}_{nd}" + ("_c" if compiled else "")
     return build_function(
         name,
-        [p, b, dp, db, select],
+        [*inputs, select],
         [picked[:n_q, :], picked[n_q:, :]],
         (["params", "bends_rad", "dparams", "dbends", "select"], ["values", "derivatives"]),
         compiled,
@@ -175,15 +182,12 @@ def final_function(n_steps: int, nd: int, compiled: bool | None = None) -> ca.Fu
 
 @lru_cache(maxsize=8)
 def _final(n_steps: int, nd: int, compiled: bool) -> ca.Function:
-    p, b, dp, db, c = _constants(nd)
-    step = _augmented_step(nd, False)
-    x0 = ca.MX(ca.DM.zeros(ro.STATE.size * (1 + nd)))
-    x, _ = steps.roll(step, x0, c, n_steps, False)
+    inputs, x, _ = _rolled(n_steps, nd, False)
     n_x = ro.STATE.size
     name = f"tangent_final_{n_steps}_{nd}" + ("_c" if compiled else "")
     return build_function(
         name,
-        [p, b, dp, db],
+        inputs,
         [x[:n_x], ca.reshape(x[n_x:], n_x, nd)],
         (["params", "bends_rad", "dparams", "dbends"], ["state", "derivatives"]),
         compiled,
