@@ -28,8 +28,10 @@ import ctypes
 import logging
 import os
 import time
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from typing import TypeVar
 
 import casadi as ca
 import numpy as np
@@ -39,6 +41,8 @@ from solver.engine.background_build import Background
 from solver.engine.jit import jit_available
 
 _LOG = logging.getLogger(__name__)
+_L = TypeVar("_L")
+"""A compiled library kind (:class:`Steps`, ``solver.engine.tangents.Tangents``)."""
 
 FLAGS = [
     "-O3",
@@ -226,12 +230,23 @@ def _executor() -> ThreadPoolExecutor:
 _LIBRARIES: dict[tuple[str, str], Steps] = {}
 
 
-def library(step: ca.Function, final: ca.Function) -> Steps | None:
-    """The steps library of ``(step, final)`` (one per pair of names and process, built in
-    the background at first use); None without a C compiler."""
+def one_per_pair(
+    libraries: dict[tuple[str, str], _L],
+    make: Callable[[ca.Function, ca.Function], _L],
+    step: ca.Function,
+    final: ca.Function,
+) -> _L | None:
+    """The library ``make(step, final)`` kept in ``libraries`` (one per pair of function
+    names and process, made at first use); None without a C compiler."""
     if not jit_available():
         return None
     key = (step.name(), final.name())
-    if key not in _LIBRARIES:
-        _LIBRARIES[key] = Steps(step, final)
-    return _LIBRARIES[key]
+    if key not in libraries:
+        libraries[key] = make(step, final)
+    return libraries[key]
+
+
+def library(step: ca.Function, final: ca.Function) -> Steps | None:
+    """The steps library of ``(step, final)`` (built in the background at first use; see
+    :func:`one_per_pair`)."""
+    return one_per_pair(_LIBRARIES, Steps, step, final)
