@@ -18,7 +18,7 @@ from solver.engine.jit import is_compiled
 from solver.forward import divergence
 from solver.forward import rollout as ro
 from solver.model import parameters as prm
-from solver.model.bends import BendPair, angles_from_moments, moments_from_angles
+from solver.model.bends import BendPair, case_angles_deg, case_moments_Nmm
 from solver.model.case import DEFAULT_CASE, Case
 from solver.model.wire import (
     DOF_NAMES,
@@ -142,15 +142,7 @@ def resolve_bends(
     m2_Nmm: float | None = None,
 ) -> tuple[float, float]:
     """Bend angles (deg) from angles or the paper's moment pairs ``m = beta E I / h``."""
-    section = case.section()
-    tb_m, ti_m = angles_from_moments(
-        m1_Nmm or 0.0,
-        m2_Nmm or 0.0,
-        section.eiy_Nmm2,
-        section.eiz_Nmm2,
-        case.mechanics.h_tip_mm(),
-        case.mechanics.h_toe_mm(),
-    )
+    tb_m, ti_m = case_angles_deg(case, m1_Nmm or 0.0, m2_Nmm or 0.0)
     if m1_Nmm is not None:
         if tip_back_deg != 0.0:
             raise ValueError("give the tip-back as an angle or as a moment, not both")
@@ -262,15 +254,7 @@ def simulate(
     if reason is not None:
         raise ValueError(reason)
     history, final, closed_at = _sample(outputs, history_every)
-    section = case.section()
-    m1, m2 = moments_from_angles(
-        tb_deg,
-        ti_deg,
-        section.eiy_Nmm2,
-        section.eiz_Nmm2,
-        case.mechanics.h_tip_mm(),
-        case.mechanics.h_toe_mm(),
-    )
+    m1, m2 = case_moments_Nmm(case, tb_deg, ti_deg)
     return SimulationResult(
         tip_back_deg=tb_deg,
         toe_in_deg=ti_deg,

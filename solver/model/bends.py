@@ -23,9 +23,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from math import pi
 from numbers import Real
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from solver.model.case import Case
 
 _RAD_PER_DEG = pi / 180.0
 
@@ -134,3 +137,17 @@ def angles_from_moments(
         m1_Nmm * h_mm / eiy_Nmm2 / _RAD_PER_DEG,
         m2_Nmm * h_toe / eiz_Nmm2 / _RAD_PER_DEG,
     )
+
+
+def case_moments_Nmm(case: Case, tip_back_deg: float, toe_in_deg: float) -> tuple[float, float]:
+    """:func:`moments_from_angles` on ``case``'s wire section and element lengths (N mm)."""
+    s, m = case.section(), case.mechanics
+    return moments_from_angles(
+        tip_back_deg, toe_in_deg, s.eiy_Nmm2, s.eiz_Nmm2, m.h_tip_mm(), m.h_toe_mm()
+    )
+
+
+def case_angles_deg(case: Case, m1_Nmm: float, m2_Nmm: float) -> tuple[float, float]:
+    """:func:`angles_from_moments` on ``case``'s wire section and element lengths (deg)."""
+    s, m = case.section(), case.mechanics
+    return angles_from_moments(m1_Nmm, m2_Nmm, s.eiy_Nmm2, s.eiz_Nmm2, m.h_tip_mm(), m.h_toe_mm())

@@ -30,7 +30,7 @@ from pydantic import ValidationError
 
 from solver.forward import batch
 from solver.model import parameters as prm
-from solver.model.bends import angles_from_moments
+from solver.model.bends import case_angles_deg
 from solver.model.case import Case
 from solver.model.overrides import merge
 from solver.studies.sweep_spec import (  # noqa: F401 - re-exported: the spec's names
@@ -97,14 +97,8 @@ def run_rows(
         bend = {**bends, **{p.split(".")[1]: v for p, v in row.items() if p.startswith("bends.")}}
         try:
             c = Case.model_validate(merge(case, _nested(case_part)))
-            s = c.section()
-            m_tb, m_ti = angles_from_moments(
-                float(bend.get("m1_Nmm", 0.0)),
-                float(bend.get("m2_Nmm", 0.0)),
-                s.eiy_Nmm2,
-                s.eiz_Nmm2,
-                c.mechanics.h_tip_mm(),
-                c.mechanics.h_toe_mm(),
+            m_tb, m_ti = case_angles_deg(
+                c, float(bend.get("m1_Nmm", 0.0)), float(bend.get("m2_Nmm", 0.0))
             )
             tb_i = m_tb if "m1_Nmm" in bend else float(bend.get("tip_back_deg", 0.0))
             ti_i = m_ti if "m2_Nmm" in bend else float(bend.get("toe_in_deg", 0.0))
