@@ -4,50 +4,26 @@ CasADi's map before."""
 
 from __future__ import annotations
 
-import time
-
 import casadi as ca
 import numpy as np
 import pytest
 
-from solver.engine import jit, lanes, points, steps
+from solver.engine import jit, lanes, points
 from solver.forward import batch
 from solver.model import parameters as prm
 from solver.model.case import Case
+from tests.model import probes
 
 pytestmark = pytest.mark.skipif(not jit.jit_available(), reason="no C compiler")
 
 
-def _ready(lib: points.Steps, timeout_s: float = 120.0) -> points.Steps:
-    deadline = time.monotonic() + timeout_s
-    while not lib.ready:
-        assert time.monotonic() < deadline, "the steps library was never built"
-        time.sleep(0.05)
-    return lib
-
-
-def _probe(kind: type, name: str) -> tuple[ca.Function, ca.Function]:
-    """A small nonlinear step (every operation kind the rollout's step uses) and a final."""
-    z = kind.sym("z", 3)
-    q = kind.sym("q", 2)
-    soft = ca.log1p(ca.exp(q[0] * z[0] - 1.0))
-    contact = ca.if_else(z[1] > 0.2, ca.sqrt(ca.fabs(z[1]) + q[1]), 0.0)
-    z_next = ca.vertcat(
-        0.9 * z[0] + 0.05 * soft + q[0],
-        ca.fmax(z[1], 0.1 * z[0]) - 0.01 * contact + 0.02 * ca.sin(z[2]),
-        ca.logic_and(z[0] > 0.3, z[1] < 1.0) + z[2] / (1.0 + z[0] ** 2),
-    )
-    step = ca.Function(f"{name}_step", [z, q], [z_next])
-    final = ca.Function(f"{name}_final", [z, q], [ca.vertcat(z[0] * q[1], z[2] - z[1])])
-    return step, final
+def _ready(lib: points.Steps) -> points.Steps:
+    return probes.ready(lib, "steps", 120.0)
 
 
 def _casadi(step: ca.Function, final: ca.Function, q: np.ndarray, n_steps: int) -> np.ndarray:
     """The same runs on CasADi's virtual machine: ``solver.engine.steps.roll``, then ``final``."""
-    qs = ca.MX.sym("q", step.size1_in(1))
-    z0 = ca.MX(ca.DM.zeros(step.size1_in(0)))
-    z = steps.roll(step, z0, qs, n_steps)[0] if n_steps else z0
-    return ca.Function("ref", [qs], [final(z, qs)]).map(q.shape[1])(q).full()
+    return probes.runs(step, final, n_steps).map(q.shape[1])(q).full()
 
 
 @pytest.mark.parametrize(
@@ -59,7 +35,7 @@ def test_steps_over_points_equal_casadi_on_any_thread_count(tmp_path, monkeypatc
     """Also with the lanes built for the baseline processor alone (what a machine without
     AVX2 runs)."""
     monkeypatch.setenv("LOOPBEND_BUILD_CACHE", str(tmp_path))
-    step, final = _probe(kind, f"probe_{kind.__name__}")
+    step, final = probes.probe(f"probe_{kind.__name__}", kind)
     lib = _ready(points.Steps(step, final, extra_flags=flags))
     # an SX step gets its lane copy; an MX one (calls, work arrays) runs point by point
     assert lib.lanes == (lanes.LANES if kind is ca.SX else 1)
@@ -85,7 +61,7 @@ def test_functions_of_the_wrong_form_are_refused():
 
 
 def test_the_lane_rewrite_refuses_code_it_does_not_know():
-    step, _ = _probe(ca.SX, "rewrite_probe")
+    step, _ = probes.probe("rewrite_probe")
     generator = ca.CodeGenerator("rewrite_probe.c", {"with_header": False})
     generator.add(step)
     source = generator.dump()
@@ -136,7 +112,7 @@ def test_a_lane_copy_that_does_not_build_leaves_the_point_by_point_driver(tmp_pa
     still gives CasADi's numbers."""
     monkeypatch.setenv("LOOPBEND_BUILD_CACHE", str(tmp_path))
     monkeypatch.setattr(lanes, "lane_function", lambda *a: "#error this lane copy does not build\n")
-    step, final = _probe(ca.SX, "probe_broken_lanes")
+    step, final = probes.probe("probe_broken_lanes")
     lib = _ready(points.Steps(step, final))
     assert lib.lanes == 1
     q = np.random.default_rng(4).uniform(0.05, 0.4, size=(2, 9))

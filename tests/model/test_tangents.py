@@ -5,8 +5,6 @@ lane copy."""
 
 from __future__ import annotations
 
-import time
-
 import casadi as ca
 import numpy as np
 import pytest
@@ -16,6 +14,7 @@ from solver.forward import rollout as ro
 from solver.forward import sensitivity
 from solver.model import parameters as prm
 from solver.model.case import Case
+from tests.model import probes
 from tests.model.cases import random_case_fields
 
 pytestmark = pytest.mark.skipif(not jit.jit_available(), reason="no C compiler")
@@ -28,36 +27,14 @@ EVERYTHING = {
 }
 
 
-def _ready(lib: tangents.Tangents, timeout_s: float = 300.0) -> tangents.Tangents:
-    deadline = time.monotonic() + timeout_s
-    while not lib.ready:
-        assert time.monotonic() < deadline, "the tangent library was never built"
-        time.sleep(0.05)
-    return lib
-
-
-def _probe(name: str) -> tuple[ca.Function, ca.Function]:
-    """A small nonlinear step (smooth and non-smooth operations, libm calls) and a final."""
-    z, q = ca.SX.sym("z", 3), ca.SX.sym("q", 2)
-    soft = ca.log1p(ca.exp(q[0] * z[0] - 1.0))
-    contact = ca.if_else(z[1] > 0.2, ca.sqrt(ca.fabs(z[1]) + q[1]), 0.0)
-    z_next = ca.vertcat(
-        0.9 * z[0] + 0.05 * soft + q[0],
-        ca.fmax(z[1], 0.1 * z[0]) - 0.01 * contact + 0.02 * ca.sin(z[2]),
-        z[2] / (1.0 + z[0] ** 2) + q[1] * ca.atan2(z[1], 1.0 + q[0]),
-    )
-    step = ca.Function(f"{name}_step", [z, q], [z_next])
-    final = ca.Function(f"{name}_final", [z, q], [ca.vertcat(z[0] * q[1], z[2] - z[1])])
-    return step, final
+def _ready(lib: tangents.Tangents) -> tangents.Tangents:
+    return probes.ready(lib, "tangent", 300.0)
 
 
 def _forward(step: ca.Function, final: ca.Function, n_steps: int) -> tuple[ca.Function, ...]:
     """``q -> final(n_steps steps from zero)`` as CasADi builds it (``steps.roll``, MX, the
     virtual machine) and its forward mode along one direction of ``q``."""
-    q = ca.MX.sym("q", step.size1_in(1))
-    z0 = ca.MX(ca.DM.zeros(step.size1_in(0)))
-    z = steps.roll(step, z0, q, n_steps)[0] if n_steps else z0
-    f = ca.Function("runs", [q], [final(z, q)])
+    f = probes.runs(step, final, n_steps)
     return f, f.forward(1)
 
 
@@ -81,7 +58,7 @@ def _reference(step, final, q: np.ndarray, seeds: np.ndarray, n_steps: int):
 
 def test_the_probe_steps_directions_equal_casadis_forward_mode(tmp_path, monkeypatch):
     monkeypatch.setenv("LOOPBEND_BUILD_CACHE", str(tmp_path))
-    step, final = _probe("tangent_probe")
+    step, final = probes.probe("tangent_probe", smooth=True)
     lib = _ready(tangents.Tangents(step, final))
     assert lib.lanes == lanes.LANES
     rng = np.random.default_rng(7)
@@ -107,7 +84,7 @@ def test_without_the_lane_copy_every_direction_runs_alone_with_the_same_numbers(
         raise lanes.Unsupported("not this code")
 
     monkeypatch.setattr(lanes, "lane_function", unsupported)
-    step, final = _probe("tangent_probe_alone")
+    step, final = probes.probe("tangent_probe_alone", smooth=True)
     lib = _ready(tangents.Tangents(step, final))
     assert lib.lanes == 1
     rng = np.random.default_rng(8)
@@ -119,7 +96,7 @@ def test_without_the_lane_copy_every_direction_runs_alone_with_the_same_numbers(
 
 
 def test_the_shared_lane_rewrite_runs_the_value_once_and_refuses_unknown_code():
-    step, final = _probe("tangent_probe_code")
+    step, final = probes.probe("tangent_probe_code", smooth=True)
     t_step, _ = tangents.tangent_functions(step, final)
     generator = ca.CodeGenerator("tangent_probe_code.c", {"with_header": False})
     generator.add(t_step)
