@@ -18,42 +18,36 @@ def paper_case(**sections: dict) -> Case:
     return Case.model_validate(data)
 
 
-def test_base_values():
-    est = estimate(paper_case())
-    assert round(est.net_force_ratio, 3) == 0.514  # paper prints 0.515
-    assert round(est.tip_deg, 2) == 8.90
-    assert round(est.rotation_deg, 2) == 3.50
+DECIMALS = {"net_force_ratio": 3, "tip_deg": 2, "rotation_deg": 2}
+"""Decimals the paper's beam-theory table prints of each quantity."""
+
+# (id, sections changed from the paper's case, fixed net force N, the values MODEL.md 2 tables)
+PAPER_TABLE = [
+    ("base", {}, None, {"net_force_ratio": 0.514, "tip_deg": 8.90, "rotation_deg": 3.50}),
+    ("friction_0_1", {"mechanics": {"friction_coefficient": 0.1}}, None, {
+        "net_force_ratio": 0.613, "tip_deg": 10.62,
+    }),
+    ("friction_0_3", {"mechanics": {"friction_coefficient": 0.3}}, None, {
+        "net_force_ratio": 0.346, "tip_deg": 5.99,
+    }),
+    ("narrow_bracket", {"brackets": {"molar_bracket_width_mm": 3.0}}, None, {
+        "net_force_ratio": 0.442, "tip_deg": 7.66, "rotation_deg": 3.01,
+    }),
+    ("no_loop", {"loop": {"diameter_mm": 0.0}}, None, {"tip_deg": 4.89, "rotation_deg": 1.84}),
+    ("fixed_net_force", {}, 1.0, {"tip_deg": 8.65, "rotation_deg": 3.40}),
+]  # fmt: skip
+"""The base net force ratio rounds to 0.514 where the paper prints 0.515."""
 
 
-def test_friction_0_1():
-    est = estimate(paper_case(mechanics={"friction_coefficient": 0.1}))
-    assert round(est.net_force_ratio, 3) == 0.613
-    assert round(est.tip_deg, 2) == 10.62
-
-
-def test_friction_0_3():
-    est = estimate(paper_case(mechanics={"friction_coefficient": 0.3}))
-    assert round(est.net_force_ratio, 3) == 0.346
-    assert round(est.tip_deg, 2) == 5.99
-
-
-def test_narrow_bracket():
-    est = estimate(paper_case(brackets={"molar_bracket_width_mm": 3.0}))
-    assert round(est.net_force_ratio, 3) == 0.442
-    assert round(est.tip_deg, 2) == 7.66
-    assert round(est.rotation_deg, 2) == 3.01
-
-
-def test_no_loop():
-    est = estimate(paper_case(loop={"diameter_mm": 0.0}))
-    assert round(est.tip_deg, 2) == 4.89
-    assert round(est.rotation_deg, 2) == 1.84
-
-
-def test_fixed_net_force():
-    est = estimate(paper_case(), net_force_N=1.0)
-    assert round(est.tip_deg, 2) == 8.65
-    assert round(est.rotation_deg, 2) == 3.40
+@pytest.mark.parametrize(
+    ("sections", "net_force_N", "expected"),
+    [row[1:] for row in PAPER_TABLE],
+    ids=[row[0] for row in PAPER_TABLE],
+)
+def test_paper_table(sections, net_force_N, expected):
+    est = estimate(paper_case(**sections), net_force_N=net_force_N)
+    for name, value in expected.items():
+        assert round(getattr(est, name), DECIMALS[name]) == value, name
 
 
 def test_play_angles():
