@@ -109,13 +109,20 @@ def _augmented_step(nd: int, with_outputs: bool) -> ca.Function:
     )
 
 
-def _constants(nd: int) -> tuple[ca.MX, ...]:
+def _constant_symbols(nd: int) -> tuple[ca.MX, ...]:
+    """``(params, bends_rad, dparams, dbends, constants, their directions (n_q x nd))``, MX:
+    the rollout's constants and their forward-mode derivatives along ``nd`` directions."""
     p = ca.MX.sym("params", prm.PARAMS.size)
     b = ca.MX.sym("bends_rad", prm.BENDS.size)
     dp = ca.MX.sym("dparams", prm.PARAMS.size, nd)
     db = ca.MX.sym("dbends", prm.BENDS.size, nd)
     q = ro.derived_function()(p, b)
     dq = ca.jtimes(q, ca.vertcat(p, b), ca.vertcat(dp, db))
+    return p, b, dp, db, q, dq
+
+
+def _constants(nd: int) -> tuple[ca.MX, ...]:
+    p, b, dp, db, q, dq = _constant_symbols(nd)
     return p, b, dp, db, ca.vertcat(q, ca.vec(dq))
 
 
@@ -231,12 +238,7 @@ def constant_directions(nd: int) -> ca.Function:
     """``(params, bends_rad, dparams (P x nd), dbends (2 x nd)) -> (constants, their
     directions (n_q x nd))``: the rollout's constants and their forward-mode derivatives,
     the inputs of the lane libraries (virtual machine)."""
-    p = ca.MX.sym("params", prm.PARAMS.size)
-    b = ca.MX.sym("bends_rad", prm.BENDS.size)
-    dp = ca.MX.sym("dparams", prm.PARAMS.size, nd)
-    db = ca.MX.sym("dbends", prm.BENDS.size, nd)
-    q = ro.derived_function()(p, b)
-    dq = ca.jtimes(q, ca.vertcat(p, b), ca.vertcat(dp, db))
+    p, b, dp, db, q, dq = _constant_symbols(nd)
     return ca.Function(
         f"constant_directions_{nd}",
         [p, b, dp, db],
