@@ -265,23 +265,30 @@ def _horner(coeffs: list[ca.SX] | None, x: ca.SX) -> ca.SX | float:
     return coeffs[0] + x * (coeffs[1] + x * (coeffs[2] + x * coeffs[3]))
 
 
+_PASSED_FIRST = (
+    "r_cr0_mm", "loop_x_mm", "tip_back_rad", "toe_in_rad", "play_tip_rad", "play_rotation_rad",
+    "bracket_width_mm", "friction_coefficient", "protraction_force_N", "clamp_x_mm",
+)  # fmt: skip
+_PASSED_LAST = ("kinv", "helix_offset_mm", "pdl_turns_with_tooth", "anchorage_compliance")
+PASSED = (*_PASSED_FIRST, "loop_diameter_mm", *_PASSED_LAST)
+"""Parameters and bends the constants carry unchanged (the constants' order: the first ones,
+the closure limit, the loop diameter, the angles, the cubics, the last ones)."""
+
+
+def _passed(name: str) -> Entry:
+    """A parameter or bend that the constants carry unchanged: its own entry."""
+    return (prm.BENDS if name in prm.BENDS else prm.PARAMS).entry(name)
+
+
 def _constants_layout(kept: list[str]) -> Layout:
-    """Layout of the per-evaluation constants; ``kept``: compliance entries not zero."""
+    """Layout of the per-evaluation constants; ``kept``: compliance entries not zero. The
+    entries of :data:`PASSED` are the parameters' and bends' own."""
     return Layout(
         "Rollout constants",
         [
-            Entry("r_cr0_mm", 3, "mm", "centre of resistance before movement"),
-            Entry("loop_x_mm", 1, "mm", "loop distance from the molar bracket a"),
-            Entry("tip_back_rad", 1, "rad", "tip-back bend"),
-            Entry("toe_in_rad", 1, "rad", "toe-in bend"),
-            Entry("play_tip_rad", 1, "rad", "slot play about y"),
-            Entry("play_rotation_rad", 1, "rad", "slot play about z"),
-            Entry("bracket_width_mm", 1, "mm", "molar bracket width W"),
-            Entry("friction_coefficient", 1, "-", "wire-slot friction coefficient mu"),
-            Entry("protraction_force_N", 1, "N", "protraction force P"),
-            Entry("clamp_x_mm", 1, "mm", "premolar clamp position C0"),
+            *map(_passed, _PASSED_FIRST),
             Entry("closure_limit_mm", 1, "mm", "largest bracket x before it meets the loop"),
-            Entry("loop_diameter_mm", 1, "mm", "loop diameter D"),
+            _passed("loop_diameter_mm"),
             Entry("loop_inclination_cos_sin", 2, "-", "cos, sin of the loop's inclination"),
             Entry("slot_roll_cos_sin", 2, "-", "cos, sin of the slot's turn about x"),
             Entry("tooth_frame_cos_sin", 2, "-", "cos, sin of the tooth frame's turn about x"),
@@ -294,16 +301,7 @@ def _constants_layout(kept: list[str]) -> Layout:
                 )
                 for k in kept
             ],
-            Entry("kinv", 36, "mm/N, rad/(N mm)", "inverse PDL stiffness about the CR, row-major"),
-            Entry("helix_offset_mm", 1, "mm", "lingual offset of the clamp from the distal leg"),
-            Entry("pdl_turns_with_tooth", 1, "0/1", "1: PDL stiffness turned with the tooth"),
-            Entry(
-                "anchorage_compliance",
-                9,
-                "mm/N, rad/(N mm)",
-                "anchorage unit's sagittal compliance (Fx, Fz, My) -> (ux, uz, ry) about the "
-                "clamp, row-major",
-            ),
+            *map(_passed, _PASSED_LAST),
         ],
     )
 
@@ -327,27 +325,13 @@ def _derived(p: ca.SX, bends: ca.SX) -> tuple[ca.Function, Layout]:
     cubics = dict(zip(COMPLIANCE, _cubic_coefficients(p, bends), strict=True))
     kept = [k for k, c in cubics.items() if c is not None]
     constants = _constants_layout(kept)
-    v, b = prm.PARAMS.unpack(p), prm.BENDS.unpack(bends)
+    given = {**prm.PARAMS.unpack_dict(p), **prm.BENDS.unpack_dict(bends)}
     derived_expr = constants.join(
-        r_cr0_mm=v.r_cr0_mm,
-        loop_x_mm=v.loop_x_mm,
-        tip_back_rad=b.tip_back_rad,
-        toe_in_rad=b.toe_in_rad,
-        play_tip_rad=v.play_tip_rad,
-        play_rotation_rad=v.play_rotation_rad,
-        bracket_width_mm=v.bracket_width_mm,
-        friction_coefficient=v.friction_coefficient,
-        protraction_force_N=v.protraction_force_N,
-        clamp_x_mm=v.clamp_x_mm,
+        {name: given[name] for name in PASSED},
         closure_limit_mm=prm.closure_limit_mm(p),
-        loop_diameter_mm=v.loop_diameter_mm,
-        loop_inclination_cos_sin=_cos_sin(v.loop_inclination_rad),
+        loop_inclination_cos_sin=_cos_sin(given["loop_inclination_rad"]),
         slot_roll_cos_sin=_cos_sin(prm.slot_roll_rad(p)),
         tooth_frame_cos_sin=_cos_sin(prm.tooth_frame_rad(p)),
-        kinv=v.kinv,
-        helix_offset_mm=v.helix_offset_mm,
-        pdl_turns_with_tooth=v.pdl_turns_with_tooth,
-        anchorage_compliance=v.anchorage_compliance,
         **{cubic_entry_name(k): ca.vertcat(*cubics[k]) for k in kept},
     )
     derived = ca.Function(
