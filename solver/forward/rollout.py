@@ -44,19 +44,19 @@ from solver.model import parameters as prm
 from solver.model.bends import bend_rotation_rad, unloaded_offset_mm
 from solver.model.bracket import friction_force, plane_loads
 from solver.model.centerline import flexibility_entries_general
-from solver.model.layout import Entry, Layout
+from solver.model.layout import Entry, Layout, components
 from solver.model.wire import flexibility_entries
 
 STATE = Layout(
     "Rollout state",
     [
-        Entry("u_cr_mm", 3, "mm", "displacement of the CR point", ("u_cr_x", "u_cr_y", "u_cr_z")),
+        Entry("u_cr_mm", 3, "mm", "displacement of the CR point", components("u_cr_{}", "xyz")),
         Entry(
             "theta_rad",
             3,
             "rad",
             "accumulated small rotation vector",
-            ("theta_x", "theta_y", "theta_z"),
+            components("theta_{}", "xyz"),
         ),
         Entry("friction_prev_N", 1, "N", "friction of the previous step"),
         Entry(

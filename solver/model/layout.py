@@ -11,11 +11,19 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
+from itertools import product
 from types import SimpleNamespace
 from typing import Any
 
 import casadi as ca
 import numpy as np
+
+
+def components(pattern: str, *axes: str) -> tuple[str, ...]:
+    """Flat component names: ``pattern`` formatted with every combination of one letter of
+    each of ``axes``, the last varying fastest (``components("kinv_{}{}", "012345",
+    "012345")``: row-major 6x6; ``components("theta_{}", "xyz")``: a vector)."""
+    return tuple(pattern.format(*letters) for letters in product(*axes))
 
 
 @dataclass(frozen=True)

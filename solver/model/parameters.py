@@ -16,7 +16,7 @@ import numpy as np
 from solver.model import anchorage
 from solver.model.case import Case
 from solver.model.inputs import molar_stiffness
-from solver.model.layout import Entry, Layout
+from solver.model.layout import Entry, Layout, components
 from solver.model.pdl import stiffness_about
 from solver.model.stiffness_check import check_user_stiffness
 from solver.model.wire import WireGeometry
@@ -29,7 +29,7 @@ PARAMS = Layout(
             3,
             "mm",
             "centre of resistance before movement (x, y, z)",
-            ("r_cr0_x_mm", "r_cr0_y_mm", "r_cr0_z_mm"),
+            components("r_cr0_{}_mm", "xyz"),
         ),
         Entry("clamp_x_mm", 1, "mm", "premolar clamp position C0 (interbracket distance)"),
         Entry("loop_x_mm", 1, "mm", "loop distance from the molar bracket a"),
@@ -49,7 +49,7 @@ PARAMS = Layout(
             "mm/N, rad/(N mm)",
             "inverse PDL stiffness about the CR, 6x6 row-major, "
             "(Fx,Fy,Fz,Mx,My,Mz) -> (ux,uy,uz,rx,ry,rz)",
-            tuple(f"kinv_{i}{j}" for i in range(6) for j in range(6)),
+            components("kinv_{}{}", "012345", "012345"),
         ),
         Entry(
             "helix_offset_mm",
@@ -68,7 +68,7 @@ PARAMS = Layout(
             "anchorage unit's sagittal inverse "
             "PDL stiffness (Fx, Fz, My) -> (ux, uz, ry) about the clamp, row-major (zero: the "
             "fixed clamp)",
-            tuple(f"anchorage_compliance_{i}{j}" for i in "xzr" for j in "xzr"),
+            components("anchorage_compliance_{}{}", "xzr", "xzr"),
         ),
         Entry(
             "loop_inclination_rad",

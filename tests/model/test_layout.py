@@ -9,7 +9,7 @@ import pytest
 from solver.forward import rollout as ro
 from solver.model import parameters as prm
 from solver.model.case import Case
-from solver.model.layout import Entry, Layout
+from solver.model.layout import Entry, Layout, components
 from solver.solves import inverse
 
 DEMO = Layout(
@@ -26,6 +26,14 @@ def test_indices_names_and_size_follow_the_entry_order():
     assert DEMO.size == 6
     assert DEMO["a_mm"] == slice(0, 3) and DEMO["b_N"] == 3 and DEMO["c"] == slice(4, 6)
     assert DEMO.names == ("a_mm_0", "a_mm_1", "a_mm_2", "b_N", "c_x", "c_y")
+
+
+def test_component_names_run_over_the_axes_the_last_fastest():
+    assert components("theta_{}", "xyz") == ("theta_x", "theta_y", "theta_z")
+    assert components("k_{}{}", "xz", "xzr") == ("k_xx", "k_xz", "k_xr", "k_zx", "k_zz", "k_zr")
+    assert prm.PARAMS.names[:3] == ("r_cr0_x_mm", "r_cr0_y_mm", "r_cr0_z_mm")
+    kinv = prm.PARAMS.names[prm.PARAMS["kinv"]]
+    assert kinv[:7] == ("kinv_00", "kinv_01", "kinv_02", "kinv_03", "kinv_04", "kinv_05", "kinv_10")
 
 
 def test_pack_and_unpack_round_trip_numpy_and_casadi():
