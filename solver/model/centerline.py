@@ -28,6 +28,7 @@ the difference of two evaluations of this module, which is then exactly zero.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import lru_cache
 from math import pi
 from typing import Any
@@ -47,28 +48,22 @@ def _gauss(n: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
     return tuple(0.5 * (x + 1.0)), tuple(0.5 * w)
 
 
-def _sqrt(x: Any) -> Any:
-    if isinstance(x, float | int | np.floating):
-        return float(np.sqrt(x))
-    import casadi as ca
+def _numeric_or_symbolic(name: str) -> Callable[[Any], Any]:
+    """NumPy's function ``name`` as a float for a number, CasADi's for a symbol."""
 
-    return ca.sqrt(x)
+    def f(x: Any) -> Any:
+        if isinstance(x, float | int | np.floating):
+            return float(getattr(np, name)(x))
+        import casadi as ca
 
+        return getattr(ca, name)(x)
 
-def _cos(x: Any) -> Any:
-    if isinstance(x, float | int | np.floating):
-        return float(np.cos(x))
-    import casadi as ca
-
-    return ca.cos(x)
+    return f
 
 
-def _sin(x: Any) -> Any:
-    if isinstance(x, float | int | np.floating):
-        return float(np.sin(x))
-    import casadi as ca
-
-    return ca.sin(x)
+_sqrt = _numeric_or_symbolic("sqrt")
+_cos = _numeric_or_symbolic("cos")
+_sin = _numeric_or_symbolic("sin")
 
 
 def _cross(a: list, b: list) -> list:
