@@ -31,6 +31,11 @@ class PaperComparison:
         return asdict(self)
 
 
+COMPARED = ("tip_deg", "rotation_deg", "mesial_mm", "net_force_N")
+"""Final-step quantities (``solver.forward.simulate.StepRecord`` names) the paper prints and
+a comparison holds as ``paper_<name>`` and ``model_<name>``: tip, rotation (deg), mesial
+movement (mm), net force (N)."""
+
 # MODEL.md 3.7: the paper's FE results at N = 1500 (bend ANGLES as the paper prints them).
 PAPER_CASES = (
     ("no bends", 0.0, 0.0, 9.6, 5.4, 4.6, 0.8, "tip +9.6 deg, rotation +5.4 deg, 4.6 mm"),
@@ -55,7 +60,7 @@ PAPER_CASES = (
         "tip -4.9 deg (distal), rotation -1.5 deg",
     ),
 )
-"""(label, tip-back, toe-in, tip, rotation, mesial mm, net force N, note); None = not given.
+"""(label, tip-back, toe-in, the :data:`COMPARED` values, note); None = not given.
 The net force is the paper's 'about 0.8 N in the translation phase whatever the bends'."""
 
 PAPER_FE_POINTS = (
@@ -72,24 +77,19 @@ angles and a map in moments the applied moments."""
 def validate_against_paper(case: Case = DEFAULT_CASE) -> list[PaperComparison]:
     """The three FE cases of the paper beside this model's final values (default case)."""
     rows = []
-    for label, tb, ti, tip, rot, dist, force, note in PAPER_CASES:
+    for label, tb, ti, *printed, note in PAPER_CASES:
         result = simulate(case, tb, ti, history_every=max(case.steps, 1))
-        f = result.final
+        paper = {f"paper_{q}": v for q, v in zip(COMPARED, printed, strict=True)}
+        model = {f"model_{q}": getattr(result.final, q) for q in COMPARED}
         rows.append(
             PaperComparison(
                 label=label,
                 tip_back_deg=tb,
                 toe_in_deg=ti,
-                paper_tip_deg=tip,
-                paper_rotation_deg=rot,
-                paper_mesial_mm=dist,
-                paper_net_force_N=force,
                 paper_note=note,
-                model_tip_deg=f.tip_deg,
-                model_rotation_deg=f.rotation_deg,
-                model_mesial_mm=f.mesial_mm,
-                model_net_force_N=f.net_force_N,
                 model_closed_space=result.closed_space,
+                **paper,
+                **model,
             )
         )
     return rows
