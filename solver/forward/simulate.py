@@ -18,7 +18,7 @@ from solver.engine.jit import is_compiled
 from solver.forward import divergence
 from solver.forward import rollout as ro
 from solver.model import parameters as prm
-from solver.model.bends import BendPair, case_angles_deg, case_moments_Nmm
+from solver.model.bends import BendPair, case_angles_deg, case_bend_pair
 from solver.model.case import DEFAULT_CASE, Case
 from solver.model.wire import (
     DOF_NAMES,
@@ -254,12 +254,8 @@ def simulate(
     if reason is not None:
         raise ValueError(reason)
     history, final, closed_at = _sample(outputs, history_every)
-    m1, m2 = case_moments_Nmm(case, tb_deg, ti_deg)
     return SimulationResult(
-        tip_back_deg=tb_deg,
-        toe_in_deg=ti_deg,
-        m1_Nmm=m1,
-        m2_Nmm=m2,
+        **asdict(case_bend_pair(case, tb_deg, ti_deg)),
         steps_requested=case.steps,
         steps_completed=final.step,
         final=final,

@@ -139,12 +139,14 @@ def angles_from_moments(
     )
 
 
-def case_moments_Nmm(case: Case, tip_back_deg: float, toe_in_deg: float) -> tuple[float, float]:
-    """:func:`moments_from_angles` on ``case``'s wire section and element lengths (N mm)."""
+def case_bend_pair(case: Case, tip_back_deg: float, toe_in_deg: float) -> BendPair:
+    """Bends in degrees with their moment pairs (N mm, :func:`moments_from_angles`) on
+    ``case``'s wire section and element lengths."""
     s, m = case.section(), case.mechanics
-    return moments_from_angles(
+    m1, m2 = moments_from_angles(
         tip_back_deg, toe_in_deg, s.eiy_Nmm2, s.eiz_Nmm2, m.h_tip_mm(), m.h_toe_mm()
     )
+    return BendPair(tip_back_deg, toe_in_deg, m1, m2)
 
 
 def case_angles_deg(case: Case, m1_Nmm: float, m2_Nmm: float) -> tuple[float, float]:

@@ -11,9 +11,12 @@ import pytest
 from solver.model.bends import (
     angles_from_moments,
     bend_rotation_rad,
+    case_angles_deg,
+    case_bend_pair,
     moments_from_angles,
     unloaded_offset_mm,
 )
+from solver.model.case import Case
 
 E_MPA = 200e3
 W_MM, B_MM = 0.018 * 25.4, 0.025 * 25.4  # height along z, width along y
@@ -46,6 +49,19 @@ def test_moments_from_angles_by_hand():
     m1, m2 = moments_from_angles(10.0, 5.0, EIY, EIZ, 2.0)
     assert m1 == pytest.approx(radians(10.0) * EIY / 2.0, rel=1e-14)
     assert m2 == pytest.approx(radians(5.0) * EIZ / 2.0, rel=1e-14)
+
+
+def test_a_cases_bends_use_its_section_and_per_plane_element_lengths():
+    """The default 0.018 x 0.025 in steel wire; h = 2 mm for the tip-back, 0.5 mm for the
+    toe-in: m = beta E I / h by hand."""
+    case = Case.model_validate(
+        {"mechanics": {"bend_element_length_tip_mm": 2.0, "bend_element_length_toe_mm": 0.5}}
+    )
+    pair = case_bend_pair(case, 10.0, 5.0)
+    assert (pair.tip_back_deg, pair.toe_in_deg) == (10.0, 5.0)
+    assert pair.m1_Nmm == pytest.approx(radians(10.0) * EIY / 2.0, rel=1e-12)
+    assert pair.m2_Nmm == pytest.approx(radians(5.0) * EIZ / 0.5, rel=1e-12)
+    assert case_angles_deg(case, pair.m1_Nmm, pair.m2_Nmm) == pytest.approx((10.0, 5.0), rel=1e-12)
 
 
 @pytest.mark.parametrize("h", [0.5, 1.0, 3.0])
