@@ -42,11 +42,9 @@ class BendAngles:
 
 
 @dataclass(frozen=True)
-class BendPair:
+class BendPair(BendAngles):
     """Bends in both forms: angles (deg) and the paper's moment pairs m = beta E I / h (N mm)."""
 
-    tip_back_deg: float
-    toe_in_deg: float
     m1_Nmm: float
     m2_Nmm: float
 
