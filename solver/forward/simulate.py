@@ -20,6 +20,7 @@ from solver.forward import rollout as ro
 from solver.model import parameters as prm
 from solver.model.bends import BendPair, case_angles_deg, case_bend_pair
 from solver.model.case import DEFAULT_CASE, Case
+from solver.model.plain import PlainDict
 from solver.model.wire import (
     DOF_NAMES,
     HELD_DOFS,
@@ -115,7 +116,7 @@ class SimulationResult:
 
 
 @dataclass(frozen=True)
-class LoopForceSystem:
+class LoopForceSystem(PlainDict):
     """The wire's force system at one bracket position (MODEL.md 3.1)."""
 
     bracket_position_mm: float
@@ -128,10 +129,6 @@ class LoopForceSystem:
     """Inverse of the held (uy,uz,rx,ry,rz) block, the wire free to slide."""
     load_deflection_rate_N_per_mm: float
     moment_to_force_ratio_mm: float
-
-    def as_dict(self) -> dict[str, object]:
-        """Plain dict (JSON-able)."""
-        return asdict(self)
 
 
 def resolve_bends(

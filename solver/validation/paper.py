@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 from solver.forward.simulate import simulate
 from solver.model.case import DEFAULT_CASE, Case
+from solver.model.plain import PlainDict
 
 
 @dataclass(frozen=True)
-class PaperComparison:
+class PaperComparison(PlainDict):
     """One FE case of the paper (MODEL.md 3.7) beside this model, final values at N steps."""
 
     label: str
@@ -25,10 +26,6 @@ class PaperComparison:
     model_mesial_mm: float
     model_net_force_N: float
     model_closed_space: bool
-
-    def as_dict(self) -> dict[str, object]:
-        """Plain dict (JSON-able)."""
-        return asdict(self)
 
 
 COMPARED = ("tip_deg", "rotation_deg", "mesial_mm", "net_force_N")
@@ -171,7 +168,7 @@ class MomentRow:
 
 
 @dataclass(frozen=True)
-class MechanismColumn:
+class MechanismColumn(PlainDict):
     """A model variant on the three moment-driven FE cases, its optimum and angle readings."""
 
     name: str
@@ -181,10 +178,6 @@ class MechanismColumn:
     optimal_m2_Nmm: float | None
     optimal_status: str
     leg_angles: list[dict]
-
-    def as_dict(self) -> dict[str, object]:
-        """Plain dict (JSON-able)."""
-        return asdict(self)
 
 
 def moment_driven_column(

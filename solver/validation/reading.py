@@ -22,7 +22,7 @@ out of the bracket the reading is the kink itself.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -30,10 +30,11 @@ from solver.model.bends import bend_rotation_rad, unloaded_offset_mm
 from solver.model.bracket import plane_loads
 from solver.model.case import Case
 from solver.model.centerline import flexibility_matrix_general
+from solver.model.plain import PlainDict
 
 
 @dataclass(frozen=True)
-class LegAngles:
+class LegAngles(PlainDict):
     """Reading of the legs' relative angle for one moment pair (deg, N mm)."""
 
     m1_Nmm: float
@@ -46,10 +47,6 @@ class LegAngles:
     """Relative angle of the legs about ``-y`` with the wire engaged, deg."""
     toe_in_deg: float
     """Relative angle of the legs about ``z`` with the wire engaged, deg."""
-
-    def as_dict(self) -> dict[str, float]:
-        """Plain dict (JSON-able)."""
-        return asdict(self)
 
 
 def _h_mm(case: Case) -> tuple[float, float]:
