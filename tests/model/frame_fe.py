@@ -106,15 +106,17 @@ def frame_flexibility(
     nodes, i_b = centerline_nodes(
         xb, clamp_x, loop_x, diameter, n_loop_segments, leg_element_mm, free_end_mm
     )
-    n_dof = 6 * len(nodes)
     frames = [element_rotation(nodes[i], nodes[i + 1]) for i in range(len(nodes) - 1)]
-    k = _stiffness(frames, ea, gj, eiy, eiz)
-    free = np.arange(6, n_dof)  # node 0 is clamped
-    k_ff = k[free][:, free].tocsc()
+    return _clamped_flexibility(_stiffness(frames, ea, gj, eiy, eiz), i_b)
+
+
+def _clamped_flexibility(k: sp.csc_matrix, i_bracket: int) -> np.ndarray:
+    """6x6 flexibility at node ``i_bracket`` of the chain of stiffness ``k`` clamped at node 0."""
+    free = np.arange(6, k.shape[0])
     rhs = np.zeros((free.size, 6))
-    rhs[6 * i_b - 6 : 6 * i_b, :] = np.eye(6)
-    u = spla.splu(k_ff).solve(rhs)
-    return u[6 * i_b - 6 : 6 * i_b, :]
+    rhs[6 * i_bracket - 6 : 6 * i_bracket, :] = np.eye(6)
+    u = spla.splu(k[free][:, free].tocsc()).solve(rhs)
+    return u[6 * i_bracket - 6 : 6 * i_bracket, :]
 
 
 # ----------------------------------------------------------------------------- general centerline
@@ -222,12 +224,7 @@ def polyline_flexibility(
     eiz: float,
 ) -> np.ndarray:
     """6x6 flexibility at node ``i_bracket`` of the polyline clamped at node 0."""
-    k = _assemble(nodes, e2_hints, ea, gj, eiy, eiz)
-    free = np.arange(6, k.shape[0])
-    rhs = np.zeros((free.size, 6))
-    rhs[6 * i_bracket - 6 : 6 * i_bracket, :] = np.eye(6)
-    u = spla.splu(k[free][:, free].tocsc()).solve(rhs)
-    return u[6 * i_bracket - 6 : 6 * i_bracket, :]
+    return _clamped_flexibility(_assemble(nodes, e2_hints, ea, gj, eiy, eiz), i_bracket)
 
 
 def moment_pair_leg_rotation(
