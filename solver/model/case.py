@@ -22,7 +22,7 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True, strict=True)
 
 
-def _value(default: Any, description: str, **rules: Any) -> Any:
+def _field(default: Any, description: str, **rules: Any) -> Any:
     """A field whose default is also its schema example; ``rules``: pydantic's constraints
     (``gt``, ``ge``, ``lt``, ``le`` in the field's own unit, ``pattern``)."""
     return Field(default, description=description, examples=[default], **rules)
@@ -31,13 +31,13 @@ def _value(default: Any, description: str, **rules: Any) -> Any:
 class Wire(_Strict):
     """Rectangular stainless-steel archwire."""
 
-    height_in: float = _value(
+    height_in: float = _field(
         0.018, "Wire height along z (occlusogingival), inches.", gt=0.005, le=0.03
     )
-    width_in: float = _value(0.025, "Wire width along y (buccolingual), inches.", gt=0.005, le=0.03)
-    youngs_modulus_GPa: float = _value(200.0, "Young's modulus of the wire, GPa.", gt=1.0, le=500.0)
-    poisson_ratio: float = _value(0.3, "Poisson's ratio of the wire.", ge=0.0, lt=0.5)
-    torsion_constant: Literal["paper", "saint_venant"] = _value(
+    width_in: float = _field(0.025, "Wire width along y (buccolingual), inches.", gt=0.005, le=0.03)
+    youngs_modulus_GPa: float = _field(200.0, "Young's modulus of the wire, GPa.", gt=1.0, le=500.0)
+    poisson_ratio: float = _field(0.3, "Poisson's ratio of the wire.", ge=0.0, lt=0.5)
+    torsion_constant: Literal["paper", "saint_venant"] = _field(
         "paper",
         "Torsion constant J: 'paper' = 0.181 w b^3 (equation 5), "
         "'saint_venant' = beta b w^3 (about 1.8 times softer in twist).",
@@ -47,17 +47,17 @@ class Wire(_Strict):
 class Loop(_Strict):
     """The running loop: one helical turn in the vertical (xz) plane, hanging gingivally."""
 
-    diameter_mm: float = _value(
+    diameter_mm: float = _field(
         3.0, "Loop diameter D, mm; 0 means a plain wire without a loop.", ge=0.0, le=10.0
     )
-    distance_from_molar_bracket_mm: float = _value(
+    distance_from_molar_bracket_mm: float = _field(
         10.5,
         "Loop position a, centre to centre: from the molar bracket centre to the "
         "loop centre, mm. The bracket can travel a - D/2 - W/2 before it meets the loop.",
         gt=0.0,
         le=40.0,
     )
-    helix_offset_mm: float = _value(
+    helix_offset_mm: float = _field(
         0.0,
         "Buccolingual offset of the loop's two legs, mm: the turn is a helix and the "
         "mesial leg (with the premolar bracket) lies this far lingual of the distal leg "
@@ -66,7 +66,7 @@ class Loop(_Strict):
         ge=-2.0,
         le=2.0,
     )
-    inclination_deg: float = _value(
+    inclination_deg: float = _field(
         0.0,
         "Inclination kappa of the loop plane about the wire's axis (+x, mesial) at "
         "the loop, deg, right-handed: negative turns the apex lingually (kappa = -15 puts the "
@@ -82,47 +82,47 @@ class Loop(_Strict):
 class Brackets(_Strict):
     """Premolar clamp and molar bracket."""
 
-    interbracket_distance_mm: float = _value(
+    interbracket_distance_mm: float = _field(
         16.1,
         "Distance from the molar bracket centre to the premolar bracket (the wire's "
         "clamp), mm; the beam-theory estimate uses it as C.",
         gt=1.0,
         le=50.0,
     )
-    molar_bracket_width_mm: float = _value(
+    molar_bracket_width_mm: float = _field(
         4.0, "Mesiodistal width W of the molar bracket, mm.", gt=0.5, le=10.0
     )
-    slot_height_in: float = _value(0.022, "Slot height (along z), inches.", gt=0.005, le=0.04)
-    slot_depth_in: float = _value(0.028, "Slot depth (along y), inches.", gt=0.005, le=0.04)
+    slot_height_in: float = _field(0.022, "Slot height (along z), inches.", gt=0.005, le=0.04)
+    slot_depth_in: float = _field(0.028, "Slot depth (along y), inches.", gt=0.005, le=0.04)
 
 
 class Mechanics(_Strict):
     """Loads and the bend model."""
 
-    protraction_force_N: float = _value(
+    protraction_force_N: float = _field(
         2.0, "Protraction force P on the molar bracket towards the premolar, N.", gt=0.0, le=10.0
     )
-    friction_coefficient: float = _value(0.15, "Wire-slot friction coefficient mu.", ge=0.0, le=1.0)
-    bend_element_length_mm: float = _value(
+    friction_coefficient: float = _field(0.15, "Wire-slot friction coefficient mu.", ge=0.0, le=1.0)
+    bend_element_length_mm: float = _field(
         1.0,
         "Element length h that converts a bend moment pair m into an angle "
         "m h / (E I), mm; sets both planes unless the per-plane lengths below are given.",
         gt=0.01,
         le=10.0,
     )
-    bent_rest_shape: bool = _value(
+    bent_rest_shape: bool = _field(
         False,
         "Compute the wire's flexibility on the bent centerline (the half turn and "
         "the distal leg turned by the bends) instead of the straight one.",
     )
-    bend_element_length_tip_mm: float | None = _value(
+    bend_element_length_tip_mm: float | None = _field(
         None,
         "Element length h of the tip-back moment pair m1 (in-plane, E Iy), mm; "
         "default bend_element_length_mm.",
         gt=0.01,
         le=10.0,
     )
-    bend_element_length_toe_mm: float | None = _value(
+    bend_element_length_toe_mm: float | None = _field(
         None,
         "Element length h of the toe-in moment pair m2 (out-of-plane, E Iz), mm; "
         "default bend_element_length_mm.",
@@ -144,27 +144,27 @@ class Mechanics(_Strict):
 class Pdl(_Strict):
     """Periodontal ligament film."""
 
-    youngs_modulus_MPa: float = _value(0.13, "PDL Young's modulus, MPa.", ge=0.01, le=100.0)
-    poisson_ratio: float = _value(0.45, "PDL Poisson's ratio (below 0.5).", ge=0.0, lt=0.5)
-    thickness_mm: float = _value(0.2, "PDL film thickness, mm.", gt=0.01, le=2.0)
+    youngs_modulus_MPa: float = _field(0.13, "PDL Young's modulus, MPa.", ge=0.01, le=100.0)
+    poisson_ratio: float = _field(0.45, "PDL Poisson's ratio (below 0.5).", ge=0.0, lt=0.5)
+    thickness_mm: float = _field(0.2, "PDL film thickness, mm.", gt=0.01, le=2.0)
 
 
 class Root(_Strict):
     """Idealised two-rooted mandibular first molar root (trunk and two elliptic paraboloids)."""
 
-    mesiodistal_width_mm: float = _value(
+    mesiodistal_width_mm: float = _field(
         9.0, "Mesiodistal width of the root at the cervical line, mm.", gt=2.0, le=16.0
     )
-    buccolingual_width_mm: float = _value(
+    buccolingual_width_mm: float = _field(
         8.5, "Buccolingual width of the trunk and each root, mm.", gt=2.0, le=16.0
     )
-    trunk_length_mm: float = _value(
+    trunk_length_mm: float = _field(
         3.0, "Cervical line to furcation (root trunk height), mm.", gt=0.2, le=10.0
     )
-    root_length_mm: float = _value(
+    root_length_mm: float = _field(
         13.5, "Cervical line to apex, trunk included, mm.", gt=3.0, le=30.0
     )
-    root_separation_mm: float = _value(
+    root_separation_mm: float = _field(
         5.0, "Distance between the mesial and distal root axes, mm.", gt=1.0, le=16.0
     )
 
@@ -249,13 +249,13 @@ class MolarAnatomy(_Strict):
 class Molar(_Strict):
     """The molar: centre of resistance, PDL and (optionally) a caller's own stiffness."""
 
-    cr_apical_mm: float = _value(
+    cr_apical_mm: float = _field(
         7.3,
         "Centre of resistance, apical of the bracket slot centre, mm (tipping arm).",
         gt=0.5,
         le=20.0,
     )
-    cr_lingual_mm: float = _value(
+    cr_lingual_mm: float = _field(
         5.3,
         "Centre of resistance, lingual of the bracket slot centre, mm (rotation arm).",
         gt=0.0,
@@ -263,30 +263,30 @@ class Molar(_Strict):
     )
     pdl: Pdl = Field(default_factory=Pdl, description="PDL film properties.")
     root: Root = Field(default_factory=Root, description="Root geometry of the default PDL model.")
-    substructure_stiffness: list[list[float]] | None = _value(
+    substructure_stiffness: list[list[float]] | None = _field(
         None,
         "Optional 6x6 tooth stiffness about the bracket slot centre (the paper's "
         "substructure element), (ux,uy,uz,rx,ry,rz) to (Fx,Fy,Fz,Mx,My,Mz) in N/mm, N/rad, "
         "N mm/mm and N mm/rad; symmetric positive definite. Replaces the PDL film model.",
     )
-    anatomy_id: str | None = _value(
+    anatomy_id: str | None = _field(
         None,
         "A stored anatomy (POST /v1/anatomy) of this client: the patient's own "
         "root replaces molar.root. The service fills molar.anatomy from it (and records its "
         "mesh_sha256 with a plan).",
         pattern=ANATOMY_ID_PATTERN,
     )
-    anatomy: MolarAnatomy | None = _value(
+    anatomy: MolarAnatomy | None = _field(
         None,
         "The patient's own root inline (an anatomy record's case_anatomy), for "
         "one-off calls; replaces molar.root. Filled in by the service from molar.anatomy_id.",
     )
-    pdl_turns_with_tooth: bool = _value(
+    pdl_turns_with_tooth: bool = _field(
         False,
         "Turn the tooth's 6x6 PDL stiffness with its accumulated rotation at every "
         "step (K = T K0 T^T, T the small rotation) instead of keeping it in the initial axes.",
     )
-    crown_inclination_deg: float = _value(
+    crown_inclination_deg: float = _field(
         0.0,
         "Buccolingual inclination of the molar's long axis from the occlusal-plane "
         "normal (+z), deg: negative crown-lingual, positive crown-buccal (a turn of -this "
@@ -296,12 +296,12 @@ class Molar(_Strict):
         ge=-45.0,
         le=45.0,
     )
-    crown_turns_slot: bool = _value(
+    crown_turns_slot: bool = _field(
         True,
         "With crown_inclination_deg: the tube's slot turned with the crown about x "
         "(the contact law's two planes and their play in the slot's own axes).",
     )
-    crown_sets_tooth_frame: bool = _value(
+    crown_sets_tooth_frame: bool = _field(
         True,
         "With crown_inclination_deg: the answer's tooth-frame angles are read in "
         "the tooth's own axes (tip about its buccolingual axis, rotation about its long axis); "
@@ -378,7 +378,7 @@ def _default_anchorage_teeth() -> list[AnchorageTooth]:
 class Anchorage(_Strict):
     """The teeth the wire is clamped to (MODEL.md 5.2)."""
 
-    mode: Literal["fixed", "reciprocal"] = _value(
+    mode: Literal["fixed", "reciprocal"] = _field(
         "fixed",
         "'fixed': the wire is clamped at an immovable premolar bracket (the beam "
         "theory's assumption). 'reciprocal': the first premolar and the anterior teeth of the "
@@ -393,7 +393,7 @@ class Anchorage(_Strict):
         description="The unit's teeth from the premolar towards the midline (used when mode is "
         "'reciprocal'); the PDL film is molar.pdl's.",
     )
-    spread: float = _value(
+    spread: float = _field(
         1.0,
         "Scale of the teeth's spacing along the wire (1: unrolled arch, each tooth "
         "half the sum of neighbouring crown widths from the last; 0: every root under the "
@@ -414,7 +414,7 @@ class Case(_Strict):
     anchorage: Anchorage = Field(
         default_factory=Anchorage, description="The anchorage teeth that carry the wire's clamp."
     )
-    steps: int = _value(
+    steps: int = _field(
         1500,
         "Number of remodelling steps N (the paper's 1500 closes its space). The "
         "service takes at most LOOPBEND_MAX_STEPS (the maximum its schema shows).",
