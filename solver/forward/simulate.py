@@ -18,8 +18,9 @@ from solver.engine.jit import is_compiled
 from solver.forward import divergence
 from solver.forward import rollout as ro
 from solver.model import parameters as prm
-from solver.model.bends import BendPair, angles_from_moments, moments_from_angles
+from solver.model.bends import BendPair, case_angles_deg, case_bend_pair
 from solver.model.case import DEFAULT_CASE, Case
+from solver.model.plain import PlainDict
 from solver.model.wire import (
     DOF_NAMES,
     HELD_DOFS,
@@ -115,7 +116,7 @@ class SimulationResult:
 
 
 @dataclass(frozen=True)
-class LoopForceSystem:
+class LoopForceSystem(PlainDict):
     """The wire's force system at one bracket position (MODEL.md 3.1)."""
 
     bracket_position_mm: float
@@ -129,10 +130,6 @@ class LoopForceSystem:
     load_deflection_rate_N_per_mm: float
     moment_to_force_ratio_mm: float
 
-    def as_dict(self) -> dict[str, object]:
-        """Plain dict (JSON-able)."""
-        return asdict(self)
-
 
 def resolve_bends(
     case: Case,
@@ -142,15 +139,7 @@ def resolve_bends(
     m2_Nmm: float | None = None,
 ) -> tuple[float, float]:
     """Bend angles (deg) from angles or the paper's moment pairs ``m = beta E I / h``."""
-    section = case.section()
-    tb_m, ti_m = angles_from_moments(
-        m1_Nmm or 0.0,
-        m2_Nmm or 0.0,
-        section.eiy_Nmm2,
-        section.eiz_Nmm2,
-        case.mechanics.h_tip_mm(),
-        case.mechanics.h_toe_mm(),
-    )
+    tb_m, ti_m = case_angles_deg(case, m1_Nmm or 0.0, m2_Nmm or 0.0)
     if m1_Nmm is not None:
         if tip_back_deg != 0.0:
             raise ValueError("give the tip-back as an angle or as a moment, not both")
@@ -262,20 +251,8 @@ def simulate(
     if reason is not None:
         raise ValueError(reason)
     history, final, closed_at = _sample(outputs, history_every)
-    section = case.section()
-    m1, m2 = moments_from_angles(
-        tb_deg,
-        ti_deg,
-        section.eiy_Nmm2,
-        section.eiz_Nmm2,
-        case.mechanics.h_tip_mm(),
-        case.mechanics.h_toe_mm(),
-    )
     return SimulationResult(
-        tip_back_deg=tb_deg,
-        toe_in_deg=ti_deg,
-        m1_Nmm=m1,
-        m2_Nmm=m2,
+        **asdict(case_bend_pair(case, tb_deg, ti_deg)),
         steps_requested=case.steps,
         steps_completed=final.step,
         final=final,
