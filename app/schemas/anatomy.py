@@ -7,6 +7,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 from pydantic_core import PydanticCustomError
 
+from app.schemas.caveats import ANSWER_CONFIG, Caveat, caveats_field
 from solver.api import MolarAnatomy, Pdl
 
 Vector = list[float]
@@ -157,7 +158,9 @@ class AnatomyRecord(BaseModel):
     occlusal_normal_source: str | None
     case_anatomy: MolarAnatomy = Field(description="Put in a case as molar.anatomy.")
     preview_tooth_mm: list[Vector] = Field(description="Face centroids for a figure.")
-    caveats: list[str]
+    caveats: list[Caveat] = caveats_field()
+
+    model_config = ANSWER_CONFIG
 
 
 ANATOMY_EXAMPLES = {

@@ -19,6 +19,11 @@ CAVEAT_CODES: dict[str, str] = {
     "compare with the closed state",
     "observation_bends_empty": "an observation gave no bends: taken as no bends (0)",
     "parameters_not_identifiable": "the data cannot fix some fitted parameters",
+    "tooth_not_modelled": "the anatomy's tooth is not the modelled mandibular first molar",
+    "axes_estimated": "the tooth's axes were estimated from its shape (give them to be sure)",
+    "tooth_mirrored": "the tooth was mirrored into the model's right-handed frame",
+    "cervical_line_assumed": "no cervical line was given: a default crown height was taken",
+    "inclination_not_reported": "no occlusal plane was given: no crown inclination",
 }
 """Every caveat code and what it means (stable: a client may switch on them; new codes may
 be added, so a client must accept a code it does not know)."""

@@ -21,6 +21,7 @@ from app.db.ids import iso, new_id, utcnow
 from app.db.models import Anatomy
 from app.errors import ServiceError
 from app.schemas.anatomy import AnatomyOptions
+from app.schemas.caveats import caveat
 from app.services.provenance import canonical_json
 from app.settings import Settings
 from app.storage import Storage
@@ -76,7 +77,18 @@ async def read(storage: Storage, client: str, anatomy_id: str) -> str:
     row = await storage.call(db_anatomies.get, client, anatomy_id)
     if row is None:
         raise errors.not_found("anatomy", anatomy_id)
-    return row.record_json
+    return upgraded(row.record_json)
+
+
+def upgraded(text: str) -> str:
+    """A stored record in today's shape: records stored before caveats were ``{code,
+    message, field}`` hold sentences, each answered as a ``model_assumption`` caveat."""
+    record = json.loads(text)
+    old = record.get("caveats", [])
+    if not any(isinstance(c, str) for c in old):
+        return text
+    record["caveats"] = [caveat("model_assumption", c) if isinstance(c, str) else c for c in old]
+    return canonical_json(record)
 
 
 def options_from_form(text: str | None) -> AnatomyOptions:

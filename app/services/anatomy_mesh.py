@@ -12,6 +12,7 @@ import numpy as np
 from app import errors
 from app.errors import ServiceError
 from app.schemas.anatomy import UNITS_MM, AnatomyOptions
+from app.schemas.caveats import caveat
 
 FORMATS = ("stl", "ply", "obj")
 RULE_FIELDS = {
@@ -141,7 +142,7 @@ def make_record(
                     "axes_file_shape",
                     "each entry needs c, x, y and z: three numbers each (mm)",
                 ) from None
-        return build_anatomy_record(
+        record = build_anatomy_record(
             vertices_mm,
             faces,
             tooth_fdi=fdi,
@@ -156,6 +157,8 @@ def make_record(
         )
     except MeshError as exc:
         raise _mesh_error(RULE_FIELDS.get(exc.rule, field), exc.rule, str(exc)) from None
+    record["caveats"] = [caveat(c["code"], c["message"], c["field"]) for c in record["caveats"]]
+    return record
 
 
 def as_arrays(vertices: Any, faces: Any) -> tuple[np.ndarray, np.ndarray]:

@@ -93,16 +93,23 @@ def build_record(
     ``axes``: ``{"crown_centre_mm", "mesial", "buccal", "occlusal"}`` in mesh coordinates;
     else ``axes_file`` (Open-Full-Jaw shape, ``solver.model.tooth_axes``); else estimated.
     ``occlusal_normal`` (mesh coordinates) for the crown inclination; else fitted through
-    the axes file's crown centres; else none (the inclination is then null).
+    the axes file's crown centres; else none (the inclination is then null). ``caveats``:
+    ``{code, message, field}`` dicts, ``field`` the option they concern (or None).
     """
     universal = fdi_to_universal(tooth_fdi)
     corners = tm.canonical_order(vertices_mm, faces)
     longest = check_faces(corners)
-    caveats: list[str] = []
+    caveats: list[dict[str, str | None]] = []
+
+    def note(code: str, field: str | None, message: str) -> None:
+        caveats.append({"code": code, "message": message, "field": field})
+
     if int(tooth_fdi) not in MANDIBULAR_FIRST_MOLARS_FDI:
-        caveats.append(
+        note(
+            "tooth_not_modelled",
+            "tooth",
             f"tooth {tooth_fdi} is not a mandibular first molar (36, 46): the case's loop, "
-            "bracket and anchorage are the model's mandibular first molar's"
+            "bracket and anchorage are the model's mandibular first molar's",
         )
     if axes is not None:
         frame = tm.frame_from_axes(
@@ -115,21 +122,27 @@ def build_record(
     else:
         frame = tm.estimate_frame(corners)
         source = "estimated"
-        caveats.append(
+        note(
+            "axes_estimated",
+            "axes",
             "axes estimated from the shape: the long axis is the surface's principal axis of "
             "largest spread, crown up by the skew towards the bulky crown; mesial is the next "
             "principal axis with its sign a guess (mesial/distal and buccal/lingual cannot be "
-            "told apart from the shape): give the axes for a trustworthy frame"
+            "told apart from the shape): give the axes for a trustworthy frame",
         )
     if frame.mirrored:
-        caveats.append(
+        note(
+            "tooth_mirrored",
+            None,
             "mesial x buccal points apically in the mesh's coordinates (this side of the "
-            "arch): the tooth is mirrored into the model's right-handed frame"
+            "arch): the tooth is mirrored into the model's right-handed frame",
         )
     if cervical_point_mm is None and cervical_depth_mm is None:
-        caveats.append(
+        note(
+            "cervical_line_assumed",
+            "cervical",
             f"no cervical line given: taken {tm.DEFAULT_CROWN_HEIGHT_MM:g} mm below the most "
-            "occlusal point, perpendicular to the long axis"
+            "occlusal point, perpendicular to the long axis",
         )
     root = tm.root_of_mesh(
         corners,
@@ -149,9 +162,11 @@ def build_record(
         normal_source = "fitted_to_axes_file_crown_centres"
     else:
         n_occ = None
-        caveats.append(
+        note(
+            "inclination_not_reported",
+            "occlusal_normal",
             "no occlusal plane (give occlusal_normal or an axes file of the whole jaw): "
-            "crown inclination not reported"
+            "crown inclination not reported",
         )
     if n_occ is not None:
         inclination = tm.crown_inclination_deg(frame, n_occ)

@@ -231,3 +231,36 @@ def test_map_and_sweep_use_the_anatomy(api, stored):
             ]
         assert answers[0] == answers[1], path
         assert answers[0] != answers[2], path
+
+
+def test_caveats_say_what_was_assumed_and_name_the_option(api, stored):
+    """All options given for a first molar: nothing assumed. A bare upload of a second
+    molar's mesh: the tooth, the axes, the cervical line and the inclination, each named."""
+    assert stored["caveats"] == []
+    bare = {"tooth": 37, "mesh": _json_mesh(_tooth())}
+    r = api.post("/v1/anatomy?store=false", bare)
+    assert r.status_code == 200, r.text
+    found = {(c["code"], c["field"]) for c in r.json()["caveats"]}
+    assert {
+        ("tooth_not_modelled", "tooth"),
+        ("axes_estimated", "axes"),
+        ("cervical_line_assumed", "cervical"),
+        ("inclination_not_reported", "occlusal_normal"),
+    } <= found
+    codes = {"tooth_not_modelled", "axes_estimated", "cervical_line_assumed"}
+    assert {code for code, _ in found} <= codes | {"inclination_not_reported", "tooth_mirrored"}
+    assert all(c["message"] for c in r.json()["caveats"])
+
+
+def test_a_record_stored_with_sentence_caveats_reads_in_todays_shape(api, stored):
+    """Records stored before the caveats were {code, message, field} held sentences."""
+    from app.services.anatomy import upgraded
+
+    old = {**stored, "caveats": ["axes estimated from the shape"]}
+    new = json.loads(upgraded(json.dumps(old)))
+    assert new["caveats"] == [
+        {"code": "model_assumption", "message": "axes estimated from the shape", "field": None}
+    ]
+    assert {**new, "caveats": []} == stored  # the rest as it was
+    current = json.dumps(stored)
+    assert upgraded(current) == current  # today's records pass as they are

@@ -19,10 +19,7 @@ NOT_ANSWERS = {
 }
 """JSON routes under /v1 whose answer is not itself something to act on."""
 
-OTHER_SHAPE = {
-    "AnatomyRecord": "the anatomy record (issue 22) answers its caveats as sentences, not "
-    "yet as {code, message, field}",
-}
+OTHER_SHAPE: dict[str, str] = {}
 """Answers whose ``caveats`` do not have the shared shape yet (docs/API.md says so)."""
 
 RECORD_ANSWER = {"response", "result"}
@@ -78,6 +75,7 @@ def test_the_walk_finds_every_kind_of_answer():
         "CalibrateResponse",
         "MapResponse",
         "SweepResponse",
+        "AnatomyRecord",
         *OTHER_SHAPE,
     }
     assert found == expected, found ^ expected
