@@ -76,9 +76,10 @@
       `all ${r.steps_completed} steps ran`];
   }
 
-  function showWarnings(list) {
+  function showWarnings(caveats) {
+    const list = (caveats || []).map((c) => (typeof c === "string" ? c : c.message));
     const box = $("warnings");
-    if (!list || !list.length) {
+    if (!list.length) {
       box.hidden = true;
       box.replaceChildren();
       return;
@@ -340,7 +341,7 @@
       spaceRow(r),
       ...finalRows(r.final),
     ]);
-    showWarnings(r.warnings);
+    showWarnings(r.caveats);
     show(["result-simulate", "plot-figure"]);
     await showPlot(png);
     return `Simulation done${r.timing_ms !== undefined ? ` in ${fmt(r.timing_ms, 0, "ms")}` : ""}.`;
@@ -366,7 +367,7 @@
       ...finalRows(r.final).map(([label, value, hint]) =>
         [`${label} with these bends`, value, hint]),
     ]);
-    showWarnings(r.warnings);
+    showWarnings(r.caveats);
     const s = r.solver || {};
     const verdict = s.success ? "converged" : `did NOT converge (${s.status})`;
     $("optimise-solver").textContent =
@@ -519,7 +520,8 @@
       `${record.root_length_mm.toFixed(1)} mm long; cervical line (blue); CR (red) ` +
       `${record.cr_depth_below_cervical_line_mm.toFixed(1)} mm below it` +
       (incl === null ? "." : `; crown inclination ${incl.toFixed(1)}\u00b0.`) +
-      (record.caveats.length ? ` Note: ${record.caveats.join(" ")}` : "");
+      (record.caveats.length ?
+        ` Note: ${record.caveats.map((c) => c.message).join(" ")}` : "");
     $("anatomy-figure").hidden = false;
   }
 
