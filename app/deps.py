@@ -3,7 +3,9 @@ checked against the size limits before any work is handed to a worker.
 
 A route declares what it needs by type::
 
-    async def post_simulate(body: SimulateBody, pool: PoolDep) -> dict: ...
+    async def post_simulate(body: limited_body("simulate"), pool: PoolDep) -> dict: ...
+
+(``app.kind_routes`` builds the routes of the registry's kinds so.)
 
 (No ``from __future__ import annotations`` here: ``limited_body`` builds its dependency's
 signature from the model it is given, which FastAPI reads at import time.)
@@ -70,17 +72,6 @@ async def resolve_anatomies(request: Request, body: BaseModel) -> BaseModel:
 
     storage = getattr(request.app.state, "storage", None)
     return await anatomy.resolve(body, storage, get_client(request))
-
-
-SimulateBody = limited_body("simulate")
-PlotBody = limited_body("plot")
-BeamBody = limited_body("beam")
-LoopBody = limited_body("loop")
-OptimiseBody = limited_body("optimise")
-MapBody = limited_body("map")
-MapPlotBody = limited_body("map_plot")
-CalibrateBody = limited_body("calibrate")
-SweepBody = limited_body("sweep")
 
 
 # ---- storage, the calling client, Idempotency-Key, the job runner

@@ -4,18 +4,18 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from app.deps import BeamBody
 from app.errors import ERROR_RESPONSES
-from app.schemas.beam import BeamResponse
+from app.kind_routes import post_kind
 from app.services.beam import beam_response
 
 router = APIRouter(prefix="/v1", tags=["beam theory"])
 
-
-@router.post(
+post_kind(
+    router,
+    "beam",
     "/beam",
-    response_model=BeamResponse,
     responses=ERROR_RESPONSES,
+    answer=beam_response,
     summary="Beam-theory estimate of tip, rotation and suggested bends",
     description=(
         "Closed-form estimate of the paper (equations 2 to 5): net force ratio F/P, the tip "
@@ -26,5 +26,3 @@ router = APIRouter(prefix="/v1", tags=["beam theory"])
         "crown tip; positive rotation = mesial-in."
     ),
 )
-def post_beam(request: BeamBody) -> BeamResponse:
-    return beam_response(request)

@@ -4,18 +4,15 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from app import metrics
-from app.deps import CalibrateBody, PoolDep
-from app.errors import SOLVER_RESPONSES
-from app.schemas.calibrate import CalibrateResponse
+from app.kind_routes import post_kind
 
 router = APIRouter(prefix="/v1", tags=["calibration"])
 
-
-@router.post(
+post_kind(
+    router,
+    "calibrate",
     "/calibrate",
-    response_model=CalibrateResponse,
-    responses=SOLVER_RESPONSES,
+    observe_solver=True,
     summary="Fit model parameters to your own FE runs or measured tooth movement",
     description=(
         "Weighted least squares (IPOPT, exact Jacobians through the rollout, every parameter "
@@ -40,7 +37,3 @@ router = APIRouter(prefix="/v1", tags=["calibration"])
         "`observation_bends_empty`."
     ),
 )
-async def post_calibrate(body: CalibrateBody, pool: PoolDep) -> dict:
-    result = await pool.run("calibrate", body.model_dump(mode="json"))
-    metrics.observe_solver(result["solver"]["status"], result["solver"]["iterations"])
-    return result

@@ -4,19 +4,17 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from app import metrics
-from app.deps import OptimiseBody, PoolDep
-from app.errors import SOLVER_RESPONSES
-from app.schemas.optimise import OptimiseResponse
+from app.kind_routes import post_kind
 from app.services import answer_checks
 
 router = APIRouter(prefix="/v1", tags=["inverse solve"])
 
-
-@router.post(
+post_kind(
+    router,
+    "optimise",
     "/optimise",
-    response_model=OptimiseResponse,
-    responses=SOLVER_RESPONSES,
+    check=answer_checks.check_request,
+    observe_solver=True,
     summary="Find the tip-back and toe-in bends for bodily movement",
     description=(
         "IPOPT chooses the bend moment pairs m1, m2 (and so the angles) with exact "
@@ -29,8 +27,3 @@ router = APIRouter(prefix="/v1", tags=["inverse solve"])
         "`max_iterations`, `time_limit`, `failed`), a message and the best point found."
     ),
 )
-async def post_optimise(body: OptimiseBody, pool: PoolDep) -> dict:
-    answer_checks.check_request(body)
-    result = await pool.run("optimise", body.model_dump(mode="json"))
-    metrics.observe_solver(result["solver"]["status"], result["solver"]["iterations"])
-    return result

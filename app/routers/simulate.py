@@ -4,18 +4,14 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from app.deps import LoopBody, PoolDep, SimulateBody
-from app.errors import SOLVER_RESPONSES
-from app.schemas.loop import LoopResponse
-from app.schemas.simulate import SimulateResponse
+from app.kind_routes import post_kind
 
 router = APIRouter(prefix="/v1", tags=["forward model"])
 
-
-@router.post(
+post_kind(
+    router,
+    "simulate",
     "/simulate",
-    response_model=SimulateResponse,
-    responses=SOLVER_RESPONSES,
     summary="Simulate the protraction step by step",
     description=(
         "Rolls the reduced-order model (wire flexibility at the bracket, slot play, smooth "
@@ -27,14 +23,11 @@ router = APIRouter(prefix="/v1", tags=["forward model"])
         "bracket reaches the loop the run stops there (`closed_space`)."
     ),
 )
-async def post_simulate(body: SimulateBody, pool: PoolDep) -> dict:
-    return await pool.run("simulate", body.model_dump(mode="json"))
 
-
-@router.post(
+post_kind(
+    router,
+    "loop",
     "/loop",
-    response_model=LoopResponse,
-    responses=SOLVER_RESPONSES,
     summary="The loop's force system at the bracket",
     description=(
         "The 6x6 flexibility of the wire at the point under the bracket centre with the "
@@ -45,5 +38,3 @@ async def post_simulate(body: SimulateBody, pool: PoolDep) -> dict:
         "load-deflection rate and the moment-to-force ratio an orthodontist reads."
     ),
 )
-async def post_loop(body: LoopBody, pool: PoolDep) -> dict:
-    return await pool.run("loop", body.model_dump(mode="json"))

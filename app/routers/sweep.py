@@ -4,17 +4,14 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from app.deps import PoolDep, SweepBody
-from app.errors import SOLVER_RESPONSES
-from app.schemas.sweep import SweepResponse
+from app.kind_routes import post_kind
 
 router = APIRouter(prefix="/v1", tags=["sweeps"])
 
-
-@router.post(
+post_kind(
+    router,
+    "sweep",
     "/sweep",
-    response_model=SweepResponse,
-    responses=SOLVER_RESPONSES,
     summary="Run a parameter sweep: final states over lists or ranges of case fields and bends",
     description=(
         "The body is the JSON of `loopbend sweep`: a base `case`, base `bends` (angles "
@@ -29,5 +26,3 @@ router = APIRouter(prefix="/v1", tags=["sweeps"])
         "largest allowed); larger sweeps run with `loopbend sweep`, locally or on Dask."
     ),
 )
-async def post_sweep(body: SweepBody, pool: PoolDep) -> dict:
-    return await pool.run("sweep", body.model_dump(mode="json"))

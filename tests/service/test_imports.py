@@ -34,7 +34,7 @@ def layer_violations(graph: dict[str, set[str]]) -> list[str]:
 def test_the_graph_sees_the_app():
     graph = import_graph()
     assert "app.services.jobs" in graph and "app.routers.simulate" in graph
-    assert "app.deps" in graph["app.routers.simulate"]
+    assert "app.deps" in graph["app.routers.jobs"]
     assert "app.services.beam" in graph["app.cli.forward"]  # a deferred import inside a function
 
 
