@@ -21,10 +21,10 @@ import argparse
 import os
 import platform
 import statistics
-import time
 
 import numpy as np
 import trimesh
+from timing import markdown_table, times_ms
 
 from app.schemas.anatomy import AnatomyOptions
 from app.services import anatomy_mesh
@@ -60,20 +60,25 @@ def table() -> None:
     cr0 = pdl.centre_of_resistance(k0, np.zeros(3))
     kcr0 = pdl.stiffness_about(k0, np.zeros(3), cr0)
     area0 = root_quadrature(g).area_mm2
-    print("| n | faces | root area error | max |K - K_ref| / max |K_ref| | CR depth error |")
-    print("|---|---|---|---|---|")
     frame = tm.frame_from_axes(*(np.array(AXES[k], float) for k in AXES))
+    rows = []
     for n in (4, 8, 16, 32):
         v, f = root_tooth_mesh(g, n)
         r = tm.root_of_mesh(
             tm.triangle_corners(v, f), frame, cervical_point_mm=[0, 0, 0], cervical_normal=[0, 0, 1]
         )
         k, cr = tm.film_stiffness_and_cr(r.normal_matrix, r.shear_matrix, kn, ks)
-        print(
-            f"| {n} | {len(f)} | {r.root_surface_area_mm2 / area0 - 1:+.3%} | "
-            f"{np.abs(k - kcr0).max() / np.abs(kcr0).max():.3%} | "
-            f"{(cr[2] - cr0[2]) / abs(cr0[2]):+.3%} |"
+        rows.append(
+            (
+                n,
+                len(f),
+                f"{r.root_surface_area_mm2 / area0 - 1:+.3%}",
+                f"{np.abs(k - kcr0).max() / np.abs(kcr0).max():.3%}",
+                f"{(cr[2] - cr0[2]) / abs(cr0[2]):+.3%}",
+            )
         )
+    header = ("n", "faces", "root area error", "max |K - K_ref| / max |K_ref|", "CR depth error")
+    print(markdown_table(header, rows))
 
 
 def main() -> None:
@@ -93,14 +98,10 @@ def main() -> None:
     v, f = root_tooth_mesh(root_geometry(), args.n)
     data = trimesh.Trimesh(v, f, process=False).export(file_type="stl")
     record = record_of(data, settings)
-    times = []
-    for _ in range(args.runs):
-        t = time.perf_counter()
-        record_of(data, settings)
-        times.append(time.perf_counter() - t)
+    times = times_ms(lambda: record_of(data, settings), args.runs)
     print(
         f"1. mesh to record: {len(f)} faces, binary STL {len(data) / 1e6:.2f} MB: "
-        f"median {1e3 * statistics.median(times):.0f} ms, min {1e3 * min(times):.0f} ms "
+        f"median {statistics.median(times):.0f} ms, min {min(times):.0f} ms "
         f"over {args.runs} runs"
     )
 
@@ -111,12 +112,10 @@ def main() -> None:
     t_default, t_anatomy = [], []
     for _ in range(args.runs):
         for payload, out in ((default, t_default), (with_anatomy, t_anatomy)):
-            t = time.perf_counter()
-            optimise_job(payload)
-            out.append(time.perf_counter() - t)
+            out += times_ms(lambda payload=payload: optimise_job(payload), 1)
     print(
-        f"2. optimise, paper's case: median {1e3 * statistics.median(t_default):.0f} ms; "
-        f"with the anatomy: median {1e3 * statistics.median(t_anatomy):.0f} ms "
+        f"2. optimise, paper's case: median {statistics.median(t_default):.0f} ms; "
+        f"with the anatomy: median {statistics.median(t_anatomy):.0f} ms "
         f"({args.runs} runs each, interleaved)"
     )
 

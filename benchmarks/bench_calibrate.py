@@ -24,6 +24,7 @@ import time
 
 import numpy as np
 from scipy.optimize import least_squares
+from timing import markdown_table, times_ms
 
 from app.schemas import OptimiseRequest
 from app.services.optimise import optimise_job
@@ -40,12 +41,7 @@ BENDS = [(0.0, 0.0), (10.0, 3.0), (14.0, 6.0)]
 
 def _median_ms(f, runs: int) -> float:
     f()
-    times = []
-    for _ in range(runs):
-        t = time.perf_counter()
-        f()
-        times.append(time.perf_counter() - t)
-    return 1e3 * statistics.median(times)
+    return statistics.median(times_ms(f, runs))
 
 
 def recovery(repeats: int = 20, seed: int = 2024, noise_deg: float = 0.1) -> None:
@@ -83,17 +79,30 @@ def recovery(repeats: int = 20, seed: int = 2024, noise_deg: float = 0.1) -> Non
     fitted, errors = np.array(fitted), np.array(errors)
     spread = fitted.std(axis=0, ddof=1)
     z = np.abs(fitted - np.array(list(TRUE.values()))) / errors
-    print(
-        "| parameter | true | start | mean fitted | largest abs(error) / SE | median SE | "
-        f"spread over {repeats} fits | median SE / spread |"
+    header = (
+        "parameter",
+        "true",
+        "start",
+        "mean fitted",
+        "largest abs(error) / SE",
+        "median SE",
+        f"spread over {repeats} fits",
+        "median SE / spread",
     )
-    print("|---|---|---|---|---|---|---|---|")
-    for k, name in enumerate(TRUE):
-        print(
-            f"| {name} | {TRUE[name]:g} | {values[cat.INDEX[name]]:g} | "
-            f"{fitted[:, k].mean():.4f} | {z[:, k].max():.2f} | {np.median(errors[:, k]):.4f} | "
-            f"{spread[k]:.4f} | {np.median(errors[:, k]) / spread[k]:.2f} |"
+    rows = [
+        (
+            name,
+            f"{TRUE[name]:g}",
+            f"{values[cat.INDEX[name]]:g}",
+            f"{fitted[:, k].mean():.4f}",
+            f"{z[:, k].max():.2f}",
+            f"{np.median(errors[:, k]):.4f}",
+            f"{spread[k]:.4f}",
+            f"{np.median(errors[:, k]) / spread[k]:.2f}",
         )
+        for k, name in enumerate(TRUE)
+    ]
+    print(markdown_table(header, rows))
 
 
 def main() -> None:

@@ -15,9 +15,9 @@ import argparse
 import os
 import platform
 import statistics
-import time
 
 import numpy as np
+from timing import times_ms
 
 from solver.engine.jit import is_compiled
 from solver.forward import rollout as ro
@@ -27,12 +27,6 @@ from solver.model.case import Case
 from solver.studies.bendmap import bend_map
 
 GRID = (0.0, 25.0, 1.0)
-
-
-def _time(fn) -> float:
-    t = time.perf_counter()
-    fn()
-    return 1e3 * (time.perf_counter() - t)
 
 
 def main() -> None:
@@ -63,11 +57,11 @@ def main() -> None:
     two, one, loop, sims = [], [], [], []
     every = max(1, args.runs // args.loop_runs)
     for i in range(args.runs):
-        two.append(_time(lambda: bend_map(case, GRID, GRID)))
-        one.append(_time(lambda: bend_map(case, GRID, GRID, threads=1)))
+        two += times_ms(lambda: bend_map(case, GRID, GRID), 1)
+        one += times_ms(lambda: bend_map(case, GRID, GRID, threads=1), 1)
         if i % every == 0 and len(loop) < args.loop_runs:
-            loop.append(_time(rollout_loop))
-            sims.append(_time(simulate_loop))
+            loop += times_ms(rollout_loop, 1)
+            sims += times_ms(simulate_loop, 1)
     m2, m1 = statistics.median(two), statistics.median(one)
     ml, ms = statistics.median(loop), statistics.median(sims)
     print(

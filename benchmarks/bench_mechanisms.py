@@ -14,12 +14,13 @@ import argparse
 import os
 import statistics
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from timing import times_ms  # noqa: E402
 
 from solver.engine.jit import is_compiled  # noqa: E402
 from solver.forward import rollout as ro  # noqa: E402
@@ -33,15 +34,6 @@ EVERY_MECHANISM = {
     "mechanics": {"bent_rest_shape": True},
     "molar": {"pdl_turns_with_tooth": True},
 }
-
-
-def _times_ms(fn, runs: int) -> list[float]:
-    out = []
-    for _ in range(runs):
-        t0 = time.perf_counter()
-        fn()
-        out.append(1e3 * (time.perf_counter() - t0))
-    return out
 
 
 def arguments(doc: str) -> argparse.Namespace:
@@ -76,8 +68,8 @@ def compare(cases: dict[str, Case], args: argparse.Namespace) -> None:
     for _ in range(args.rounds):
         for name, case in cases.items():
             p = params[name]
-            roll[name] += _times_ms(lambda p=p: rollout(p, bends), args.runs)
-            opt[name] += _times_ms(lambda case=case: inverse.optimise(case), args.solves)
+            roll[name] += times_ms(lambda p=p: rollout(p, bends), args.runs)
+            opt[name] += times_ms(lambda case=case: inverse.optimise(case), args.solves)
     print(
         f"machine: {os.cpu_count()} cores, load average {os.getloadavg()}; compiled rollout: "
         f"{is_compiled(rollout)}"

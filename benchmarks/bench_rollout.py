@@ -23,6 +23,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from timing import cpu_model, times_ms  # noqa: E402
+
 from solver.engine.jit import is_compiled, jit_available  # noqa: E402
 from solver.forward import rollout as ro  # noqa: E402
 from solver.forward.reference import simulate_reference  # noqa: E402
@@ -32,12 +34,7 @@ from solver.model.case import Case  # noqa: E402
 
 
 def _median_ms(fn, runs: int) -> tuple[float, float, float]:
-    times = []
-    for _ in range(runs):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    t = 1e3 * np.array(times)
+    t = np.array(times_ms(fn, runs))
     return float(np.median(t)), float(np.percentile(t, 10)), float(np.percentile(t, 90))
 
 
@@ -49,14 +46,7 @@ def _status_kb(key: str) -> int:
 
 
 def _machine() -> dict[str, object]:
-    cpu = "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
+    cpu = cpu_model("unknown")
     try:
         cc = subprocess.run(["gcc", "--version"], capture_output=True, text=True).stdout
         cc = cc.splitlines()[0]

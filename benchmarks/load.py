@@ -33,6 +33,7 @@ from pathlib import Path
 from urllib.parse import urlsplit
 
 import httpx
+from timing import cpu_model, markdown_table
 
 ROOT = Path(__file__).resolve().parents[1]
 MAX_DURATION_S = 600.0
@@ -237,39 +238,34 @@ def percentile(values: list[float], q: float) -> float:
 
 
 def report(tally: Tally, wall_s: float, plan_share: float) -> tuple[str, int]:
-    lines = [
-        "| route | requests | errors | p50 (ms) | p99 (ms) | throughput (req/s) |",
-        "|---|---|---|---|---|---|",
-    ]
+    def row(name: str, values: list[float], n_errors: int) -> tuple:
+        p50_ms, p99_ms = percentile(values, 50) * 1e3, percentile(values, 99) * 1e3
+        return (
+            name,
+            len(values),
+            n_errors,
+            f"{p50_ms:.1f}",
+            f"{p99_ms:.1f}",
+            f"{len(values) / wall_s:.1f}",
+        )
+
+    rows = []
     every: list[float] = []
     errors = 0
     for route, _ in mix(plan_share):
         values = tally.latency.get(route, [])
+        route_errors = len(tally.errors.get(route, []))
         every.extend(values)
-        errors += len(tally.errors.get(route, []))
-        lines.append(
-            f"| POST /v1/{route} | {len(values)} | {len(tally.errors.get(route, []))} "
-            f"| {percentile(values, 50) * 1e3:.1f} | {percentile(values, 99) * 1e3:.1f} "
-            f"| {len(values) / wall_s:.1f} |"
-        )
-    lines.append(
-        f"| all | {len(every)} | {errors} | {percentile(every, 50) * 1e3:.1f} "
-        f"| {percentile(every, 99) * 1e3:.1f} | {len(every) / wall_s:.1f} |"
-    )
-    return "\n".join(lines), errors
+        errors += route_errors
+        rows.append(row(f"POST /v1/{route}", values, route_errors))
+    rows.append(row("all", every, errors))
+    header = ("route", "requests", "errors", "p50 (ms)", "p99 (ms)", "throughput (req/s)")
+    return markdown_table(header, rows), errors
 
 
 def machine() -> str:
-    model = ""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
     return (
-        f"{os.cpu_count()} CPUs (nproc {len(os.sched_getaffinity(0))}), {model}, "
+        f"{os.cpu_count()} CPUs (nproc {len(os.sched_getaffinity(0))}), {cpu_model('')}, "
         f"Python {platform.python_version()}, {platform.system()} {platform.release()}"
     )
 
@@ -286,24 +282,21 @@ async def main_async(args: argparse.Namespace) -> int:
         ) as client:
             await wait_ready(client, 300.0)
             cold = memory_mib(pid) if pid else None
-            warm_tally, _ = await drive(
-                client,
-                args.clients,
-                args.warmup,
-                args.max_requests,
-                seed=10_000,
-                plan_share=args.plan_share,
-            )
+
+            def run(duration_s: float, seed: int):  # the warm-up, then the measured run
+                return drive(
+                    client,
+                    args.clients,
+                    duration_s,
+                    args.max_requests,
+                    seed=seed,
+                    plan_share=args.plan_share,
+                )
+
+            warm_tally, _ = await run(args.warmup, 10_000)
             warm_errors = sum(len(v) for v in warm_tally.errors.values())
             start_mem = memory_mib(pid) if pid else None
-            tally, wall = await drive(
-                client,
-                args.clients,
-                args.duration,
-                args.max_requests,
-                seed=args.seed,
-                plan_share=args.plan_share,
-            )
+            tally, wall = await run(args.duration, args.seed)
             end_mem = memory_mib(pid) if pid else None
     finally:
         if process is not None:
