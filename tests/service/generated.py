@@ -15,9 +15,16 @@ ROOT = Path(__file__).resolve().parents[2]
 SPEC = ROOT / "openapi.json"
 
 
-def _run(args: list[str]) -> None:
+def _generated(args: list[str], out_dir: Path, module: str) -> ModuleType:
+    """Run the generator command ``args`` (it must succeed), then import ``module`` from
+    ``out_dir``, where it wrote it."""
     done = subprocess.run(args, capture_output=True, text=True, timeout=600, cwd=ROOT)
     assert done.returncode == 0, done.stdout + done.stderr
+    sys.path.insert(0, str(out_dir))
+    try:
+        return importlib.import_module(module)
+    finally:
+        sys.path.remove(str(out_dir))
 
 
 def openapi_python_client(out_dir: Path) -> ModuleType:
@@ -25,7 +32,7 @@ def openapi_python_client(out_dir: Path) -> ModuleType:
     config = out_dir / "config.json"
     config.write_text(json.dumps({"post_hooks": []}))
     name = "loopbend_generated_client"
-    _run(
+    return _generated(
         [
             sys.executable,
             "-m",
@@ -39,20 +46,17 @@ def openapi_python_client(out_dir: Path) -> ModuleType:
             "none",
             "--config",
             str(config),
-        ]
+        ],
+        out_dir,
+        name,
     )
-    sys.path.insert(0, str(out_dir))
-    try:
-        return importlib.import_module(name)
-    finally:
-        sys.path.remove(str(out_dir))
 
 
 def datamodel_codegen(out_dir: Path) -> ModuleType:
     """The pydantic v2 models datamodel-code-generator generates from openapi.json."""
     out = out_dir / "loopbend_generated_models.py"
     command = Path(sys.executable).with_name("datamodel-codegen")
-    _run(
+    return _generated(
         [
             str(command),
             "--input",
@@ -63,13 +67,10 @@ def datamodel_codegen(out_dir: Path) -> ModuleType:
             "pydantic_v2.BaseModel",
             "--output",
             str(out),
-        ]
+        ],
+        out_dir,
+        out.stem,
     )
-    sys.path.insert(0, str(out_dir))
-    try:
-        return importlib.import_module(out.stem)
-    finally:
-        sys.path.remove(str(out_dir))
 
 
 _CURL = re.compile(r"curl[^\n]*?-X POST\s+\S*?(/v1/[\w/]+)[^`]*?-d '(\{.*?\})'", re.S)

@@ -35,68 +35,35 @@ def test_healthz(client):
     assert client.get("/healthz").json()["status"] == "ok"
 
 
-BAD = [
-    (
-        "wire larger than slot",
-        {"case": {"wire": {"height_in": 0.024}}},
-        "case.wire.height_in",
-        "wire_fits_slot",
-    ),
-    (
-        "wire wider than slot depth",
-        {"case": {"wire": {"width_in": 0.029}}},
-        "case.wire.width_in",
-        "wire_fits_slot",
-    ),
-    (
-        "negative force",
-        {"case": {"mechanics": {"protraction_force_N": -1.0}}},
-        "case.mechanics.protraction_force_N",
-        "greater_than",
-    ),
-    (
-        "loop beyond the clamp",
-        {"case": {"loop": {"distance_from_molar_bracket_mm": 17.0}}},
-        "case.loop.distance_from_molar_bracket_mm",
-        "loop_inside_span",
-    ),
+BAD = [  # (label, the field the body sets, its value, the rule it breaks)
+    ("wire larger than slot", "case.wire.height_in", 0.024, "wire_fits_slot"),
+    ("wire wider than slot depth", "case.wire.width_in", 0.029, "wire_fits_slot"),
+    ("negative force", "case.mechanics.protraction_force_N", -1.0, "greater_than"),
+    ("loop beyond the clamp", "case.loop.distance_from_molar_bracket_mm", 17.0, "loop_inside_span"),
     (
         "loop on the bracket",
-        {"case": {"loop": {"distance_from_molar_bracket_mm": 2.0}}},
         "case.loop.distance_from_molar_bracket_mm",
+        2.0,
         "loop_clear_of_molar_bracket",
     ),
-    (
-        "unknown field",
-        {"case": {"wire": {"hieght_in": 0.018}}},
-        "case.wire.hieght_in",
-        "extra_forbidden",
-    ),
-    ("unknown top-level field", {"cse": {}}, "cse", "extra_forbidden"),
-    (
-        "string for a number",
-        {"case": {"mechanics": {"friction_coefficient": "0.15"}}},
-        "case.mechanics.friction_coefficient",
-        "float_type",
-    ),
-    (
-        "friction above 1",
-        {"case": {"mechanics": {"friction_coefficient": 1.5}}},
-        "case.mechanics.friction_coefficient",
-        "less_than_equal",
-    ),
-    (
-        "zero width bracket",
-        {"case": {"brackets": {"molar_bracket_width_mm": 0}}},
-        "case.brackets.molar_bracket_width_mm",
-        "greater_than",
-    ),
+    ("unknown field", "case.wire.hieght_in", 0.018, "extra_forbidden"),
+    ("unknown top-level field", "cse", {}, "extra_forbidden"),
+    ("string for a number", "case.mechanics.friction_coefficient", "0.15", "float_type"),
+    ("friction above 1", "case.mechanics.friction_coefficient", 1.5, "less_than_equal"),
+    ("zero width bracket", "case.brackets.molar_bracket_width_mm", 0, "greater_than"),
 ]
 
 
-@pytest.mark.parametrize("label,body,field,rule", BAD, ids=[b[0] for b in BAD])
-def test_bad_input_names_field_and_rule(client, label, body, field, rule):
-    r = client.post("/v1/beam", json=body)
+def _body_setting(field: str, value: object) -> dict:
+    """The body that sets only the dotted ``field`` to ``value``."""
+    for key in reversed(field.split(".")):
+        value = {key: value}
+    return value
+
+
+@pytest.mark.parametrize("label,field,value,rule", BAD, ids=[b[0] for b in BAD])
+def test_bad_input_names_field_and_rule(client, label, field, value, rule):
+    r = client.post("/v1/beam", json=_body_setting(field, value))
     assert r.status_code == 422, label
     payload = r.json()
     assert payload["error"] == "validation_error"
