@@ -13,7 +13,7 @@ signature from the model it is given, which FastAPI reads at import time.)
 
 from typing import Annotated, Any
 
-from fastapi import Body, Depends, Header, Request
+from fastapi import Body, Depends, Header, Query, Request
 from pydantic import BaseModel
 
 from app import limits, registry
@@ -115,6 +115,32 @@ def get_runner(request: Request) -> JobRunner | None:
 
 
 RunnerDep = Annotated[JobRunner | None, Depends(get_runner)]
+
+# ---- the listing routes' query parameters
+
+CursorQuery = Annotated[
+    str | None, Query(max_length=512, description="`next_cursor` of the previous page.")
+]
+"""A listing's ``cursor``: the previous page's ``next_cursor``."""
+
+
+def page_limit_query(what: str) -> Any:
+    """A listing's ``limit``: 1 to 100 ``what`` ("Jobs") per page."""
+    return Annotated[int, Query(ge=1, le=100, description=f"{what} per page.")]
+
+
+def printable_filter_query(max_length: int, description: str) -> Any:
+    """An optional listing filter of 1 to ``max_length`` printable ASCII characters."""
+    return Annotated[
+        str | None,
+        Query(
+            min_length=1,
+            max_length=max_length,
+            pattern=r"^[\x21-\x7e]+$",
+            description=description,
+        ),
+    ]
+
 
 IdempotencyKeyDep = Annotated[
     str | None,

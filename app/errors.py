@@ -268,6 +268,18 @@ ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
     422: {"model": ErrorResponse, "description": "A field broke a rule; details name it."},
 }
 
+
+def not_found_responses(what: str) -> dict[int | str, dict[str, Any]]:
+    """The 404 of a route that reads one of the calling client's ``what`` (a job, a plan)
+    by id."""
+    return {
+        404: {
+            "model": ErrorResponse,
+            "description": f"No {what} of that id belongs to this client.",
+        }
+    }
+
+
 # For routes that take an Idempotency-Key (app.deps.IdempotencyKeyDep).
 IDEMPOTENCY_RESPONSES: dict[int | str, dict[str, Any]] = {
     409: {

@@ -2,30 +2,33 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Annotated
 
 from fastapi import APIRouter, Body, Query
 from fastapi.responses import Response
 
 from app.deps import (
     ClientDep,
+    CursorQuery,
     IdempotencyKeyDep,
     KeyLocksDep,
     PoolDep,
     RunnerDep,
     SettingsDep,
     StorageDep,
+    page_limit_query,
+    printable_filter_query,
 )
-from app.errors import ERROR_RESPONSES, IDEMPOTENCY_RESPONSES, ErrorResponse
+from app.errors import ERROR_RESPONSES, IDEMPOTENCY_RESPONSES, ErrorResponse, not_found_responses
 from app.schemas.jobs import JobCreate, JobPage, JobRecord, JobStatus
 from app.services import background
 from app.services.records import job_json, json_response
 
 router = APIRouter(prefix="/v1", tags=["jobs"])
 
-NOT_FOUND: dict[int | str, dict[str, Any]] = {
-    404: {"model": ErrorResponse, "description": "No job of that id belongs to this client."}
-}
+NOT_FOUND = not_found_responses("job")
+JobsPerPage = page_limit_query("Jobs")
+KindFilter = printable_filter_query(32, "Only jobs of this kind (printable ASCII).")
 JOB_EXAMPLES = {
     "optimise": {
         "summary": "Optimal bends for the paper's case, in the background",
@@ -97,19 +100,9 @@ async def list_jobs(
     storage: StorageDep,
     client: ClientDep,
     status: Annotated[JobStatus | None, Query(description="Only jobs in this state.")] = None,
-    kind: Annotated[
-        str | None,
-        Query(
-            min_length=1,
-            max_length=32,
-            pattern=r"^[\x21-\x7e]+$",
-            description="Only jobs of this kind (printable ASCII).",
-        ),
-    ] = None,
-    limit: Annotated[int, Query(ge=1, le=100, description="Jobs per page.")] = 20,
-    cursor: Annotated[
-        str | None, Query(max_length=512, description="`next_cursor` of the previous page.")
-    ] = None,
+    kind: KindFilter = None,
+    limit: JobsPerPage = 20,
+    cursor: CursorQuery = None,
 ) -> dict:
     return await background.listing(
         storage, client, status=status, kind=kind, limit=limit, cursor=cursor

@@ -2,29 +2,34 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Annotated
 
-from fastapi import APIRouter, Body, Query
+from fastapi import APIRouter, Body
 from fastapi.responses import Response
 
 from app.deps import (
     ClientDep,
+    CursorQuery,
     IdempotencyKeyDep,
     KeyLocksDep,
     PoolDep,
     SettingsDep,
     StorageDep,
+    page_limit_query,
+    printable_filter_query,
 )
-from app.errors import IDEMPOTENCY_RESPONSES, SOLVER_RESPONSES, ErrorResponse
+from app.errors import IDEMPOTENCY_RESPONSES, SOLVER_RESPONSES, ErrorResponse, not_found_responses
 from app.schemas.plans import PlanCreate, PlanPage, PlanRecord, RerunReport
 from app.services import plans
 from app.services.records import json_response, plan_json
 
 router = APIRouter(prefix="/v1", tags=["plans"])
 
-NOT_FOUND: dict[int | str, dict[str, Any]] = {
-    404: {"model": ErrorResponse, "description": "No plan of that id belongs to this client."}
-}
+NOT_FOUND = not_found_responses("plan")
+PlansPerPage = page_limit_query("Plans")
+ReferenceFilter = printable_filter_query(
+    128, "Only plans with this reference (printable ASCII, as stored)."
+)
 PLAN_EXAMPLES = {
     "optimise": {
         "summary": "Optimal bends for the paper's case, kept under a reference",
@@ -106,19 +111,9 @@ async def post_plan(
 async def list_plans(
     storage: StorageDep,
     client: ClientDep,
-    reference: Annotated[
-        str | None,
-        Query(
-            min_length=1,
-            max_length=128,
-            pattern=r"^[\x21-\x7e]+$",
-            description="Only plans with this reference (printable ASCII, as stored).",
-        ),
-    ] = None,
-    limit: Annotated[int, Query(ge=1, le=100, description="Plans per page.")] = 20,
-    cursor: Annotated[
-        str | None, Query(max_length=512, description="`next_cursor` of the previous page.")
-    ] = None,
+    reference: ReferenceFilter = None,
+    limit: PlansPerPage = 20,
+    cursor: CursorQuery = None,
 ) -> dict:
     return await plans.listing(storage, client, reference=reference, limit=limit, cursor=cursor)
 
