@@ -3,18 +3,17 @@ answer (both)."""
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Literal
 
 from pydantic import (
     BaseModel,
     ConfigDict,
     Field,
     SerializerFunctionWrapHandler,
-    Tag,
     model_serializer,
 )
 
-from app.schemas.choice import KindSchema, choice_by_kind, require_kind
+from app.schemas.choice import choice, require_kind
 from app.schemas.common import StrictBody
 
 
@@ -93,11 +92,7 @@ BOTH_FORMS_MESSAGE = (
 
 _BEND_KINDS = {"angles": BendAngles, "moments": BendMoments}
 
-BendInput = Annotated[
-    Annotated[BendAngles, Tag("BendAngles")] | Annotated[BendMoments, Tag("BendMoments")],
-    choice_by_kind(_BEND_KINDS, "angles_or_moments", BOTH_FORMS_MESSAGE),
-    KindSchema(_BEND_KINDS),
-]
+BendInput = choice(_BEND_KINDS, "angles_or_moments", BOTH_FORMS_MESSAGE)
 """Bends as angles (``kind`` "angles") or as moment pairs (``kind`` "moments"); without
 ``kind`` the form is told by the keys given: errors name only the form that was meant, and
 keys of both forms are one error, ``angles_or_moments``. A member left out is 0

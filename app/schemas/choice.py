@@ -9,10 +9,12 @@ before, so every body valid before ``kind`` existed stays valid.
 
 from __future__ import annotations
 
+import functools
+import operator
 from collections.abc import Callable, Mapping
-from typing import Any
+from typing import Annotated, Any
 
-from pydantic import Discriminator
+from pydantic import Discriminator, Tag
 
 
 def require_kind(schema: dict[str, Any]) -> None:
@@ -68,6 +70,18 @@ def choice_by_kind(
         return by_class.get(type(value))
 
     return Discriminator(tell, custom_error_type=error_type, custom_error_message=error_message)
+
+
+def choice(tags: Mapping[str, type], error_type: str, error_message: str) -> Any:
+    """The type of a choice: the union of the variants of ``tags`` (each tagged by its class
+    name, in the order of ``tags``), told by :func:`choice_by_kind` and published as
+    :class:`KindSchema`."""
+    variants = [Annotated[model, Tag(model.__name__)] for model in tags.values()]
+    return Annotated[
+        functools.reduce(operator.or_, variants),
+        choice_by_kind(tags, error_type, error_message),
+        KindSchema(tags),
+    ]
 
 
 class KindSchema:

@@ -40,6 +40,14 @@ WARNINGS_DESCRIPTION = (
 )
 
 
+# The provenance fields of a simulate or optimise answer.
+MODEL_VERSION_DESCRIPTION = (
+    "Package version + short fingerprint of the model "
+    "(solver source, defaults, numerical libraries) that answered."
+)
+CASE_SHA256_DESCRIPTION = "SHA-256 of the case as canonical JSON, defaults filled in."
+
+
 TRAVEL_DESCRIPTION = (
     "Mesial travel the case allows before the molar bracket meets the loop, a - D/2 - W/2, "
     "mm (a = loop.distance_from_molar_bracket_mm, centre to centre)."

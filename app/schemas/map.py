@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, Tag, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 from pydantic_core import PydanticCustomError
 
 from app.schemas.caveats import ANSWER_CONFIG, Caveat, caveats_field, deprecated_notes
-from app.schemas.choice import KindSchema, choice_by_kind, require_kind
+from app.schemas.choice import choice, require_kind
 from app.schemas.common import CaseBody, StrictBody
 from solver.api import axis_count
 
@@ -84,11 +84,7 @@ GRID_BOTH_FORMS_MESSAGE = (
 
 _GRID_KINDS = {"angles": AngleGrid, "moments": MomentGrid}
 
-GridInput = Annotated[
-    Annotated[AngleGrid, Tag("AngleGrid")] | Annotated[MomentGrid, Tag("MomentGrid")],
-    choice_by_kind(_GRID_KINDS, "angles_or_moments", GRID_BOTH_FORMS_MESSAGE),
-    KindSchema(_GRID_KINDS),
-]
+GridInput = choice(_GRID_KINDS, "angles_or_moments", GRID_BOTH_FORMS_MESSAGE)
 """A grid as angle ranges (``kind`` "angles") or moment ranges (``kind`` "moments"); without
 ``kind`` told by its keys, so a fault is reported against the form meant, once."""
 

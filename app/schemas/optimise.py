@@ -13,6 +13,8 @@ from app.schemas.bends import BendAngles, Bends, SuggestedBends
 from app.schemas.catalogue import CatalogueName, ParameterRange
 from app.schemas.caveats import ANSWER_CONFIG, Caveat, caveats_field, deprecated_notes
 from app.schemas.common import (
+    CASE_SHA256_DESCRIPTION,
+    MODEL_VERSION_DESCRIPTION,
     TRAVEL_DESCRIPTION,
     CaseBody,
     SolverReport,
@@ -178,13 +180,8 @@ class OptimiseResponse(BaseModel):
     warnings: list[str] = deprecated_notes()
     solver: SolverReport
     beam_theory: SuggestedBends = Field(description="The closed-form suggestion, to compare.")
-    model_version: str = Field(
-        description="Package version + short fingerprint of the model "
-        "(solver source, defaults, numerical libraries) that answered."
-    )
-    case_sha256: str = Field(
-        description="SHA-256 of the case as canonical JSON, defaults filled in."
-    )
+    model_version: str = Field(description=MODEL_VERSION_DESCRIPTION)
+    case_sha256: str = Field(description=CASE_SHA256_DESCRIPTION)
     robust: RobustReport | None = Field(
         None,
         description="objective 'robust' only: the scenarios at the robust and the nominal "

@@ -8,7 +8,12 @@ from pydantic import BaseModel, Field
 
 from app.schemas.bends import BENDS_DESCRIPTION, BendAngles, BendInput, Bends
 from app.schemas.caveats import ANSWER_CONFIG, Caveat, caveats_field, deprecated_notes
-from app.schemas.common import TRAVEL_DESCRIPTION, CaseBody
+from app.schemas.common import (
+    CASE_SHA256_DESCRIPTION,
+    MODEL_VERSION_DESCRIPTION,
+    TRAVEL_DESCRIPTION,
+    CaseBody,
+)
 
 
 class ToothState(BaseModel):
@@ -85,13 +90,8 @@ class SimulateResponse(BaseModel):
     caveats: list[Caveat] = caveats_field()
     warnings: list[str] = deprecated_notes()
     timing_ms: float = Field(description="Solver wall time, ms.")
-    model_version: str = Field(
-        description="Package version + short fingerprint of the model "
-        "(solver source, defaults, numerical libraries) that answered."
-    )
-    case_sha256: str = Field(
-        description="SHA-256 of the case as canonical JSON, defaults filled in."
-    )
+    model_version: str = Field(description=MODEL_VERSION_DESCRIPTION)
+    case_sha256: str = Field(description=CASE_SHA256_DESCRIPTION)
 
 
 SIMULATE_EXAMPLES = {
