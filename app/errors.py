@@ -85,26 +85,38 @@ class ServiceError(Exception):
         self.headers = headers
 
 
+def rule_error(
+    status: int,
+    code: str,
+    field: str,
+    rule: str,
+    message: str,
+    *,
+    summary: str | None = None,
+) -> ServiceError:
+    """``status`` ``code`` for one broken rule: one detail (``field``, ``rule``,
+    ``message``); the error's message is ``summary``, or the detail's when not given."""
+    detail = {"field": field, "rule": rule, "message": message}
+    return ServiceError(status, code, summary or message, [detail])
+
+
 def field_error(
     field: str, rule: str, message: str, code: str = "validation_error"
 ) -> ServiceError:
     """422 ``code`` for one broken rule: the message ``<field>: <message>``, one detail."""
-    return ServiceError(
-        422, code, f"{field}: {message}", [{"field": field, "rule": rule, "message": message}]
-    )
+    return rule_error(422, code, field, rule, message, summary=f"{field}: {message}")
 
 
 def not_found(noun: str, ident: str) -> ServiceError:
     """404 ``not_found`` for the ``noun`` of id ``ident`` (detail field ``path.<noun>_id``)."""
-    message = f"no {noun} {ident!r}"
-    detail = {"field": f"path.{noun}_id", "rule": "exists", "message": message}
-    return ServiceError(404, "not_found", message, [detail])
+    return rule_error(404, "not_found", f"path.{noun}_id", "exists", f"no {noun} {ident!r}")
 
 
 def bad_cursor(exc: Exception) -> ServiceError:
     """422 for a list's ``cursor`` that the list did not make."""
-    detail = {"field": "query.cursor", "rule": "cursor", "message": str(exc)}
-    return ServiceError(422, "validation_error", f"cursor: {exc}", [detail])
+    return rule_error(
+        422, "validation_error", "query.cursor", "cursor", str(exc), summary=f"cursor: {exc}"
+    )
 
 
 def error_json(

@@ -35,7 +35,7 @@ from multiprocessing.connection import Connection
 from typing import Any
 
 from app import metrics
-from app.errors import ServiceError
+from app.errors import ServiceError, rule_error
 from app.worker import Hello, Job, Progress, Reply, Task, worker_main
 
 log = logging.getLogger("loopbend.executor")
@@ -362,13 +362,7 @@ class SolverPool:
             return reply.value
         if reply.kind == "rejected":
             metrics.observe_job(job, "rejected")
-            message = reply.value
-            raise ServiceError(
-                422,
-                "solver_rejected",
-                message,
-                [{"field": "body", "rule": "solver_rejected", "message": message}],
-            )
+            raise rule_error(422, "solver_rejected", "body", "solver_rejected", reply.value)
         if reply.kind == "service":
             failure = reply.value
             metrics.observe_job(job, "rejected" if failure.status < 500 else "error")

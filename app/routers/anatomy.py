@@ -11,7 +11,7 @@ from pydantic import ValidationError
 
 from app import errors
 from app.deps import ClientDep, PoolDep, SettingsDep
-from app.errors import SOLVER_RESPONSES, ErrorResponse, ServiceError
+from app.errors import SOLVER_RESPONSES, ErrorResponse, rule_error
 from app.schemas.anatomy import ANATOMY_EXAMPLES, AnatomyOptions, AnatomyRecord, AnatomyRequest
 from app.services import anatomy, anatomy_mesh
 from app.services.records import json_response
@@ -114,11 +114,13 @@ async def post_anatomy(
         mesh = {"vertices": body.mesh.vertices, "faces": body.mesh.faces}
         fmt, field = "json", "mesh"
     else:
-        raise ServiceError(
+        raise rule_error(
             415,
             "unsupported_media_type",
-            "send multipart/form-data (file and options) or application/json",
-            [{"field": "body", "rule": "media_type", "message": "multipart or JSON"}],
+            "body",
+            "media_type",
+            "multipart or JSON",
+            summary="send multipart/form-data (file and options) or application/json",
         )
     storage = getattr(request.app.state, "storage", None) if store else None
     text = await anatomy.create(

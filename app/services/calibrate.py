@@ -13,7 +13,7 @@ import math
 from collections.abc import Callable
 
 from app import budget
-from app.errors import ServiceError, field_error
+from app.errors import ServiceError, field_error, rule_error
 from app.schemas.bends import BendMoments
 from app.schemas.calibrate import DEFAULT_SIGMA, CalibrateRequest, FitSpec, Measured
 from app.schemas.caveats import caveat
@@ -221,12 +221,7 @@ def time_limit_error(max_wall_s: float, iterations: int) -> ServiceError:
         f"the fit stopped at the {max_wall_s:g} s time limit after {iterations} iterations, "
         f"before it converged: no fitted values; {hint}"
     )
-    return ServiceError(
-        422,
-        "fit_time_limit",
-        message,
-        [{"field": "body", "rule": "time_limit", "message": message}],
-    )
+    return rule_error(422, "fit_time_limit", "body", "time_limit", message)
 
 
 def _bend_caveats(req: CalibrateRequest) -> list[dict]:

@@ -20,7 +20,7 @@ from sqlalchemy.exc import IntegrityError
 from app.db import idempotency as db_idempotency
 from app.db.ids import utcnow
 from app.db.models import IdempotencyKey
-from app.errors import ServiceError
+from app.errors import ServiceError, rule_error
 from app.services.provenance import compact_json, sha256_hex
 from app.storage import Storage
 
@@ -61,12 +61,7 @@ def conflict(key: str) -> ServiceError:
         f"the Idempotency-Key {key!r} was already used with a different request "
         "body; use a new key for a new request"
     )
-    return ServiceError(
-        409,
-        "idempotency_conflict",
-        message,
-        [{"field": "header.idempotency-key", "rule": "same_body", "message": message}],
-    )
+    return rule_error(409, "idempotency_conflict", "header.idempotency-key", "same_body", message)
 
 
 def replay(

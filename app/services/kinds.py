@@ -13,7 +13,7 @@ from typing import Any
 from pydantic import BaseModel, ValidationError
 
 from app import limits, registry
-from app.errors import ServiceError, validation_details
+from app.errors import ServiceError, rule_error, validation_details
 from app.services.provenance import canonical_json, case_sha256, sha256_hex
 from app.settings import Settings
 
@@ -35,12 +35,7 @@ def resolve(kind: str, jobs: Mapping[str, Any]) -> Kind:
             f"kind {kind!r} is not available in this version of the service; "
             f"available: {', '.join(available(jobs))}"
         )
-        raise ServiceError(
-            422,
-            "kind_unavailable",
-            message,
-            [{"field": "kind", "rule": "kind_available", "message": message}],
-        )
+        raise rule_error(422, "kind_unavailable", "kind", "kind_available", message)
     return registry.BY_NAME[kind]
 
 
