@@ -92,9 +92,10 @@ class Settings(BaseSettings):
         3600.0, gt=0, le=86_400, description="Wall-clock limit of one background job, s."
     )
 
-    @field_validator("database_url", mode="before")
+    @field_validator("database_url", "api_key", mode="before")
     @classmethod
-    def _blank_url_is_none(cls, value: object) -> object:
+    def _blank_is_none(cls, value: object) -> object:
+        """An empty or all-blank LOOPBEND_DATABASE_URL or LOOPBEND_API_KEY is not set."""
         if isinstance(value, str) and not value.strip():
             return None
         return value
@@ -126,13 +127,6 @@ class Settings(BaseSettings):
     def effective_job_concurrency(self) -> int:
         """Background jobs at once: the setting, else one fewer than the solver workers."""
         return self.job_concurrency or max(1, self.solver_processes - 1)
-
-    @field_validator("api_key", mode="before")
-    @classmethod
-    def _blank_key_is_none(cls, value: object) -> object:
-        if isinstance(value, str) and not value.strip():
-            return None
-        return value
 
     @field_validator("cors_origins")
     @classmethod
