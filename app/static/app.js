@@ -22,8 +22,7 @@
   const PLOT_POINTS = 300;
 
   let busy = false;
-  let plotUrl = null;
-  let mapUrl = null;
+  const figureUrls = {}; // figure id -> the object URL it shows
 
   // ---------- formatting ----------
   function fmt(value, digits, unit) {
@@ -256,32 +255,30 @@
     }
   }
 
-  function showMap(blob) {
-    if (mapUrl) URL.revokeObjectURL(mapUrl);
-    mapUrl = URL.createObjectURL(blob);
-    const img = $("map-plot");
+  // Shows the image blob in figure `figureId` (its <img> `imgId`, its download link
+  // `downloadId`), freeing the figure's previous object URL; resolves once the image loaded
+  // (or failed to).
+  function showFigure(blob, figureId, imgId, downloadId) {
+    if (figureUrls[figureId]) URL.revokeObjectURL(figureUrls[figureId]);
+    const url = URL.createObjectURL(blob);
+    figureUrls[figureId] = url;
+    const img = $(imgId);
     const loaded = new Promise((resolve) => {
       img.onload = resolve;
       img.onerror = resolve;
     });
-    img.src = mapUrl;
-    $("map-download").href = mapUrl;
-    $("map-figure").hidden = false;
+    img.src = url;
+    $(downloadId).href = url;
+    $(figureId).hidden = false;
     return loaded;
   }
 
+  function showMap(blob) {
+    return showFigure(blob, "map-figure", "map-plot", "map-download");
+  }
+
   function showPlot(blob) {
-    if (plotUrl) URL.revokeObjectURL(plotUrl);
-    plotUrl = URL.createObjectURL(blob);
-    const img = $("plot");
-    const loaded = new Promise((resolve) => {
-      img.onload = resolve;
-      img.onerror = resolve;
-    });
-    img.src = plotUrl;
-    $("plot-download").href = plotUrl;
-    $("plot-figure").hidden = false;
-    return loaded;
+    return showFigure(blob, "plot-figure", "plot", "plot-download");
   }
 
   function plotBody(c, bends) {
