@@ -12,7 +12,7 @@ from app import errors
 from app.db import jobs as db_jobs
 from app.db.ids import new_id, utcnow
 from app.db.models import Job
-from app.services import anatomy, kinds, provenance
+from app.services import kinds, provenance
 from app.services.idempotency import KeyLocks, Table, body_sha256, first_or_store
 from app.services.records import job_json, job_summary, page_of, read_owned
 from app.settings import Settings
@@ -34,11 +34,7 @@ async def submit(
     idempotency_key: str | None,
 ) -> tuple[Job, bool]:
     """Queue a job; returns it and True if new (False: the first job made with the key)."""
-    spec = kinds.resolve(kind, jobs_table)
-    validated = await anatomy.resolve(
-        kinds.validate(spec, request, settings), storage, client, prefix="request"
-    )
-    data = validated.model_dump(mode="json")
+    _, validated, data = await kinds.submitted(kind, jobs_table, request, settings, storage, client)
     now = utcnow()
     job = Job(
         id=new_id("jb"),

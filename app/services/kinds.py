@@ -14,8 +14,10 @@ from pydantic import BaseModel, ValidationError
 
 from app import limits, registry
 from app.errors import ServiceError, rule_error, validation_details
+from app.services import anatomy
 from app.services.provenance import canonical_json, case_sha256, sha256_hex
 from app.settings import Settings
+from app.storage import Storage
 
 KINDS = registry.PLAN_KINDS
 Kind = registry.Kind
@@ -54,6 +56,24 @@ def validate(kind: Kind, raw: Any, settings: Settings) -> BaseModel:
     except ServiceError as exc:
         raise _under_request(exc) from None
     return request
+
+
+async def submitted(
+    kind: str,
+    jobs: Mapping[str, Any],
+    raw: Any,
+    settings: Settings,
+    storage: Storage,
+    client: str,
+) -> tuple[Kind, BaseModel, dict]:
+    """A plan's or job's request: the kind (:func:`resolve`), the request validated within
+    the limits (:func:`validate`) with its anatomy ids resolved for ``client``, and that
+    request as JSON."""
+    spec = resolve(kind, jobs)
+    validated = await anatomy.resolve(
+        validate(spec, raw, settings), storage, client, prefix="request"
+    )
+    return spec, validated, validated.model_dump(mode="json")
 
 
 def _under_request(exc: ServiceError) -> ServiceError:

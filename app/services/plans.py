@@ -17,7 +17,7 @@ from app import __version__, errors
 from app.db import plans as db_plans
 from app.db.ids import iso, new_id, utcnow
 from app.db.models import Plan
-from app.services import anatomy, diff, kinds, provenance
+from app.services import diff, kinds, provenance
 from app.services.idempotency import KeyLocks, Table, body_sha256, first_or_store
 from app.services.records import page_of, plan_json, plan_summary, read_owned
 from app.settings import Settings
@@ -41,11 +41,9 @@ async def create(
 ) -> tuple[Plan, bool]:
     """Run and store a plan; returns it and True if new (False: the first plan made with
     the same Idempotency-Key and body)."""
-    spec = kinds.resolve(kind, pool.jobs)
-    validated = await anatomy.resolve(
-        kinds.validate(spec, request, settings), storage, client, prefix="request"
+    spec, validated, data = await kinds.submitted(
+        kind, pool.jobs, request, settings, storage, client
     )
-    data = validated.model_dump(mode="json")
     return await first_or_store(
         storage,
         locks,
