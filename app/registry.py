@@ -4,7 +4,8 @@ Everything the app knows about a kind is one ``Kind`` line in ``REGISTRY``; the 
 job table (``app.services.jobs.JOBS``), the kinds a plan or background job may hold
 (``PLAN_KINDS``, ``app.schemas.plans.PlanKind``, ``app.services.kinds``), the route bodies
 (``app.deps``) and the limits (``app.limits.check_body``) all read it. Adding a kind is a
-schemas module, a service module with its job, one line here and its router.
+schemas module, a service module with its job, one line here and its router (a call of
+``app.kind_routes.post_kind`` with the route's summary and description).
 
 References are dotted names (``module:attribute``), imported on first use: this module
 imports nothing of the app, so any layer may read it, and the HTTP process imports a job's
