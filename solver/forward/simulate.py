@@ -14,6 +14,7 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
+from solver.engine import buffers
 from solver.engine.jit import is_compiled
 from solver.forward import divergence
 from solver.forward import rollout as ro
@@ -245,10 +246,10 @@ def simulate(
     bends = prm.bend_vector(tb_deg, ti_deg)
     function = ro.rollout_function(case.steps)
     t0 = time.perf_counter()
-    final_state, outputs = function(params, bends)
+    final_state, outputs = buffers.call(function, params, bends)  # no DM: see buffers
     rollout_ms = 1e3 * (time.perf_counter() - t0)
-    outputs = outputs.full().T
-    final_state = final_state.full().ravel()
+    outputs = outputs.T
+    final_state = final_state.ravel()
     finite = bool(np.all(np.isfinite(outputs)) and np.all(np.isfinite(final_state)))
     angles = outputs[:, _ANGLES]
     done = len(outputs) - int(np.count_nonzero(outputs[:, ro.OUTPUTS["closed"]]))
