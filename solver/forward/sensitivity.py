@@ -22,8 +22,9 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from solver.engine import steps, tangents
-from solver.engine.jit import build_function, is_compiled, mark_compiled
+from solver.engine import buffers, steps, tangents
+from solver.engine.background_build import Background
+from solver.engine.jit import build_function, is_compiled, jit_available, mark_compiled
 from solver.forward import rollout as ro
 from solver.model import parameters as prm
 
@@ -233,8 +234,29 @@ def final_terms(
 def augmented_constants_function() -> ca.Function:
     """``(params, bends_rad) -> augmented constants``: the rollout's constants
     (``solver.forward.rollout.derived_function``) followed by the non-zeros of their bend
-    derivatives, the input of :func:`final_core`."""
+    derivatives, the input of :func:`final_core` (on CasADi's virtual machine)."""
     return _augmented_constants()
+
+
+@lru_cache(maxsize=1)
+def _augmented_constants_build() -> Background | None:
+    """:func:`augmented_constants_function` compiled in the background (shared build cache),
+    None without a C compiler."""
+    return Background(_augmented_constants()) if jit_available() else None
+
+
+def start_constants_build() -> None:
+    """Start compiling :func:`augmented_constants` (in the background; no wait)."""
+    _augmented_constants_build()
+
+
+def augmented_constants(params: np.ndarray, bends_rad: np.ndarray) -> np.ndarray:
+    """:func:`augmented_constants_function` at one point, (n_aug, 1): compiled once its
+    library is built (:func:`start_constants_build`; about 1.4 ms a call on the virtual
+    machine), else on the virtual machine. The same numbers either way (tested)."""
+    build = _augmented_constants_build()
+    function = build.get() if build is not None else _augmented_constants()
+    return buffers.call(function, params, bends_rad)[0]
 
 
 @lru_cache(maxsize=1)

@@ -244,12 +244,12 @@ class _FinalTerms:
         return self._fast
 
     def _constants(self, params: np.ndarray, bends: np.ndarray) -> np.ndarray:
-        augmented = sensitivity.augmented_constants_function()
+        augmented = sensitivity.augmented_constants  # compiled once built
         if not ro.bends_enter_as_entries(params):
-            return augmented(params, bends).full()
+            return augmented(params, bends)
         key = params.tobytes()
         if self._held is None or self._held[0] != key:
-            self._held = (key, augmented(params, np.zeros(prm.N_BENDS)).full())
+            self._held = (key, augmented(params, np.zeros(prm.N_BENDS)))
         return ro.set_bend_rows(self._held[1].copy(), bends)
 
     def __call__(self, z: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -338,10 +338,11 @@ def _solver(
 
 def warm_up(n_steps: int = 1500, max_wall_s: float = 5.0) -> None:
     """Build (and compile, where possible) the default solvers, and start building the
-    compiled sensitivity steps library in the background."""
+    compiled sensitivity steps library and the compiled constants in the background."""
     ro.mark_hot(n_steps)
     if ro.should_compile(n_steps):
         sensitivity.final_library()
+        sensitivity.start_constants_build()
     for objective in ("final", "trajectory"):
         _solver(objective, n_steps, max_wall_s, Options.max_iterations, ro.should_compile(n_steps))
 

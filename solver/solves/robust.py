@@ -493,11 +493,11 @@ def optimise(
     start_figures = _verify(scenarios, [(nominal.tip_back_deg, nominal.toe_in_deg)], columns)
     layout = nlp_parameters(n_scen)
     shared_constants = all(ro.bends_enter_as_entries(v) for v in params)
-    constants = sensitivity.augmented_constants_function()
+    constants = sensitivity.augmented_constants  # compiled once built
     p = layout.pack(
         scenario_params=np.concatenate(params),
         scenario_constants=np.concatenate(
-            [constants(v, np.zeros(prm.N_BENDS)).full().ravel() for v in params]
+            [constants(v, np.zeros(prm.N_BENDS)).ravel() for v in params]
         ),
         weight_tip=options.weight_tip,
         weight_rotation=options.weight_rotation,
@@ -604,10 +604,12 @@ def warm_up(
     n_steps: int = 1500, n_scenarios: int = len(DEFAULT_FRICTIONS), max_wall_s: float = 5.0
 ) -> None:
     """Build the default robust solvers (both measures, the default scenario count) and start
-    building the compiled sensitivity steps library in the background."""
+    building the compiled sensitivity steps library and the compiled constants in the
+    background."""
     if jit_available():
         ro.mark_hot(n_steps)
         sensitivity.final_library()
+        sensitivity.start_constants_build()
     for measure in ("worst", "mean_square"):
         _solver(
             measure,

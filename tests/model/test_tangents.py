@@ -237,3 +237,29 @@ def test_a_calibrations_values_and_jacobian_in_lanes_equal_the_virtual_machines(
     for z in (np.log([0.2, 0.3, 8.0]), np.log([0.12, 0.6, 6.5])):
         for a, b in zip(lanes_problem.model(z), vm_problem.model(z), strict=True):
             assert np.array_equal(a, b)
+
+
+def test_the_compiled_constants_equal_the_virtual_machines():
+    """``sensitivity.augmented_constants`` (the compiled library) against
+    ``augmented_constants_function`` on CasADi's virtual machine, bit for bit, on random
+    cases and bends, with every mechanism on and off."""
+    sensitivity.start_constants_build()
+    build = sensitivity._augmented_constants_build()
+    deadline = time.monotonic() + 600.0
+    while not build.ready:
+        assert time.monotonic() < deadline, "the compiled constants were never built"
+        time.sleep(0.05)
+    assert build.get() is not sensitivity.augmented_constants_function()
+    rng = np.random.default_rng(23)
+    vm = sensitivity.augmented_constants_function()
+    for k in range(6):
+        case = (
+            _every_mechanism_case(rng, 1500)
+            if k % 2
+            else Case.model_validate(random_case_fields(rng))
+        )
+        params = prm.parameter_vector(case)
+        bends = np.radians(rng.uniform(-5.0, 15.0, 2))
+        got = sensitivity.augmented_constants(params, bends)
+        assert got.shape == (vm.size1_out(0), 1)
+        assert np.array_equal(got, vm(params, bends).full())
