@@ -250,8 +250,11 @@ def final_records(
     chunk: int | None = None,
     compiled: bool | None = None,
     progress: Progress | None = None,
+    run_constants: np.ndarray | None = None,
 ) -> Records:
     """Final records of the runs ``(params[:, k], bends_rad[:, k])``, ``n_steps`` each.
+    ``run_constants``: the runs' constants ``constants(params, bends_rad)``, (constants, n),
+    when the caller has them already (they are not computed again).
 
     ``params`` (N_PARAMS,) or (N_PARAMS, n); ``bends_rad`` (2, n). One mapped CasADi call per
     chunk of ``chunk`` points (default: one call for all), on ``threads`` threads (default
@@ -284,7 +287,10 @@ def final_records(
     for start in range(0, n, chunk):
         stop = min(n, start + chunk)
         piece = p if p.ndim == 1 else p[:, start:stop]
-        q = constants(piece, bends[:, start:stop], threads)
+        if run_constants is None:
+            q = constants(piece, bends[:, start:stop], threads)
+        else:
+            q = np.asarray(run_constants, dtype=float)[:, start:stop]
         z, ran = _run_steps(int(n_steps), compiled, q, threads)
         ran_compiled = ran_compiled and ran
         final = z[:n_x]

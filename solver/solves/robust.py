@@ -414,16 +414,25 @@ def _solver(
 
 
 def _verify(
-    cases: list[Case], bends_deg: list[tuple[float, float]], params: np.ndarray | None = None
+    cases: list[Case],
+    bends_deg: list[tuple[float, float]],
+    params: np.ndarray | None = None,
+    constants_at_zero: np.ndarray | None = None,
 ) -> list[ScenarioFigures]:
     """Forward runs of every case at every bend pair (one vectorised evaluation), in the order
     bends_deg[0] x cases, bends_deg[1] x cases, ...; a run the model rejects raises
-    ValueError naming it. ``params``: the cases' parameter vectors as columns, if known."""
+    ValueError naming it. ``params``: the cases' parameter vectors as columns, if known;
+    ``constants_at_zero``: their rollout constants at zero bends as columns, when every
+    case's bends enter the constants as entries (``ro.bends_enter_as_entries``): the runs'
+    constants are then these with the bend rows set, not computed again."""
     if params is None:
         params = np.column_stack([prm.parameter_vector(c) for c in cases])
     p = np.tile(params, (1, len(bends_deg)))
     b = np.radians(np.repeat(np.array(bends_deg, dtype=float), len(cases), axis=0).T)
-    rec = batch.final_records(p, b, cases[0].steps)
+    q = None
+    if constants_at_zero is not None:
+        q = ro.set_bend_rows(np.tile(constants_at_zero, (1, len(bends_deg))), b)
+    rec = batch.final_records(p, b, cases[0].steps, run_constants=q)
     out = []
     for k, error in enumerate(rec.error):
         if error is not None:
@@ -490,15 +499,19 @@ def optimise(
     )
     params = [prm.parameter_vector(c) for c in scenarios]
     columns = np.column_stack(params)
-    start_figures = _verify(scenarios, [(nominal.tip_back_deg, nominal.toe_in_deg)], columns)
     layout = nlp_parameters(n_scen)
     shared_constants = all(ro.bends_enter_as_entries(v) for v in params)
-    constants = sensitivity.augmented_constants  # compiled once built
+    # compiled once built; the rollout's constants are their first rows
+    augmented = np.column_stack(
+        [sensitivity.augmented_constants(v, np.zeros(prm.N_BENDS)) for v in params]
+    )
+    at_zero = augmented[: ro.derived_function().size1_out(0)] if shared_constants else None
+    start_figures = _verify(
+        scenarios, [(nominal.tip_back_deg, nominal.toe_in_deg)], columns, at_zero
+    )
     p = layout.pack(
         scenario_params=np.concatenate(params),
-        scenario_constants=np.concatenate(
-            [constants(v, np.zeros(prm.N_BENDS)).ravel() for v in params]
-        ),
+        scenario_constants=augmented.ravel(order="F"),
         weight_tip=options.weight_tip,
         weight_rotation=options.weight_rotation,
     )
@@ -549,7 +562,7 @@ def optimise(
         base.mechanics.h_tip_mm(),
         base.mechanics.h_toe_mm(),
     )
-    robust_figures = _verify(scenarios, [(tb_deg, ti_deg)], columns)
+    robust_figures = _verify(scenarios, [(tb_deg, ti_deg)], columns, at_zero)
     nominal_figures = start_figures  # the nominal bends' runs, made before the solve
     if labels is None:
         labels = [_differences(base, c) for c in scenarios]
