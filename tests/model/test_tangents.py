@@ -5,6 +5,8 @@ lane copy."""
 
 from __future__ import annotations
 
+import time
+
 import casadi as ca
 import numpy as np
 import pytest
