@@ -54,7 +54,8 @@ def compile_cached(cache: str, compiler: str, args: list[str]) -> int:
     sources = [a for a in args if a.endswith(".c")]
     if "-c" not in args or "-o" not in args or len(sources) != 1:
         return subprocess.call([compiler, *args])
-    output = args[args.index("-o") + 1] if args.index("-o") + 1 < len(args) else ""
+    after = args.index("-o") + 1
+    output = args[after] if after < len(args) else ""
     flags = [a for a in args if a not in (sources[0], output)]
     try:
         with open(sources[0], "rb") as f:

@@ -5,6 +5,7 @@ process or a new one, and the compiled function's numbers are the virtual machin
 from __future__ import annotations
 
 import os
+import shutil
 import stat
 import subprocess
 import sys
@@ -22,7 +23,7 @@ SOURCE = "double twice(double x) { return 2.0 * x; }\n"
 
 def _shim(directory: Path) -> Path:
     """A ``gcc`` that logs its arguments (one line a call) and runs the real compiler."""
-    real = jit.shutil.which("gcc") or jit.shutil.which("cc")
+    real = shutil.which("gcc") or shutil.which("cc")
     log = directory / "calls.log"
     shim = directory / "bin" / "gcc"
     shim.parent.mkdir()
