@@ -203,6 +203,9 @@ class Records:
     """None for a valid run, else why the run has no physical meaning (values then NaN)."""
     compiled: bool
     threads: int
+    outputs: np.ndarray
+    """(N_OUTPUT, n): every rollout output (``OUTPUTS`` layout) at each run's last completed
+    step, NaN for an invalid run."""
 
     def __len__(self) -> int:
         return len(self.error)
@@ -306,9 +309,8 @@ def final_records(
             progress(stop, n)
     errors = _verdicts(jacobians, turned, checksum, flips, done)
     bad = np.array([e is not None for e in errors], dtype=bool)
+    records[:, bad] = np.nan
     named = {name: records[ro.OUTPUTS[name]].copy() for name in FIELDS}
-    for values in named.values():
-        values[bad] = np.nan
     steps_done = np.rint(done).astype(int)
     return Records(
         **named,
@@ -317,7 +319,15 @@ def final_records(
         error=errors,
         compiled=ran_compiled,
         threads=threads,
+        outputs=records,
     )
+
+
+def library_ready() -> bool:
+    """True when the compiled record steps are loaded, so that :func:`final_records` runs
+    without waiting for their build or falling back on the virtual machine."""
+    lib = points_library(_record_step(), _record_final()) if jit_available() else None
+    return lib is not None and lib.ready
 
 
 def warm_up(n_steps: int, points: int, threads: int | None = None) -> None:

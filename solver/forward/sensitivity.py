@@ -259,6 +259,19 @@ def augmented_constants(params: np.ndarray, bends_rad: np.ndarray) -> np.ndarray
     return buffers.call(function, params, bends_rad)[0]
 
 
+def compiled_run_constants(params: np.ndarray, bends_rad: np.ndarray) -> np.ndarray | None:
+    """The rollout's constants (``solver.forward.rollout.derived_function``) at one point,
+    (n_q, 1), from the compiled :func:`augmented_constants` (its leading rows); None until
+    that is built (callers then compute them their own way)."""
+    build = _augmented_constants_build()
+    if build is None or not build.ready:
+        return None
+    function = build.get()
+    if function.class_name() != "External":
+        return None
+    return buffers.call(function, params, bends_rad)[0][: ro.derived_function().size1_out(0)]
+
+
 @lru_cache(maxsize=1)
 def _augmented_constants() -> ca.Function:
     _, dq_db_nz = _augmented_step()

@@ -16,7 +16,7 @@ import numpy as np
 
 from solver.engine import buffers
 from solver.engine.jit import is_compiled
-from solver.forward import divergence
+from solver.forward import batch, divergence
 from solver.forward import rollout as ro
 from solver.model import parameters as prm
 from solver.model.bends import BendPair, case_angles_deg, case_bend_pair
@@ -262,6 +262,53 @@ def simulate(
         closed_at_step=closed_at,
         travel_available_mm=case.travel_available_mm(),
         compiled=is_compiled(function),
+        rollout_ms=rollout_ms,
+        timing_ms=1e3 * (time.perf_counter() - start),
+    )
+
+
+def final_run(
+    case: Case,
+    tip_back_deg: float,
+    toe_in_deg: float,
+    *,
+    params: np.ndarray | None = None,
+    constants: np.ndarray | None = None,
+) -> SimulationResult:
+    """``simulate(case, tip_back_deg, toe_in_deg, history_every=case.steps)``, the final
+    record alone (the history is that record): through the compiled record steps of
+    ``solver.forward.batch`` once they are loaded (about a third of the compiled rollout's
+    cost; the same verdicts, the same outputs: tested), else :func:`simulate` itself.
+
+    ``params``: ``parameter_vector(case)`` when the caller has it; ``constants``: the run's
+    constants (``solver.forward.rollout.derived_function`` at these bends, one column) when the
+    caller has them. Raises ValueError as :func:`simulate` does."""
+    if not batch.library_ready():
+        return simulate(case, tip_back_deg, toe_in_deg, history_every=case.steps)
+    start = time.perf_counter()
+    params = prm.parameter_vector(case) if params is None else params
+    bends = prm.bend_vector(tip_back_deg, toe_in_deg).reshape(-1, 1)
+    t0 = time.perf_counter()
+    rec = batch.final_records(params, bends, case.steps, threads=1, run_constants=constants)
+    rollout_ms = 1e3 * (time.perf_counter() - t0)
+    if rec.error[0] is not None:
+        raise ValueError(rec.error[0])
+    done = int(rec.steps_completed[0])
+    row = rec.outputs[:, 0].copy()
+    if done == 0:  # closed before the first step: the start with the first step's forces
+        row[_KINEMATICS] = 0.0
+    final = _record(done, row[_RECORD_COLUMNS].tolist())
+    closed_at = done + 1 if done < case.steps else None
+    return SimulationResult(
+        **asdict(case_bend_pair(case, tip_back_deg, toe_in_deg)),
+        steps_requested=case.steps,
+        steps_completed=done,
+        final=final,
+        history=[final],
+        closed_space=closed_at is not None,
+        closed_at_step=closed_at,
+        travel_available_mm=case.travel_available_mm(),
+        compiled=rec.compiled,
         rollout_ms=rollout_ms,
         timing_ms=1e3 * (time.perf_counter() - start),
     )

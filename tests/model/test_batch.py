@@ -3,15 +3,18 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from solver.forward import batch
 from solver.forward import rollout as ro
-from solver.forward.simulate import simulate
+from solver.forward.simulate import final_run, simulate
 from solver.model import parameters as prm
 from solver.model.case import Case
 from solver.studies.bendmap import bend_map
+from tests.model.cases import random_case_fields
 
 TOL = 1e-9
 
@@ -118,3 +121,70 @@ def test_the_shared_constants_equal_the_derived_function_point_by_point(bent_res
     derived = ro.derived_function()
     for k in range(bends.shape[1]):
         assert np.array_equal(got[:, k], derived(p, bends[:, k]).full().ravel())
+
+
+_VOLATILE = ("compiled", "rollout_ms", "timing_ms")
+
+
+def _final_run_cases() -> list[tuple[Case, float, float]]:
+    """Random cases with every mechanism drawn, a run whose space closes mid-way, one that
+    closes before its first step and a diverging one."""
+    rng = np.random.default_rng(31)
+    out = []
+    for _ in range(4):
+        fields = random_case_fields(rng)
+        fields["steps"] = int(rng.choice([200, 700]))
+        fields["anchorage"] = {"mode": str(rng.choice(["fixed", "reciprocal"]))}
+        fields["loop"]["helix_offset_mm"] = float(rng.uniform(0.0, 0.8))
+        fields["mechanics"]["bent_rest_shape"] = bool(rng.random() < 0.5)
+        fields["molar"] = {"pdl_turns_with_tooth": bool(rng.random() < 0.5)}
+        out.append((Case.model_validate(fields), *rng.uniform(0.0, 20.0, 2)))
+    closing = {"steps": 3000, "loop": {"distance_from_molar_bracket_mm": 6.0}}
+    out.append((Case.model_validate(closing), 5.0, 10.0))
+    at_once = {"loop": {"distance_from_molar_bracket_mm": 3.02, "diameter_mm": 2.0}, "steps": 50}
+    out.append((Case.model_validate(at_once), 0.0, 0.0))
+    return out
+
+
+def test_the_verification_run_equals_simulate_field_by_field():
+    """``simulate.final_run`` (the solves' verification run through the compiled record
+    steps) against ``simulate(..., history_every=case.steps)``: every field but the timings
+    the same, bit for bit, the closures included."""
+    assert batch.warm_up(1, 1) is None and _record_library().wait(300)
+    assert batch.library_ready()
+    seen_closed = set()
+    for case, tb, ti in _final_run_cases():
+        params = prm.parameter_vector(case)
+        got = final_run(case, float(tb), float(ti), params=params)
+        want = simulate(case, float(tb), float(ti), history_every=case.steps)
+        for f in dataclasses.fields(want):
+            if f.name not in _VOLATILE:
+                assert getattr(got, f.name) == getattr(want, f.name), (case, f.name)
+        assert got.compiled
+        seen_closed.add(want.steps_completed if want.closed_space else -1)
+    assert 0 in seen_closed and len(seen_closed) >= 3  # open, closed mid-way, closed at once
+
+
+def test_the_verification_run_takes_given_constants_and_rejects_a_diverging_case():
+    assert _record_library().wait(300)
+    case = Case.model_validate({"steps": 300, "mechanics": {"bent_rest_shape": True}})
+    params = prm.parameter_vector(case)
+    bends = prm.bend_vector(9.0, 4.0)
+    q = ro.derived_function()(params, bends).full()
+    given = final_run(case, 9.0, 4.0, params=params, constants=q)
+    assert given.final == simulate(case, 9.0, 4.0, history_every=300).final
+    other = ro.derived_function()(params, prm.bend_vector(0.0, 0.0)).full()
+    wrong = final_run(case, 9.0, 4.0, params=params, constants=other)
+    assert wrong.final == simulate(case, 0.0, 0.0, history_every=300).final  # the ones given
+    soft = Case.model_validate({"molar": {"pdl": {"youngs_modulus_MPa": 0.01}}})
+    with pytest.raises(ValueError) as info:
+        simulate(soft, history_every=soft.steps)
+    with pytest.raises(ValueError) as got:
+        final_run(soft, 0.0, 0.0)
+    assert str(got.value) == str(info.value)
+
+
+def _record_library():
+    from solver.engine.points import library
+
+    return library(batch._record_step(), batch._record_final())
