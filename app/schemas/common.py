@@ -59,7 +59,10 @@ class SolverReport(BaseModel):
 
     status: Literal["converged", "bound_limited", "max_iterations", "time_limit", "failed"]
     success: bool = Field(description="True only for 'converged'.")
-    iterations: int = Field(description="IPOPT iterations.")
+    iterations: int = Field(
+        description="IPOPT iterations in all (for the inverse solve, its first, unbounded attempt"
+        " included)."
+    )
     wall_ms: float = Field(description="IPOPT wall time, ms.")
     message: str = Field(description="What the status means for these bends.")
     active_bounds: list[str] = Field(description="Bounds that hold the answer back.")

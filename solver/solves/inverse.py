@@ -13,6 +13,12 @@ The residuals are read in the frame ``objective_frame`` names: ``occlusal`` (MOD
 by the crown inclination about x: ``tip_t = c tip - s rot``, ``rot_t = s tip + c rot``). The
 turn is orthogonal, so with equal weights and a reachable zero both frames give the same bends.
 
+Two stages: IPOPT first without the bend bounds (at most ``FREE_ITERATIONS`` iterations and
+``FREE_WALL_SHARE`` of the wall-time limit); if that converges inside the bounds, its bends
+are the answer (an interior optimum of the bounded problem too, all bound multipliers
+zero), else the bounded solve runs from the same start. The answer's ``iterations`` count
+both stages' iterations.
+
 Built once per process per (step count, objective) with the case as NLP parameters.
 Bends: m1 = beta_tb E Iy / h, m2 = beta_ti E Iz / h (positive oppose tip / rotation).
 Every answer is verified by an independent forward run of the returned bends.
@@ -29,8 +35,8 @@ from typing import TYPE_CHECKING, Literal
 import casadi as ca
 import numpy as np
 
+from solver.forward import batch, sensitivity
 from solver.forward import rollout as ro
-from solver.forward import sensitivity
 from solver.model import beam
 from solver.model import parameters as prm
 from solver.model.bends import BendAngles, BendPair, angles_from_moments, moments_from_angles
@@ -159,12 +165,15 @@ def _in_frame(p_nlp: ca.MX, tip: ca.MX, rot: ca.MX) -> tuple[ca.MX, ca.MX]:
     return cs[0] * tip - cs[1] * rot, cs[1] * tip + cs[0] * rot
 
 
-def frame_cos_sin(case: Case, frame: ObjectiveFrame) -> tuple[float, float]:
+def frame_cos_sin(
+    case: Case, frame: ObjectiveFrame, params: np.ndarray | None = None
+) -> tuple[float, float]:
     """(cos, sin) of the objective frame's turn about x: the tooth frame's turn
-    (``solver.model.parameters.tooth_frame_rad``) for ``tooth``, (1, 0) for ``occlusal``."""
+    (``solver.model.parameters.tooth_frame_rad``) for ``tooth``, (1, 0) for ``occlusal``;
+    ``params``: ``parameter_vector(case)`` when the caller has it."""
     if frame == "occlusal":
         return 1.0, 0.0
-    tau = float(prm.tooth_frame_rad(prm.parameter_vector(case)))
+    tau = float(prm.tooth_frame_rad(prm.parameter_vector(case) if params is None else params))
     return math.cos(tau), math.sin(tau)
 
 
@@ -234,6 +243,7 @@ class _FinalTerms:
         self._casadi = _gauss_newton_terms("final", n_steps, compiled)
         self._n_steps, self._compiled = n_steps, compiled
         self._held: tuple[bytes, np.ndarray] | None = None
+        self._read_held: tuple[bytes, tuple[np.ndarray, ...]] | None = None
         self._fast = False
 
     def fast(self) -> bool:
@@ -252,35 +262,43 @@ class _FinalTerms:
             self._held = (key, augmented(params, np.zeros(prm.N_BENDS)))
         return ro.set_bend_rows(self._held[1].copy(), bends)
 
+    def _read(self, p: np.ndarray) -> tuple[np.ndarray, ...]:
+        """(params, d bends / d z, sqrt of the weights, the turn occlusal -> objective frame)
+        of the NLP parameters ``p``, kept while ``p`` stays (one solve)."""
+        key = p.tobytes()
+        if self._read_held is None or self._read_held[0] != key:
+            n = NLP_PARAMS.unpack(p)
+            params = np.asarray(n.params)
+            v = prm.PARAMS.unpack(params)
+            dbends_dz = np.array(
+                [
+                    M_SCALE_NMM * n.bend_element_length_tip_mm / v.eiy_Nmm2,
+                    M_SCALE_NMM * n.bend_element_length_toe_mm / v.eiz_Nmm2,
+                ]
+            )
+            c, s = np.asarray(n.frame_cos_sin, dtype=float)
+            turn = np.array([[c, -s], [s, c]])
+            sw = np.sqrt([n.weight_tip, n.weight_rotation])
+            self._read_held = (key, (params, dbends_dz, sw, turn))
+        return self._read_held[1]
+
     def __call__(self, z: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, ...]:
         if not self.fast():
             return tuple(np.asarray(v) for v in self._casadi(z, p))
-        n = NLP_PARAMS.unpack(np.asarray(p, dtype=float))
-        params = np.asarray(n.params)
-        v = prm.PARAMS.unpack(params)
-        dbends_dz = np.array(
-            [
-                M_SCALE_NMM * n.bend_element_length_tip_mm / v.eiy_Nmm2,
-                M_SCALE_NMM * n.bend_element_length_toe_mm / v.eiz_Nmm2,
-            ]
-        )
+        params, dbends_dz, sw, turn = self._read(np.asarray(p, dtype=float))
         bends = dbends_dz * np.asarray(z, dtype=float).ravel()
         angles, jac = sensitivity.final_terms(
             self._constants(params, bends), self._n_steps, True, threads=1
         )
-        sw = np.sqrt([n.weight_tip, n.weight_rotation])
-        c, s = np.asarray(n.frame_cos_sin, dtype=float)
-        turn = np.array([[c, -s], [s, c]])  # occlusal -> objective frame
         r = sw * (turn @ angles[:, 0])
         j = (sw[:, None] * (turn @ jac[:, 0].reshape(2, 2, order="F"))) * dbends_dz[None, :]
         return np.array(r @ r), 2.0 * (j.T @ r), 2.0 * (j.T @ j)
 
 
-@lru_cache(maxsize=16)
-def _solver(
-    objective: Objective, n_steps: int, max_wall_s: float, max_iterations: int, compiled: bool
-) -> Solver:
-    """The IPOPT solver for one objective, step count and limit pair (built once, cached).
+@lru_cache(maxsize=8)
+def _problem(objective: Objective, n_steps: int, compiled: bool) -> tuple[dict, dict, tuple]:
+    """(the NLP, CasADi's options but IPOPT's limits, the callbacks to keep alive) of one
+    objective and step count, shared by its solvers (:func:`_solver`).
 
     ``final``: the objective too comes from :class:`_FinalTerms` (a trial point's terms are
     then at hand if IPOPT accepts it); ``trajectory``: from the plain rollout."""
@@ -321,19 +339,52 @@ def _solver(
         "hess_lag": hess,
         "print_time": False,
         "error_on_fail": False,
-        "ipopt": {
-            "print_level": 0,
-            "sb": "yes",
-            "tol": 1e-10,
-            "acceptable_tol": 1e-8,
-            "max_iter": max_iterations,
-            "max_wall_time": max_wall_s,
-        },
     }
     if terms is not None:  # no multipliers of p, no nlp_grad: the callback has no derivatives
         options.update({"calc_lam_p": False, "no_nlp_grad": True})
-    solver = ca.nlpsol(f"bends_{objective}_{n_steps}", "ipopt", nlp, options)
-    return Solver(solver, (grad_f, hess, *extra))
+    return nlp, options, (grad_f, hess, *extra)
+
+
+@lru_cache(maxsize=16)
+def _solver(
+    objective: Objective, n_steps: int, max_wall_s: float, max_iterations: int, compiled: bool
+) -> Solver:
+    """The IPOPT solver for one objective, step count and limit pair (built once, cached)."""
+    nlp, options, kept = _problem(objective, n_steps, compiled)
+    ipopt = {
+        "print_level": 0,
+        "sb": "yes",
+        "tol": 1e-10,
+        "acceptable_tol": 1e-8,
+        # the barrier parameter follows the iterate instead of falling from 0.1 in fixed
+        # stages: 5.4 iterations on average instead of 6.5 over 60 random cases, the same
+        # bends to 1.1e-10 deg (docs/PERFORMANCE.md)
+        "mu_strategy": "adaptive",
+        "max_iter": max_iterations,
+        "max_wall_time": max_wall_s,
+    }
+    name = f"bends_{objective}_{n_steps}_{max_iterations}"
+    solver = ca.nlpsol(name, "ipopt", nlp, {**options, "ipopt": ipopt})
+    return Solver(solver, kept)
+
+
+FREE_ITERATIONS = 20
+"""Iteration cap of the first, unbounded attempt (:func:`optimise`)."""
+FREE_WALL_SHARE = 0.25
+"""Its share of ``Options.max_wall_s``."""
+
+
+def _free_solver(objective: Objective, n_steps: int, options: Options, compiled: bool) -> Solver:
+    """The solver of the first, unbounded attempt: at most :data:`FREE_ITERATIONS`
+    iterations (fewer if ``options.max_iterations`` is lower) and :data:`FREE_WALL_SHARE` of
+    the wall-time limit."""
+    return _solver(
+        objective,
+        n_steps,
+        FREE_WALL_SHARE * options.max_wall_s,
+        min(FREE_ITERATIONS, options.max_iterations),
+        compiled,
+    )
 
 
 def warm_up(n_steps: int = 1500, max_wall_s: float = 5.0) -> None:
@@ -343,8 +394,12 @@ def warm_up(n_steps: int = 1500, max_wall_s: float = 5.0) -> None:
     if ro.should_compile(n_steps):
         sensitivity.final_library()
         sensitivity.start_constants_build()
+        batch.warm_up(n_steps, 1)  # the verification run's compiled record steps
+    options = Options(max_wall_s=max_wall_s)
     for objective in ("final", "trajectory"):
-        _solver(objective, n_steps, max_wall_s, Options.max_iterations, ro.should_compile(n_steps))
+        compiled = ro.should_compile(n_steps)
+        _solver(objective, n_steps, max_wall_s, Options.max_iterations, compiled)
+        _free_solver(objective, n_steps, options, compiled)
 
 
 def _moment_bounds(case: Case, bounds: BendBounds) -> tuple[np.ndarray, np.ndarray]:
@@ -408,7 +463,7 @@ def closure_warnings(check: SimulationResult, objective: Objective) -> list[str]
 
 def optimise(case: Case, options: Options | None = None) -> Result:
     """Bends that drive the objective to its minimum, verified by a forward run."""
-    from solver.forward.simulate import simulate  # the independent verification run
+    from solver.forward.simulate import final_run  # the independent verification run
 
     options = options or Options()
     s, h = case.section(), (case.mechanics.h_tip_mm(), case.mechanics.h_toe_mm())
@@ -417,35 +472,42 @@ def optimise(case: Case, options: Options | None = None) -> Result:
     guess_deg = options.initial_guess_deg or (est.suggested_tip_back_deg, est.suggested_toe_in_deg)
     z0 = np.array(moments_from_angles(*guess_deg, s.eiy_Nmm2, s.eiz_Nmm2, *h)) / M_SCALE_NMM
     z0 = np.clip(z0, lo, hi)
+    params = prm.parameter_vector(case)
     p_nlp = NLP_PARAMS.pack(
-        params=prm.parameter_vector(case),
+        params=params,
         bend_element_length_tip_mm=h[0],
         bend_element_length_toe_mm=h[1],
         weight_tip=options.weight_tip,
         weight_rotation=options.weight_rotation,
-        frame_cos_sin=frame_cos_sin(case, options.objective_frame),
+        frame_cos_sin=frame_cos_sin(case, options.objective_frame, params),
     )
-    solver = _solver(
-        options.objective,
-        case.steps,
-        options.max_wall_s,
-        options.max_iterations,
-        ro.should_compile(case.steps),
-    ).nlpsol
+    compiled = ro.should_compile(case.steps)
     start = time.perf_counter()
-    sol = solver(x0=z0, p=p_nlp, lbx=lo, ubx=hi)
-    wall_ms = 1e3 * (time.perf_counter() - start)
-    stats = solver.stats()
+    # First without the bounds: the same bends when the optimum lies inside them, in about
+    # two iterations fewer (no barrier to drive down); else the bounded solve from z0.
+    free = _free_solver(options.objective, case.steps, options, compiled).nlpsol
+    sol = free(x0=z0, p=p_nlp, lbx=-np.inf, ubx=np.inf)
+    stats = free.stats()
+    iterations = int(stats.get("iter_count", 0))
     z = np.asarray(sol["x"]).ravel()
+    inside = bool(np.all(np.isfinite(z)) and np.all(z >= lo) and np.all(z <= hi))
+    if not (inside and str(stats.get("return_status")) in callbacks.CONVERGED):
+        solver = _solver(
+            options.objective, case.steps, options.max_wall_s, options.max_iterations, compiled
+        ).nlpsol
+        sol = solver(x0=z0, p=p_nlp, lbx=lo, ubx=hi)
+        stats = solver.stats()
+        iterations += int(stats.get("iter_count", 0))
+        z = np.asarray(sol["x"]).ravel()
+    wall_ms = 1e3 * (time.perf_counter() - start)
     lam_x = np.asarray(sol["lam_x"]).ravel()
     active = _active_bounds(z, lam_x, lo, hi, options.bounds)
     ipopt_status = str(stats.get("return_status", "unknown"))
-    solved = callbacks.outcome(
-        ipopt_status, active, stats.get("iter_count", 0), wall_ms, sol["f"], _MESSAGES
-    )
+    solved = callbacks.outcome(ipopt_status, active, iterations, wall_ms, sol["f"], _MESSAGES)
     m1, m2 = (M_SCALE_NMM * z).tolist()
     tb_deg, ti_deg = angles_from_moments(m1, m2, s.eiy_Nmm2, s.eiz_Nmm2, *h)
-    check = simulate(case, tip_back_deg=tb_deg, toe_in_deg=ti_deg, history_every=case.steps)
+    constants = sensitivity.compiled_run_constants(params, prm.bend_vector(tb_deg, ti_deg))
+    check = final_run(case, tb_deg, ti_deg, params=params, constants=constants)
     warnings = closure_warnings(check, options.objective)
     if warnings:
         solved["message"] += (

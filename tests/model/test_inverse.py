@@ -214,3 +214,52 @@ def test_the_final_terms_through_the_steps_library_equal_casadis(bent_rest_shape
         for a, b in zip(fast, slow, strict=True):
             # the same numbers; the 2 x 2 products may round their last bit another way
             np.testing.assert_allclose(np.ravel(a), np.ravel(b), rtol=4e-16 * 8, atol=0.0)
+
+
+def _bounded_only(case: Case, options: Options) -> np.ndarray:
+    """The bends (m1, m2, N mm) of the bounded IPOPT solve alone, from the same start as
+    ``optimise``: what the answer was before the unbounded first attempt."""
+    from solver.model import beam
+
+    s, h = case.section(), (case.mechanics.h_tip_mm(), case.mechanics.h_toe_mm())
+    est = beam.estimate(case)
+    lo, hi = inverse._moment_bounds(case, options.bounds)
+    guess = (est.suggested_tip_back_deg, est.suggested_toe_in_deg)
+    z0 = np.clip(np.array(moments_from_angles(*guess, s.eiy_Nmm2, s.eiz_Nmm2, *h)) / 100.0, lo, hi)
+    p = inverse.NLP_PARAMS.pack(
+        params=prm.parameter_vector(case),
+        bend_element_length_tip_mm=h[0],
+        bend_element_length_toe_mm=h[1],
+        weight_tip=options.weight_tip,
+        weight_rotation=options.weight_rotation,
+        frame_cos_sin=(1.0, 0.0),
+    )
+    solver = inverse._solver(
+        options.objective,
+        case.steps,
+        options.max_wall_s,
+        options.max_iterations,
+        ro.should_compile(case.steps),
+    ).nlpsol
+    sol = solver(x0=z0, p=p, lbx=lo, ubx=hi)
+    assert solver.stats()["return_status"] == "Solve_Succeeded"
+    return inverse.M_SCALE_NMM * np.asarray(sol["x"]).ravel()
+
+
+@pytest.mark.parametrize("objective", ["final", "trajectory"])
+def test_the_unbounded_first_attempt_gives_the_bounded_solves_bends(objective):
+    """Random cases, both objectives, and a case whose optimum lies beyond a bound: the
+    answer's moment pairs equal those of the bounded solve alone to 1e-8 N mm (both converge
+    to 1e-10), and the bound-limited case still reports its bound."""
+    rng = np.random.default_rng(41)
+    for _ in range(4):
+        case = _random_case(rng)
+        options = Options(objective=objective)
+        r = optimise(case, options)
+        assert r.status == "converged", r.message
+        want = _bounded_only(case, options)
+        assert np.allclose([r.m1_Nmm, r.m2_Nmm], want, rtol=0.0, atol=1e-8), (case, want)
+    held = Options(objective=objective, bounds=BendBounds(tip_back_max_deg=5.0))
+    r = optimise(Case(), held)
+    assert r.status == "bound_limited" and r.active_bounds == ["tip_back_max_deg = 5"]
+    assert np.allclose([r.m1_Nmm, r.m2_Nmm], _bounded_only(Case(), held), atol=1e-8)
