@@ -68,8 +68,10 @@ def _augmented_size() -> int:
     return sensitivity.augmented_constants_function().size1_out(0)
 
 
+@lru_cache(maxsize=16)
 def nlp_parameters(n_scenarios: int) -> Layout:
-    """Layout of the NLP parameter vector for ``n_scenarios`` scenarios."""
+    """Layout of the NLP parameter vector for ``n_scenarios`` scenarios (made once per count:
+    its flat names alone take a millisecond)."""
     return Layout(
         "Robust NLP parameters",
         [
@@ -367,6 +369,9 @@ def _solver(
                 "tol": 1e-9,
                 "acceptable_tol": 1e-7,
                 "hessian_approximation": "limited-memory",
+                # SR1 instead of BFGS updates: 7.8 iterations on average instead of 9.9 over
+                # 12 cases, the same bends to 4e-9 deg (docs/PERFORMANCE.md)
+                "limited_memory_update_type": "sr1",
             },
         }
         nlp = {"x": x, "p": p, "f": x[2], "g": g_cb(x, p)}
@@ -406,7 +411,14 @@ def _solver(
         "grad_f": grad_cb,
         "hess_lag": hess_cb,
         # the mean square does not vanish: a tighter tol only makes the line search back off
-        "ipopt": {**_IPOPT, **limits, "tol": 1e-8, "acceptable_tol": 1e-6},
+        # adaptive barrier (as the nominal solve): 4 or 5 iterations instead of 5
+        "ipopt": {
+            **_IPOPT,
+            **limits,
+            "tol": 1e-8,
+            "acceptable_tol": 1e-6,
+            "mu_strategy": "adaptive",
+        },
     }
     nlp = {"x": z, "p": p, "f": f_cb(z, p)}
     solver = ca.nlpsol(f"robust_mean_square_{n_steps}_{n_scen}", "ipopt", nlp, options)
@@ -471,7 +483,7 @@ def optimise(
     fields where each scenario differs from ``base``). Raises ValueError when a scenario's
     step count differs from the base case's or a scenario cannot be run.
     """
-    from solver.forward.simulate import simulate  # the independent verification run
+    from solver.forward.simulate import final_run  # the independent verification run
 
     options = options or Options()
     if not scenarios:
@@ -567,7 +579,14 @@ def optimise(
     if labels is None:
         labels = [_differences(base, c) for c in scenarios]
     est = beam.estimate(base)
-    check = simulate(base, tb_deg, ti_deg, history_every=n_steps)
+    base_params = prm.parameter_vector(base)
+    check = final_run(
+        base,
+        tb_deg,
+        ti_deg,
+        params=base_params,
+        constants=sensitivity.compiled_run_constants(base_params, prm.bend_vector(tb_deg, ti_deg)),
+    )
     report = Report(
         measure=options.measure,
         scenarios=[
