@@ -35,8 +35,8 @@ import numpy as np
 from scipy.special import stdtrit  # t quantile (scipy.stats imports for seconds)
 
 from solver.engine import tangents
+from solver.forward import batch, tangent
 from solver.forward import rollout as ro
-from solver.forward import tangent
 from solver.model import parameters as prm
 from solver.model.case import Case
 from solver.solves import callbacks
@@ -227,27 +227,37 @@ class _Problem:
         # one rollout length for all (the run lengths; compiled for the warmed-up counts)
         self.n_steps = max(o.steps or case.steps for o in observations)
         self.nd = tangent.direction_buckets(len(fit))
-        self.function = tangent.outputs_function(self.n_steps, self.nd, compiled)
-        k_sel = tangent.SELECT_COLUMNS
-        self.groups: list[list[tuple[ca.DM, list[tuple[int, int]]]]] = []
-        for i in range(len(observations)):
-            mine = [k for k, r in enumerate(rows) if r[0] == i]
-            steps = sorted({rows[k][2] for k in mine})
-            groups = []
-            for g in range(0, len(steps), k_sel):
-                part = steps[g : g + k_sel]
-                select = np.zeros((self.n_steps, k_sel))
-                for col, s in enumerate(part):
-                    select[s - 1, col] = 1.0
-                where = [(k, part.index(rows[k][2])) for k in mine if rows[k][2] in part]
-                groups.append((ca.DM(select), where))
-            self.groups.append(groups)
+        self._fallback: tuple[ca.Function, list] | None = None
         self.compiled = compiled
         self.by_step: dict[int, list[tuple[int, int, int]]] = {}  # step -> (row, obs., quantity)
         for k, (i, quantity, step, _, _) in enumerate(rows):
             self.by_step.setdefault(step, []).append((k, i, quantity))
         self._cache: OrderedDict[bytes, tuple] = OrderedDict()
         self.evaluations = 0
+
+    def fallback(self) -> tuple[ca.Function, list[list[tuple[ca.DM, list[tuple[int, int]]]]]]:
+        """(the tangent rollout of ``tangent.outputs_function``, per observation its groups of
+        (step selection matrix, (row, column) pairs)): what :meth:`model` runs when the lane
+        library is not there; built at its first use (the selection matrices alone, dense
+        n_steps x columns, take milliseconds)."""
+        if self._fallback is None:
+            function = tangent.outputs_function(self.n_steps, self.nd, self.compiled)
+            rows, k_sel = self.rows, tangent.SELECT_COLUMNS
+            groups_all = []
+            for i in range(len(self.observations)):
+                mine = [k for k, r in enumerate(rows) if r[0] == i]
+                steps = sorted({rows[k][2] for k in mine})
+                groups = []
+                for g in range(0, len(steps), k_sel):
+                    part = steps[g : g + k_sel]
+                    select = np.zeros((self.n_steps, k_sel))
+                    for col, s in enumerate(part):
+                        select[s - 1, col] = 1.0
+                    where = [(k, part.index(rows[k][2])) for k in mine if rows[k][2] in part]
+                    groups.append((ca.DM(select), where))
+                groups_all.append(groups)
+            self._fallback = (function, groups_all)
+        return self._fallback
 
     def theta(self, z: np.ndarray) -> np.ndarray:
         th = self.map.theta_ref.copy()
@@ -341,14 +351,15 @@ class _Problem:
         seeds_p[:, :nf] = dparams[:, self.idx] * scale
         n_q = len(tangent.QUANTITIES)
         turn = self._tooth_turn(params, dparams, scale)
+        function, groups = self.fallback()
         for i, o in enumerate(self.observations):
             angles = np.radians(o.angles_deg)
             moments = None if o.moments_Nmm is None else np.asarray(o.moments_Nmm)
             bends, dbends = self.map.bends(th, angles, moments)
             seeds_b = np.zeros((2, nd))
             seeds_b[:, :nf] = dbends[:, self.idx] * scale
-            for select, where in self.groups[i]:
-                values, derivs = self.function(params, bends, seeds_p, seeds_b, select)
+            for select, where in groups[i]:
+                values, derivs = function(params, bends, seeds_p, seeds_b, select)
                 values, derivs = values.full(), derivs.full()
                 for k, col in where:
                     q = self.rows[k][1]
@@ -792,14 +803,29 @@ def _runs(case: Case, problem: _Problem) -> list[ObservationRun]:
     """Space closure of each observation's run with the fitted case (plain rollout)."""
     mapping = cat.Mapping(case)
     params = mapping.params(mapping.theta_ref)[0]
-    out = []
     closed_row = ro.OUTPUTS["closed"]
-    for i, o in enumerate(problem.observations):
-        steps = o.steps or case.steps
+    runs = []  # (steps, bends) per observation
+    for o in problem.observations:
         moments = None if o.moments_Nmm is None else np.asarray(o.moments_Nmm)
         bends, _ = mapping.bends(mapping.theta_ref, np.radians(o.angles_deg), moments)
-        _, outputs = ro.rollout_function(steps)(params, bends)
-        flags = np.flatnonzero(outputs.full()[closed_row] > 0.5)
-        closed_at = int(flags[0]) + 1 if flags.size else None
+        runs.append((o.steps or case.steps, bends))
+    done: dict[int, int] = {}  # observation -> steps completed, from the compiled record steps
+    if batch.library_ready():  # the closure without the per-step outputs
+        for steps in sorted({n for n, _ in runs}):
+            mine = [i for i, (n, _) in enumerate(runs) if n == steps]
+            rec = batch.final_records(params, np.column_stack([runs[i][1] for i in mine]), steps)
+            done.update(
+                (i, int(rec.steps_completed[k]))
+                for k, i in enumerate(mine)
+                if rec.error[k] is None  # a run it rejects: the plain rollout decides below
+            )
+    out = []
+    for i, (o, (steps, bends)) in enumerate(zip(problem.observations, runs, strict=True)):
+        if i in done:
+            closed_at = done[i] + 1 if done[i] < steps else None
+        else:
+            _, outputs = ro.rollout_function(steps)(params, bends)
+            flags = np.flatnonzero(outputs.full()[closed_row] > 0.5)
+            closed_at = int(flags[0]) + 1 if flags.size else None
         out.append(ObservationRun(i, o.label, steps, closed_at is not None, closed_at))
     return out
