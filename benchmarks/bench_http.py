@@ -16,6 +16,7 @@ import statistics
 import time
 
 from http_client import post, served
+from timing import rollout_clock
 
 CASES = [
     ("/v1/beam", {}),
@@ -31,9 +32,12 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=200)
     args = ap.parse_args()
     env = dict(os.environ, LOOPBEND_LOG_LEVEL="warning")
+    clock = rollout_clock()  # in this process, between the rows: the unit "rollouts"
+    rollouts, rows = [], []
     with served(env) as base:
         print(f"N = 1500 steps, {args.runs} sequential requests per row, loopback")
         for path, body in CASES:
+            rollouts += [clock() for _ in range(40)]
             for _ in range(5):
                 post(base + path, body)
             times = []
@@ -42,11 +46,18 @@ def main() -> None:
                 post(base + path, body)
                 times.append(1e3 * (time.perf_counter() - t))
             times.sort()
-            p90 = times[int(0.9 * (len(times) - 1))]
+            rows.append((path, body, statistics.median(times), times[int(0.9 * (len(times) - 1))]))
+        rollouts += [clock() for _ in range(40)]
+        roll = statistics.median(rollouts)
+        for path, body, median, p90 in rows:
             print(
-                f"  POST {path:<13} {json.dumps(body):<24} median {statistics.median(times):7.2f}"
-                f" ms  p90 {p90:7.2f} ms"
+                f"  POST {path:<13} {json.dumps(body):<24} median {median:7.2f} ms "
+                f"({median / roll:5.1f} rollouts)  p90 {p90:7.2f} ms"
             )
+        print(
+            f"  the compiled rollout (default case, paper's bends) in this process, between the "
+            f"rows: median {roll:.3f} ms of {len(rollouts)}"
+        )
 
 
 if __name__ == "__main__":

@@ -16,6 +16,8 @@ import platform
 import statistics
 import time
 
+from timing import rollout_clock
+
 from solver.forward import rollout as ro
 from solver.forward import sensitivity
 from solver.model.case import Case
@@ -39,7 +41,8 @@ def main() -> None:
         f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
         f"Python {platform.python_version()}, load average {os.getloadavg()[0]:.2f}"
     )
-    nominal = []
+    nominal, rollouts = [], []
+    clock = rollout_clock()
     for measure in ("worst", "mean_square"):
         options = robust.Options(measure=measure)
         r = robust.optimise(case, scenarios, options)
@@ -52,8 +55,11 @@ def main() -> None:
             t = time.perf_counter()
             inverse.optimise(case)
             nominal.append(1e3 * (time.perf_counter() - t))
+            rollouts += [clock() for _ in range(3)]
+        roll = statistics.median(rollouts)
         print(
-            f"{measure}: median of {args.runs}: {statistics.median(totals):.1f} ms in all, "
+            f"{measure}: median of {args.runs}: {statistics.median(totals):.1f} ms in all "
+            f"({statistics.median(totals) / roll:.1f} rollouts), "
             f"robust IPOPT alone {statistics.median(ipopt):.1f} ms ({r.iterations} "
             f"iterations, {r.status}); bends {r.tip_back_deg:.2f} / {r.toe_in_deg:.2f} deg; "
             f"worst |angle| {r.robust.worst_robust.abs_max_deg:.3f} deg robust against "
@@ -61,7 +67,8 @@ def main() -> None:
         )
     print(
         f"one nominal solve (objective final, verified), median of {len(nominal)}: "
-        f"{statistics.median(nominal):.1f} ms"
+        f"{statistics.median(nominal):.1f} ms; the compiled rollout (default case, paper's "
+        f"bends), median of {len(rollouts)} in the same run: {statistics.median(rollouts):.3f} ms"
     )
 
 

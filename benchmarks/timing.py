@@ -36,3 +36,27 @@ def markdown_table(header: Iterable[str], rows: Iterable[Iterable[Any]]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
     return "\n".join(lines)
+
+
+def rollout_clock() -> Callable[[], float]:
+    """``clock() -> ms``: one compiled rollout of the default case (N = 1500) at the paper's
+    bends (12.7 / 5.05 deg), timed: the unit the solve benchmarks count in ("rollouts", as
+    ``bench_inverse.py`` measures it), to interleave with what they time."""
+    import numpy as np
+
+    from solver.forward import rollout as ro
+    from solver.model import parameters as prm
+    from solver.model.case import Case
+
+    case = Case()
+    ro.mark_hot(case.steps)
+    rollout = ro.rollout_function(case.steps, True)
+    params, bends = prm.parameter_vector(case), np.radians([12.7, 5.05])
+    rollout(params, bends)
+
+    def clock() -> float:
+        t0 = time.perf_counter()
+        rollout(params, bends)
+        return 1e3 * (time.perf_counter() - t0)
+
+    return clock
