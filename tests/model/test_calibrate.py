@@ -136,3 +136,40 @@ def test_element_lengths_are_not_identified_by_angle_bends(truth_runs):
     )
     assert not r.identifiability.identifiable
     assert any("bend_element_length_tip_mm" in m for m in r.identifiability.messages)
+
+
+def test_the_observations_closure_checks_equal_simulate():
+    """``calibrate._runs`` through the compiled record steps (observations of two step
+    counts, one closing mid-way, bends as angles and as moments) against ``simulate``."""
+    from solver.engine.points import library
+    from solver.forward import batch
+
+    assert library(batch._record_step(), batch._record_final()).wait(300)
+    assert batch.library_ready()
+    case = Case.model_validate({"loop": {"distance_from_molar_bracket_mm": 7.0}})
+    obs = [
+        cal.Observation((cal.Measurement("tip_deg", 0.0, 0.1),), angles_deg=(0.0, 0.0), steps=300),
+        cal.Observation(
+            (cal.Measurement("tip_deg", 0.0, 0.1),), angles_deg=(5.0, 10.0), steps=3000
+        ),
+        cal.Observation(
+            (cal.Measurement("tip_deg", 0.0, 0.1),), moments_Nmm=(60.0, 20.0), steps=300
+        ),
+    ]
+    problem = cal._Problem(case, obs, _fit_parameters(["friction_coefficient"]), {}, None)
+    runs = cal._runs(case, problem)
+    closed = []
+    for run, o in zip(runs, obs, strict=True):
+        steps_case = case.model_copy(update={"steps": o.steps or case.steps})
+        if o.moments_Nmm is None:
+            want = simulate(steps_case, *o.angles_deg, history_every=steps_case.steps)
+        else:
+            m1, m2 = o.moments_Nmm
+            want = simulate(steps_case, m1_Nmm=m1, m2_Nmm=m2, history_every=steps_case.steps)
+        assert (run.steps, run.closed_space, run.closed_at_step) == (
+            steps_case.steps,
+            want.closed_space,
+            want.closed_at_step,
+        )
+        closed.append(run.closed_space)
+    assert True in closed and False in closed
