@@ -16,7 +16,8 @@ turn is orthogonal, so with equal weights and a reachable zero both frames give 
 Two stages: IPOPT first without the bend bounds (at most ``FREE_ITERATIONS`` iterations and
 ``FREE_WALL_SHARE`` of the wall-time limit); if that converges inside the bounds, its bends
 are the answer (an interior optimum of the bounded problem too, all bound multipliers
-zero), else the bounded solve runs from the same start. The answer's ``iterations`` count
+zero), else the bounded solve runs from the same start. A start that the bounds clip goes
+to the bounded solve at once. The answer's ``iterations`` count
 both stages' iterations.
 
 Built once per process per (step count, objective) with the case as NLP parameters.
@@ -470,8 +471,8 @@ def optimise(case: Case, options: Options | None = None) -> Result:
     est = beam.estimate(case)
     lo, hi = _moment_bounds(case, options.bounds)
     guess_deg = options.initial_guess_deg or (est.suggested_tip_back_deg, est.suggested_toe_in_deg)
-    z0 = np.array(moments_from_angles(*guess_deg, s.eiy_Nmm2, s.eiz_Nmm2, *h)) / M_SCALE_NMM
-    z0 = np.clip(z0, lo, hi)
+    z_guess = np.array(moments_from_angles(*guess_deg, s.eiy_Nmm2, s.eiz_Nmm2, *h)) / M_SCALE_NMM
+    z0 = np.clip(z_guess, lo, hi)
     params = prm.parameter_vector(case)
     p_nlp = NLP_PARAMS.pack(
         params=params,
@@ -484,13 +485,16 @@ def optimise(case: Case, options: Options | None = None) -> Result:
     compiled = ro.should_compile(case.steps)
     start = time.perf_counter()
     # First without the bounds: the same bends when the optimum lies inside them, in about
-    # two iterations fewer (no barrier to drive down); else the bounded solve from z0.
-    free = _free_solver(options.objective, case.steps, options, compiled).nlpsol
-    sol = free(x0=z0, p=p_nlp, lbx=-np.inf, ubx=np.inf)
-    stats = free.stats()
-    iterations = int(stats.get("iter_count", 0))
-    z = np.asarray(sol["x"]).ravel()
-    inside = bool(np.all(np.isfinite(z)) and np.all(z >= lo) and np.all(z <= hi))
+    # two iterations fewer (no barrier to drive down); else the bounded solve from z0. A
+    # start the bounds had to clip (the optimum most likely on a bound) goes there at once.
+    iterations, inside, stats = 0, False, {}
+    if np.array_equal(z_guess, z0):
+        free = _free_solver(options.objective, case.steps, options, compiled).nlpsol
+        sol = free(x0=z0, p=p_nlp, lbx=-np.inf, ubx=np.inf)
+        stats = free.stats()
+        iterations = int(stats.get("iter_count", 0))
+        z = np.asarray(sol["x"]).ravel()
+        inside = bool(np.all(np.isfinite(z)) and np.all(z >= lo) and np.all(z <= hi))
     if not (inside and str(stats.get("return_status")) in callbacks.CONVERGED):
         solver = _solver(
             options.objective, case.steps, options.max_wall_s, options.max_iterations, compiled

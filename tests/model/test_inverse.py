@@ -224,7 +224,7 @@ def _bounded_only(case: Case, options: Options) -> np.ndarray:
     s, h = case.section(), (case.mechanics.h_tip_mm(), case.mechanics.h_toe_mm())
     est = beam.estimate(case)
     lo, hi = inverse._moment_bounds(case, options.bounds)
-    guess = (est.suggested_tip_back_deg, est.suggested_toe_in_deg)
+    guess = options.initial_guess_deg or (est.suggested_tip_back_deg, est.suggested_toe_in_deg)
     z0 = np.clip(np.array(moments_from_angles(*guess, s.eiy_Nmm2, s.eiz_Nmm2, *h)) / 100.0, lo, hi)
     p = inverse.NLP_PARAMS.pack(
         params=prm.parameter_vector(case),
@@ -248,9 +248,9 @@ def _bounded_only(case: Case, options: Options) -> np.ndarray:
 
 @pytest.mark.parametrize("objective", ["final", "trajectory"])
 def test_the_unbounded_first_attempt_gives_the_bounded_solves_bends(objective):
-    """Random cases, both objectives, and a case whose optimum lies beyond a bound: the
+    """Random cases, both objectives, and cases whose optimum lies beyond a bound: the
     answer's moment pairs equal those of the bounded solve alone to 1e-8 N mm (both converge
-    to 1e-10), and the bound-limited case still reports its bound."""
+    to 1e-10), and the bound-limited cases still report their bound."""
     rng = np.random.default_rng(41)
     for _ in range(4):
         case = _random_case(rng)
@@ -259,7 +259,16 @@ def test_the_unbounded_first_attempt_gives_the_bounded_solves_bends(objective):
         assert r.status == "converged", r.message
         want = _bounded_only(case, options)
         assert np.allclose([r.m1_Nmm, r.m2_Nmm], want, rtol=0.0, atol=1e-8), (case, want)
-    held = Options(objective=objective, bounds=BendBounds(tip_back_max_deg=5.0))
-    r = optimise(Case(), held)
-    assert r.status == "bound_limited" and r.active_bounds == ["tip_back_max_deg = 5"]
-    assert np.allclose([r.m1_Nmm, r.m2_Nmm], _bounded_only(Case(), held), atol=1e-8)
+    # a start the bounds clip (the bounded solve at once), and one inside them whose
+    # unbounded optimum is not (the bounded solve after the first attempt)
+    for bound_deg, guess in ((5.0, None), (11.0, (5.0, 3.0))):
+        held = Options(
+            objective=objective,
+            bounds=BendBounds(tip_back_max_deg=bound_deg),
+            initial_guess_deg=guess,
+        )
+        r = optimise(Case(), held)
+        assert r.status == "bound_limited" and r.active_bounds == [
+            f"tip_back_max_deg = {bound_deg:g}"
+        ]
+        assert np.allclose([r.m1_Nmm, r.m2_Nmm], _bounded_only(Case(), held), atol=1e-8)
