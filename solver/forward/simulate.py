@@ -291,14 +291,30 @@ def final_run(
     t0 = time.perf_counter()
     rec = batch.final_records(params, bends, case.steps, threads=1, run_constants=constants)
     rollout_ms = 1e3 * (time.perf_counter() - t0)
-    if rec.error[0] is not None:
-        raise ValueError(rec.error[0])
-    done = int(rec.steps_completed[0])
-    row = rec.outputs[:, 0].copy()
+    return from_record(case, tip_back_deg, toe_in_deg, rec, 0, rollout_ms, start)
+
+
+def from_record(
+    case: Case,
+    tip_back_deg: float,
+    toe_in_deg: float,
+    rec: batch.Records,
+    k: int,
+    rollout_ms: float = math.nan,
+    start: float | None = None,
+) -> SimulationResult:
+    """:func:`final_run`'s answer from run ``k`` of ``rec`` (``solver.forward.batch``), a run
+    of ``case`` at these bends (deg); ``start``: ``time.perf_counter()`` when the work began.
+    Raises ValueError for a run the batch rejected."""
+    if rec.error[k] is not None:
+        raise ValueError(rec.error[k])
+    done = int(rec.steps_completed[k])
+    row = rec.outputs[:, k].copy()
     if done == 0:  # closed before the first step: the start with the first step's forces
         row[_KINEMATICS] = 0.0
     final = _record(done, row[_RECORD_COLUMNS].tolist())
     closed_at = done + 1 if done < case.steps else None
+    start = time.perf_counter() if start is None else start
     return SimulationResult(
         **asdict(case_bend_pair(case, tip_back_deg, toe_in_deg)),
         steps_requested=case.steps,

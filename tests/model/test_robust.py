@@ -170,3 +170,20 @@ def test_the_compiled_steps_library_gives_the_terms_of_casadis_virtual_machine()
     for z in _Z:
         for a, b in zip(terms(z, p), reference(z, p), strict=True):
             assert np.array_equal(a, np.asarray(b))
+
+
+def test_the_base_check_equals_a_run_of_the_base_case(worst: robust.Result, scenarios: list[Case]):
+    """The answer's final state and closure, whether taken from the scenario that is the base
+    case (friction 0.15, as here) or run on its own (a base case no scenario repeats), equal
+    ``simulate`` of the base case at the answer's bends, field by field."""
+    assert any(s == BASE for s in scenarios)  # the twin path
+    other = [s for s in scenarios if s != BASE]
+    alone = robust.optimise(BASE, other, robust.Options(measure="worst", max_wall_s=SLOW_OK))
+    for r in (worst, alone):
+        run = simulate(BASE, r.tip_back_deg, r.toe_in_deg, history_every=BASE.steps)
+        assert r.final == run.final
+        assert (r.steps_completed, r.closed_space, r.closed_at_step) == (
+            run.steps_completed,
+            run.closed_space,
+            run.closed_at_step,
+        )
