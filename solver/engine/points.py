@@ -182,10 +182,11 @@ class Steps:
             return self._driver(rows[lo:hi].ctypes.data, out[lo:hi].ctypes.data, hi - lo, n_steps)
 
         spans = parts(n, self.lanes, threads)
-        if len(spans) == 1:
-            flags = [part(spans[0])]
-        else:
-            flags = list(_executor().map(part, spans))
+        # the other spans to the pool first, then the first (at least its share of the cost:
+        # see parts) in this thread: a sleeping pool thread's wake-up (0.5 ms and more on a
+        # virtual machine) then overlaps with work instead of adding to it
+        others = [_executor().submit(part, span) for span in spans[1:]]
+        flags = [part(spans[0])] + [f.result() for f in others]
         if any(flags):
             raise RuntimeError(f"the compiled steps library failed (flags {flags})")
         return out.T
