@@ -16,7 +16,7 @@ import numpy as np
 
 from solver.engine import buffers
 from solver.engine.jit import is_compiled
-from solver.forward import batch, divergence
+from solver.forward import batch, divergence, sensitivity
 from solver.forward import rollout as ro
 from solver.model import parameters as prm
 from solver.model.bends import BendPair, case_angles_deg, case_bend_pair
@@ -281,13 +281,16 @@ def final_run(
     cost; the same verdicts, the same outputs: tested), else :func:`simulate` itself.
 
     ``params``: ``parameter_vector(case)`` when the caller has it; ``constants``: the run's
-    constants (``solver.forward.rollout.derived_function`` at these bends, one column) when the
-    caller has them. Raises ValueError as :func:`simulate` does."""
+    constants (``solver.forward.rollout.derived_function`` at these bends, one column), by
+    default the compiled ones (``sensitivity.compiled_run_constants``) once they are built.
+    Raises ValueError as :func:`simulate` does."""
     if not batch.library_ready():
         return simulate(case, tip_back_deg, toe_in_deg, history_every=case.steps)
     start = time.perf_counter()
     params = prm.parameter_vector(case) if params is None else params
     bends = prm.bend_vector(tip_back_deg, toe_in_deg).reshape(-1, 1)
+    if constants is None:
+        constants = sensitivity.compiled_run_constants(params, bends[:, 0])
     t0 = time.perf_counter()
     rec = batch.final_records(params, bends, case.steps, threads=1, run_constants=constants)
     rollout_ms = 1e3 * (time.perf_counter() - t0)

@@ -244,7 +244,7 @@ class _FinalTerms:
         self._casadi = _gauss_newton_terms("final", n_steps, compiled)
         self._n_steps, self._compiled = n_steps, compiled
         self._held: tuple[bytes, np.ndarray] | None = None
-        self._read_held: tuple[bytes, tuple[np.ndarray, ...]] | None = None
+        self._read = LastPoint(self._unpack)  # kept while p stays (one solve)
         self._fast = False
 
     def fast(self) -> bool:
@@ -263,25 +263,22 @@ class _FinalTerms:
             self._held = (key, augmented(params, np.zeros(prm.N_BENDS)))
         return ro.set_bend_rows(self._held[1].copy(), bends)
 
-    def _read(self, p: np.ndarray) -> tuple[np.ndarray, ...]:
+    @staticmethod
+    def _unpack(p: np.ndarray) -> tuple[np.ndarray, ...]:
         """(params, d bends / d z, sqrt of the weights, the turn occlusal -> objective frame)
-        of the NLP parameters ``p``, kept while ``p`` stays (one solve)."""
-        key = p.tobytes()
-        if self._read_held is None or self._read_held[0] != key:
-            n = NLP_PARAMS.unpack(p)
-            params = np.asarray(n.params)
-            v = prm.PARAMS.unpack(params)
-            dbends_dz = np.array(
-                [
-                    M_SCALE_NMM * n.bend_element_length_tip_mm / v.eiy_Nmm2,
-                    M_SCALE_NMM * n.bend_element_length_toe_mm / v.eiz_Nmm2,
-                ]
-            )
-            c, s = np.asarray(n.frame_cos_sin, dtype=float)
-            turn = np.array([[c, -s], [s, c]])
-            sw = np.sqrt([n.weight_tip, n.weight_rotation])
-            self._read_held = (key, (params, dbends_dz, sw, turn))
-        return self._read_held[1]
+        of the NLP parameters ``p``."""
+        n = NLP_PARAMS.unpack(p)
+        params = np.asarray(n.params)
+        v = prm.PARAMS.unpack(params)
+        dbends_dz = np.array(
+            [
+                M_SCALE_NMM * n.bend_element_length_tip_mm / v.eiy_Nmm2,
+                M_SCALE_NMM * n.bend_element_length_toe_mm / v.eiz_Nmm2,
+            ]
+        )
+        c, s = np.asarray(n.frame_cos_sin, dtype=float)
+        turn = np.array([[c, -s], [s, c]])
+        return params, dbends_dz, np.sqrt([n.weight_tip, n.weight_rotation]), turn
 
     def __call__(self, z: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, ...]:
         if not self.fast():
@@ -396,9 +393,8 @@ def warm_up(n_steps: int = 1500, max_wall_s: float = 5.0) -> None:
         sensitivity.final_library()
         sensitivity.start_constants_build()
         batch.warm_up(n_steps, 1)  # the verification run's compiled record steps
-    options = Options(max_wall_s=max_wall_s)
+    options, compiled = Options(max_wall_s=max_wall_s), ro.should_compile(n_steps)
     for objective in ("final", "trajectory"):
-        compiled = ro.should_compile(n_steps)
         _solver(objective, n_steps, max_wall_s, Options.max_iterations, compiled)
         _free_solver(objective, n_steps, options, compiled)
 
@@ -510,8 +506,7 @@ def optimise(case: Case, options: Options | None = None) -> Result:
     solved = callbacks.outcome(ipopt_status, active, iterations, wall_ms, sol["f"], _MESSAGES)
     m1, m2 = (M_SCALE_NMM * z).tolist()
     tb_deg, ti_deg = angles_from_moments(m1, m2, s.eiy_Nmm2, s.eiz_Nmm2, *h)
-    constants = sensitivity.compiled_run_constants(params, prm.bend_vector(tb_deg, ti_deg))
-    check = final_run(case, tb_deg, ti_deg, params=params, constants=constants)
+    check = final_run(case, tb_deg, ti_deg, params=params)
     warnings = closure_warnings(check, options.objective)
     if warnings:
         solved["message"] += (

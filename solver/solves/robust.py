@@ -273,7 +273,7 @@ class _Terms:
         self._n_steps, self._n_scen = n_steps, n_scen
         self._compiled, self._shared = compiled, shared
         self._layout = nlp_parameters(n_scen)
-        self._held: tuple[bytes, tuple[np.ndarray, float, float]] | None = None
+        self._read = LastPoint(self._unpack)  # kept while p stays (one solve)
         self._fast = False
 
     def fast(self) -> bool:
@@ -283,18 +283,12 @@ class _Terms:
             self._fast = self._shared and sensitivity.final_library_ready(self._compiled)
         return self._fast
 
-    def _read(self, p: np.ndarray) -> tuple[np.ndarray, float, float]:
+    def _unpack(self, p: np.ndarray) -> tuple[np.ndarray, float, float]:
         """(the scenarios' augmented constants at zero bends as columns, sqrt of the tip and
-        rotation weights) of the NLP parameters ``p``, kept while ``p`` stays (one solve)."""
-        key = p.tobytes()
-        if self._held is None or self._held[0] != key:
-            v = self._layout.unpack(p)
-            q0 = v.scenario_constants.reshape(self._n_scen, _augmented_size()).T.copy()
-            self._held = (
-                key,
-                (q0, float(np.sqrt(v.weight_tip)), float(np.sqrt(v.weight_rotation))),
-            )
-        return self._held[1]
+        rotation weights) of the NLP parameters ``p``."""
+        v = self._layout.unpack(p)
+        q0 = v.scenario_constants.reshape(self._n_scen, _augmented_size()).T.copy()
+        return q0, float(np.sqrt(v.weight_tip)), float(np.sqrt(v.weight_rotation))
 
     def __call__(self, z: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if not self.fast():
@@ -442,15 +436,14 @@ def _verify(
     bends_deg: list[tuple[float, float]],
     params: np.ndarray | None = None,
     constants_at_zero: np.ndarray | None = None,
-    records: list[batch.Records] | None = None,
-) -> list[ScenarioFigures]:
+) -> tuple[list[ScenarioFigures], batch.Records]:
     """Forward runs of every case at every bend pair (one vectorised evaluation), in the order
     bends_deg[0] x cases, bends_deg[1] x cases, ...; a run the model rejects raises
     ValueError naming it. ``params``: the cases' parameter vectors as columns, if known;
     ``constants_at_zero``: their rollout constants at zero bends as columns, when every
     case's bends enter the constants as entries (``ro.bends_enter_as_entries``): the runs'
-    constants are then these with the bend rows set, not computed again. ``records``: a list
-    the runs' ``batch.Records`` is appended to."""
+    constants are then these with the bend rows set, not computed again. Also answers the
+    runs' ``batch.Records``."""
     if params is None:
         params = np.column_stack([prm.parameter_vector(c) for c in cases])
     p = np.tile(params, (1, len(bends_deg)))
@@ -459,8 +452,6 @@ def _verify(
     if constants_at_zero is not None:
         q = ro.set_bend_rows(np.tile(constants_at_zero, (1, len(bends_deg))), b)
     rec = batch.final_records(p, b, cases[0].steps, run_constants=q)
-    if records is not None:
-        records.append(rec)
     out = []
     for k, error in enumerate(rec.error):
         if error is not None:
@@ -473,7 +464,7 @@ def _verify(
                 bool(rec.closed_space[k]),
             )
         )
-    return out
+    return out, rec
 
 
 _MESSAGES = {
@@ -534,7 +525,7 @@ def optimise(
         [sensitivity.augmented_constants(v, np.zeros(prm.N_BENDS)) for v in params]
     )
     at_zero = augmented[: ro.derived_function().size1_out(0)] if shared_constants else None
-    start_figures = _verify(
+    start_figures, _ = _verify(
         scenarios, [(nominal.tip_back_deg, nominal.toe_in_deg)], columns, at_zero
     )
     p = layout.pack(
@@ -590,8 +581,7 @@ def optimise(
         base.mechanics.h_tip_mm(),
         base.mechanics.h_toe_mm(),
     )
-    robust_records: list[batch.Records] = []
-    robust_figures = _verify(scenarios, [(tb_deg, ti_deg)], columns, at_zero, robust_records)
+    robust_figures, robust_records = _verify(scenarios, [(tb_deg, ti_deg)], columns, at_zero)
     nominal_figures = start_figures  # the nominal bends' runs, made before the solve
     if labels is None:
         labels = [_differences(base, c) for c in scenarios]
@@ -599,17 +589,9 @@ def optimise(
     base_params = prm.parameter_vector(base)
     twin = next((k for k, v in enumerate(params) if np.array_equal(v, base_params)), None)
     if twin is not None:  # a scenario is the base case: its run at these bends is the check
-        check = from_record(base, tb_deg, ti_deg, robust_records[0], twin)
+        check = from_record(base, tb_deg, ti_deg, robust_records, twin)
     else:
-        check = final_run(
-            base,
-            tb_deg,
-            ti_deg,
-            params=base_params,
-            constants=sensitivity.compiled_run_constants(
-                base_params, prm.bend_vector(tb_deg, ti_deg)
-            ),
-        )
+        check = final_run(base, tb_deg, ti_deg, params=base_params)
     report = Report(
         measure=options.measure,
         scenarios=[
