@@ -36,6 +36,7 @@ from typing import Any
 
 from app import metrics
 from app.errors import ServiceError, rule_error
+from app.inbox import Inbox
 from app.worker import Hello, Job, Progress, Reply, Task, worker_main
 
 log = logging.getLogger("loopbend.executor")
@@ -52,7 +53,8 @@ class _Worker:
         self.slot = slot
         self.pid = process.pid
         self.tasks = 0
-        self.pending: asyncio.Future | None = None  # the reader thread's recv, if any
+        self.inbox = Inbox(conn)  # every read of the pipe, on the event loop
+        self.pending: asyncio.Future | None = None  # the inbox's receive, if any
 
     def alive(self) -> bool:
         try:
@@ -65,6 +67,8 @@ class _Worker:
             self.process.kill()
 
     def close(self) -> None:
+        with contextlib.suppress(Exception):
+            self.inbox.close()
         with contextlib.suppress(Exception):
             self.conn.close()
         with contextlib.suppress(Exception):
@@ -318,7 +322,7 @@ class SolverPool:
         worker.tasks += 1
         try:
             while True:
-                reply_future = loop.run_in_executor(self._threads, worker.conn.recv)
+                reply_future = worker.inbox.receive()
                 worker.pending = reply_future
                 reply = await asyncio.wait_for(
                     asyncio.shield(reply_future), max(deadline - loop.time(), 0)
@@ -404,7 +408,7 @@ class SolverPool:
         """Wait for ``worker`` to exit (kill it if it does not) and close its pipe."""
         loop = asyncio.get_running_loop()
         await loop.run_in_executor(self._threads, _join, worker, wait_s)
-        if worker.pending is not None:  # let the reader thread see EOF before the pipe closes
+        if worker.pending is not None:  # let the inbox see EOF before the pipe closes
             await asyncio.wait([worker.pending], timeout=5.0)
         worker.close()
 
@@ -433,7 +437,7 @@ class SolverPool:
             worker: _Worker | None = None
             try:
                 worker = await loop.run_in_executor(self._threads, self._start_process, slot)
-                worker.pending = loop.run_in_executor(self._threads, worker.conn.recv)
+                worker.pending = worker.inbox.receive()
                 hello = await asyncio.wait_for(
                     asyncio.shield(worker.pending), self.startup_timeout_s
                 )
