@@ -43,7 +43,7 @@ PLOT_CONTENT_TYPES, case_title          image format -> content type; a case's t
 render_simulation_plot                  tip, rotation and movement against step
 Marker, paper_markers, render_map_plot  the bend map figure and its markers
 warm_up_simulate, warm_up_inverse, ...  build (and compile) the default functions once
-source_root                             the directory of the solver's source (fingerprint)
+source_root, source_files               the solver's source directory and files (fingerprint)
 ======================================  ==================================================
 """
 
@@ -102,6 +102,7 @@ _NAMES: dict[str, tuple[str, str]] = {
     "jit_available": ("solver.engine.jit", "jit_available"),
     "build_cache_directory": ("solver.engine.build_cache", "cache_directory"),
     "library_being_built": ("solver.engine.build_cache", "holder_alive"),
+    "source_files": ("solver.engine.source_key", "source_files"),
     # the patient's own tooth (a segmented mesh)
     "MolarAnatomy": ("solver.model.case", "MolarAnatomy"),
     "Pdl": ("solver.model.case", "Pdl"),
@@ -187,6 +188,7 @@ __all__ = [
     "run_sweep",
     "run_sweep_on_dask",
     "simulate",
+    "source_files",
     "source_root",
     "SweepSpec",
     "uses_pdl_film",
@@ -222,6 +224,7 @@ if TYPE_CHECKING:  # what type checkers and editors see; never run
     from solver.engine.build_cache import cache_directory as build_cache_directory
     from solver.engine.build_cache import holder_alive as library_being_built
     from solver.engine.jit import jit_available
+    from solver.engine.source_key import source_files
     from solver.figures.mapplot import Marker, paper_markers, render_map_plot
     from solver.figures.plot import CONTENT_TYPES as PLOT_CONTENT_TYPES
     from solver.figures.plot import case_title, render_simulation_plot

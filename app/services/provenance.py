@@ -20,8 +20,6 @@ from typing import Any
 from app import __version__
 
 FINGERPRINT_LIBRARIES = ("casadi", "numpy", "scipy")
-SOURCE_SUFFIXES = (".py", ".c", ".json")
-"""The solver's source files: Python, the steps library's C driver, its data tables."""
 
 
 def canonical_json(value: Any) -> str:
@@ -44,13 +42,12 @@ def sha256_hex(text: str) -> str:
 @lru_cache(maxsize=1)
 def model_fingerprint() -> str:
     """SHA-256 (hex) of the solver's source, its default case and its numerical libraries."""
-    from solver.api import Case, source_root
+    from solver.api import Case, source_files, source_root
 
     digest = hashlib.sha256()
-    root = source_root()
-    for path in sorted(p for p in root.rglob("*") if p.suffix in SOURCE_SUFFIXES):
-        digest.update(path.relative_to(root).as_posix().encode() + b"\0")
-        digest.update(path.read_bytes() + b"\0")
+    for name, data in source_files(source_root()):
+        digest.update(name.encode() + b"\0")
+        digest.update(data + b"\0")
     digest.update(canonical_json(Case().model_dump(mode="json")).encode() + b"\0")
     for name in FINGERPRINT_LIBRARIES:
         try:

@@ -43,7 +43,10 @@ class Background:
     ``extra_source``: C code appended to the function's own (e.g. a driver that calls it),
     part of the library and of its hash; a callable gets the generated C code and answers
     that text. ``also``: more functions generated into the same library. ``flags``: the
-    compiler's flags (default ``BACKGROUND_FLAGS``)."""
+    compiler's flags (default ``BACKGROUND_FLAGS``). ``key``: what the generated C depends
+    on besides the function's name (``solver.engine.source_key.source_key()`` for a function
+    of the solver); the library is then named after the key, and loaded without generating
+    the C when it is in the cache (generating the C of a large function takes seconds)."""
 
     def __init__(
         self,
@@ -51,19 +54,27 @@ class Background:
         extra_source: str | Callable[[str], str] = "",
         also: Sequence[ca.Function] = (),
         flags: Sequence[str] = (),
+        key: str | None = None,
     ) -> None:
         self.function = function
         self._flags = list(flags) or BACKGROUND_FLAGS
         self.path = ""
         self._process: subprocess.Popen | None = None
         self._pending = False
+        self._loaded = False
         self._taken_over = False
         self._compiler = shutil.which("gcc") or shutil.which("cc")
         if self._compiler is None:
             return
+        name = function.name()
+        command = [os.path.basename(self._compiler), *self._flags, "-lm"]
         try:
             directory = jit._jit_directory()
-            name = function.name()
+            if key is not None:
+                shared = build_cache.cache_directory() or directory
+                self.path = build_cache.library_path(shared, name, b"key\0" + key.encode(), command)
+                if os.path.exists(self.path) and self._load():
+                    return
             generator = ca.CodeGenerator(f"{name}.c", {"with_header": False})
             for f in (function, *also):
                 generator.add(f)
@@ -77,9 +88,9 @@ class Background:
                     f.write(extra)
             with open(self._source, "rb") as f:
                 source = f.read()
-            shared = build_cache.cache_directory() or directory
-            command = [os.path.basename(self._compiler), *self._flags, "-lm"]
-            self.path = build_cache.library_path(shared, name, source, command)
+            if key is None:
+                shared = build_cache.cache_directory() or directory
+                self.path = build_cache.library_path(shared, name, source, command)
         except (OSError, RuntimeError) as exc:
             _LOG.warning("background compilation of %s not started: %s", function.name(), exc)
             return
@@ -131,6 +142,7 @@ class Background:
         except RuntimeError as exc:
             _LOG.warning("loading %s failed: %s", self.path, exc)
             return False
+        self._loaded = True
         return True
 
     def get(self) -> ca.Function:
@@ -157,6 +169,12 @@ class Background:
     def compiling(self) -> bool:
         """True while this process's own compiler runs."""
         return self._process is not None and self._process.poll() is None
+
+    @property
+    def loaded(self) -> bool:
+        """True once the compiled library is in use (checks for it first)."""
+        self.get()
+        return self._loaded
 
     @property
     def ready(self) -> bool:

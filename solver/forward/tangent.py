@@ -34,6 +34,7 @@ and :func:`final_directions` (the answer's sensitivity) use once built.
 from __future__ import annotations
 
 import logging
+import time
 from functools import lru_cache
 
 import casadi as ca
@@ -42,6 +43,7 @@ import numpy as np
 from solver.engine import jit, steps, tangents
 from solver.engine.background_build import Background
 from solver.engine.jit import build_function, jit_available
+from solver.engine.source_key import source_key
 from solver.forward import rollout as ro
 from solver.model import parameters as prm
 
@@ -73,6 +75,7 @@ def warm_up(n_steps: int = 1500, build: bool = False) -> None:
     the tangent rollouts compiled only where there are none); with ``build``, compile them
     now instead (about 3 s each)."""
     mark_hot(n_steps)
+    start_constants_build()
     compiled = True if build else None
     outputs_function(n_steps, 3, compiled)
     final_function(n_steps, 7, compiled)
@@ -257,11 +260,50 @@ def constant_directions(nd: int) -> ca.Function:
     )
 
 
+_CONSTANT_BUILDS: dict[int, Background] = {}
+"""The compiled constants' directions by width (3, 7), once :func:`start_constants_build`
+has run in this process."""
+
+
+def start_constants_build() -> None:
+    """Load, or start compiling in the background, :func:`constant_directions` of 3 and 7
+    directions, found in the build cache by the solver's source key (no C generated when
+    they are there; generating it takes 1.3 s for 3 directions and 3.9 s for 7)."""
+    if not jit_available():
+        return
+    for width in (3, 7):
+        if width not in _CONSTANT_BUILDS:
+            _CONSTANT_BUILDS[width] = Background(constant_directions(width), key=source_key())
+
+
+def wait_constants_build(timeout_s: float) -> bool:
+    """Wait (at most ``timeout_s``) until the builds :func:`start_constants_build` started are
+    loaded; True if they are (False also without a compiler)."""
+    deadline = time.monotonic() + timeout_s
+    while not (_CONSTANT_BUILDS and all(b.loaded for b in _CONSTANT_BUILDS.values())):
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(0.2)
+    return True
+
+
 def lane_inputs(
     params: np.ndarray, bends_rad: np.ndarray, dparams: np.ndarray, dbends: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(constants (n_q,), directions (nd, n_q)) of :func:`constant_directions`, NumPy."""
+    """(constants (n_q,), directions (nd, n_q)) of :func:`constant_directions`, NumPy: through
+    the compiled function of 3 or 7 directions (the columns padded with zeros) once it is
+    loaded (:func:`start_constants_build`), else on CasADi's virtual machine. The same
+    numbers bit for bit: each direction is its own column of the same operations
+    (``tests/model/test_tangent_constants.py``)."""
     nd = np.shape(dparams)[1]
+    build = _CONSTANT_BUILDS.get(direction_buckets(nd)) if nd <= 7 else None
+    if build is not None and build.loaded:
+        width = direction_buckets(nd)
+        dp = np.zeros((np.shape(dparams)[0], width))
+        db = np.zeros((np.shape(dbends)[0], width))
+        dp[:, :nd], db[:, :nd] = dparams, dbends
+        q, dq = build.get()(params, bends_rad, dp, db)
+        return q.full().ravel(), dq.full()[:, :nd].T
     q, dq = constant_directions(nd)(params, bends_rad, dparams, dbends)
     return q.full().ravel(), dq.full().T
 

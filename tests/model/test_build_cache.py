@@ -132,3 +132,27 @@ def test_a_failed_build_leaves_no_lock_and_no_partial_file(tmp_path, monkeypatch
     while build_cache.holder_alive(broken.path):  # the releasing thread runs on its own
         assert time.monotonic() < deadline, "the failed build's lock is still held"
         time.sleep(0.02)
+
+
+def test_a_keyed_library_is_found_without_generating_its_code(tmp_path, monkeypatch):
+    """With a key the library is named after it: a second Background of the same name and key
+    loads it without running CasADi's code generator; another key builds another library."""
+    monkeypatch.setenv(build_cache.CACHE_ENV, str(tmp_path))
+    first = Background(_function("keyed_probe"), key="source-1")
+    _wait_ready(first)
+    assert first.loaded and os.path.exists(first.path)
+
+    def no_codegen(*args, **kwargs):
+        raise AssertionError("the C code was generated although the library is cached")
+
+    monkeypatch.setattr(background_build.ca, "CodeGenerator", no_codegen)
+    second = Background(_function("keyed_probe"), key="source-1")
+    assert second.path == first.path and second.loaded and second._process is None
+    x = np.array([0.3, -0.2, 0.7])
+    assert np.array_equal(second.get()(x).full(), _function("keyed_probe")(x).full())
+    monkeypatch.undo()
+    monkeypatch.setenv(build_cache.CACHE_ENV, str(tmp_path))
+    other = Background(_function("keyed_probe"), key="source-2")
+    assert other.path != first.path
+    _wait_ready(other)
+    assert other.loaded
