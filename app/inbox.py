@@ -47,13 +47,7 @@ class Inbox:
         if self._closed:
             future.set_exception(EOFError("the inbox is closed"))
             return future
-        try:
-            message = self._pop()
-        except Exception as exc:  # noqa: BLE001 - a message that does not unpickle
-            future.set_exception(exc)
-            return future
-        if message is not _NOTHING:
-            future.set_result(message)
+        if self._settle(future):
             return future
         self._waiting, self._reading = future, loop
         loop.add_reader(self._sock.fileno(), self._readable)
@@ -97,15 +91,22 @@ class Inbox:
             future.set_exception(EOFError())
             return
         self._buffer += chunk
+        self._settle(future)
+
+    def _settle(self, future: asyncio.Future) -> bool:
+        """Answer ``future`` with the buffer's first whole message (or the error of one that
+        does not unpickle) and stop watching the socket; False if none is whole yet."""
         try:
             message = self._pop()
         except Exception as exc:  # noqa: BLE001 - a message that does not unpickle
             self._stop_reading()
             future.set_exception(exc)
-            return
-        if message is not _NOTHING:
-            self._stop_reading()
-            future.set_result(message)
+            return True
+        if message is _NOTHING:
+            return False
+        self._stop_reading()
+        future.set_result(message)
+        return True
 
     def _pop(self) -> Any:
         """The first whole message of the buffer, removed from it; ``_NOTHING`` if there is

@@ -126,7 +126,7 @@ def main() -> None:
     for lib in (tangent.quantities_library(), tangent.final_state_library()):
         if lib is not None:
             lib.wait(600.0)
-    tangent.wait_constants_build(900.0)  # the constants' directions, compiled
+    tangent.wait_directions_build(900.0)  # the constants' directions, compiled
     truth = cat.with_values(case, TRUE)
     obs = []
     for tb, ti in BENDS:

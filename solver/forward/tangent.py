@@ -75,7 +75,7 @@ def warm_up(n_steps: int = 1500, build: bool = False) -> None:
     the tangent rollouts compiled only where there are none); with ``build``, compile them
     now instead (about 3 s each)."""
     mark_hot(n_steps)
-    start_constants_build()
+    start_directions_build()
     compiled = True if build else None
     outputs_function(n_steps, 3, compiled)
     final_function(n_steps, 7, compiled)
@@ -261,11 +261,11 @@ def constant_directions(nd: int) -> ca.Function:
 
 
 _CONSTANT_BUILDS: dict[int, Background] = {}
-"""The compiled constants' directions by width (3, 7), once :func:`start_constants_build`
+"""The compiled constants' directions by width (3, 7), once :func:`start_directions_build`
 has run in this process."""
 
 
-def start_constants_build() -> None:
+def start_directions_build() -> None:
     """Load, or start compiling in the background, :func:`constant_directions` of 3 and 7
     directions, found in the build cache by the solver's source key (no C generated when
     they are there; generating it takes 1.3 s for 3 directions and 3.9 s for 7)."""
@@ -276,8 +276,8 @@ def start_constants_build() -> None:
             _CONSTANT_BUILDS[width] = Background(constant_directions(width), key=source_key())
 
 
-def wait_constants_build(timeout_s: float) -> bool:
-    """Wait (at most ``timeout_s``) until the builds :func:`start_constants_build` started are
+def wait_directions_build(timeout_s: float) -> bool:
+    """Wait (at most ``timeout_s``) until the builds :func:`start_directions_build` started are
     loaded; True if they are (False also without a compiler)."""
     deadline = time.monotonic() + timeout_s
     while not (_CONSTANT_BUILDS and all(b.loaded for b in _CONSTANT_BUILDS.values())):
@@ -292,7 +292,7 @@ def lane_inputs(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(constants (n_q,), directions (nd, n_q)) of :func:`constant_directions`, NumPy: through
     the compiled function of 3 or 7 directions (the columns padded with zeros) once it is
-    loaded (:func:`start_constants_build`), else on CasADi's virtual machine. The same
+    loaded (:func:`start_directions_build`), else on CasADi's virtual machine. The same
     numbers bit for bit: each direction is its own column of the same operations
     (``tests/model/test_tangent_constants.py``)."""
     nd = np.shape(dparams)[1]

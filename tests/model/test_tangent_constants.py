@@ -19,8 +19,8 @@ pytestmark = pytest.mark.skipif(not jit.jit_available(), reason="no C compiler")
 def _loaded() -> None:
     """Start (or load) the builds and wait for both libraries (compiled once per machine:
     about 1 and 2 minutes at -O1 on 2 cores; every later run loads them)."""
-    tangent.start_constants_build()
-    assert tangent.wait_constants_build(900.0), "the constants' directions never compiled"
+    tangent.start_directions_build()
+    assert tangent.wait_directions_build(900.0), "the constants' directions never compiled"
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
